@@ -1,0 +1,391 @@
+"""Pure conversion between task dictionaries (the task-file shape) and :class:`Task`.
+
+The shape (``format = "jostle-task/1"``) is documented in ``docs/taskfile.md`` with a JSON Schema
+shipped as ``jostle/schemas/jostle-task-1.schema.json``.  Validation is complete before anything is
+built: a bad entry raises :class:`~jostle.errors.TaskFileError` with one line naming the source
+(file), the action, the state and the offending value; nothing is partially loaded.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from jostle.errors import TaskFileError
+from jostle.model.builders import from_coo
+from jostle.model.sparse import STAY_ACTION
+from jostle.model.task import SENSOR_KINDS, Sensor, Task
+from jostle.strategy.tabular import StationaryStrategy, strategy_from_table
+
+__all__ = ["FORMAT", "parse_probability", "task_from_dict", "task_to_dict"]
+
+FORMAT = "jostle-task/1"
+_TOP_KEYS = {"format", "name", "states", "goal", "start", "actions", "sensor", "strategies",
+             "description"}
+
+
+def parse_probability(x: object, where: str) -> Fraction:
+    """A probability from a number or an exact fraction string ("1/3"), as a Fraction.
+
+    Floats are read through their shortest decimal representation, so ``0.1`` is exactly 1/10.
+    """
+    if isinstance(x, bool):
+        raise TaskFileError(f"{where}: probability {x!r} is a boolean; expected a number or \"p/q\"")
+    if isinstance(x, int):
+        val = Fraction(x)
+    elif isinstance(x, float):
+        if not math.isfinite(x):
+            raise TaskFileError(f"{where}: probability {x!r} is not finite")
+        val = Fraction(repr(x))
+    elif isinstance(x, str):
+        try:
+            val = Fraction(x.strip())
+        except (ValueError, ZeroDivisionError):
+            raise TaskFileError(
+                f"{where}: malformed fraction {x!r}; expected a number or a string like \"1/3\""
+            ) from None
+    else:
+        raise TaskFileError(f"{where}: probability {x!r} is not a number or fraction string")
+    if val < 0:
+        raise TaskFileError(f"{where}: probability {x!r} is negative")
+    if val > 1:
+        raise TaskFileError(f"{where}: probability {x!r} exceeds 1")
+    return val
+
+
+def _names(d: Mapping[str, Any], key: str, src: str, *, known: dict[str, int] | None = None,
+           nonempty: bool = True) -> list[str]:
+    v = d[key]
+    if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
+        raise TaskFileError(f"{src}: {key!r} must be a list of state names, got {v!r}")
+    if nonempty and not v:
+        raise TaskFileError(f"{src}: {key!r} is empty; expected at least one state")
+    seen: set[str] = set()
+    for x in v:
+        if x in seen:
+            raise TaskFileError(f"{src}: {key!r} lists state {x!r} twice")
+        seen.add(x)
+        if known is not None and x not in known:
+            raise TaskFileError(f"{src}: {key!r} names unknown state {x!r}")
+        if known is None and not x.strip():
+            raise TaskFileError(f"{src}: {key!r} contains an empty name")
+    return v
+
+
+def _outcome_rows(spec: object, where: str, sidx: dict[str, int]) -> list[dict[int, Fraction]]:
+    """Rows of one (action, state) entry: a list of distributions {next: p}."""
+
+    def state_of(name: object) -> int:
+        if not isinstance(name, str):
+            raise TaskFileError(f"{where}: next state {name!r} is not a state name")
+        if name not in sidx:
+            raise TaskFileError(f"{where}: unknown next state {name!r}")
+        return sidx[name]
+
+    def dist(d: Mapping[str, Any], w: str) -> dict[int, Fraction]:
+        if not d:
+            raise TaskFileError(f"{w}: empty distribution")
+        out: dict[int, Fraction] = {}
+        for k, p in d.items():
+            j = state_of(k)
+            pr = parse_probability(p, f"{w}, next state {k!r}")
+            if pr > 0:
+                out[j] = pr
+        total = sum(out.values(), Fraction(0))
+        if total != 1 and abs(float(total) - 1) > 1e-9:
+            raise TaskFileError(
+                f"{w}: probabilities sum to {float(total)!r} ({total}); expected 1")
+        return out
+
+    if isinstance(spec, str):
+        return [{state_of(spec): Fraction(1)}]
+    if isinstance(spec, Mapping):
+        return [dist(spec, where)]
+    if isinstance(spec, list):
+        if not spec:
+            raise TaskFileError(f"{where}: empty outcome set")
+        if all(isinstance(x, str) for x in spec):
+            if len(set(spec)) != len(spec):
+                dup = next(x for x in spec if spec.count(x) > 1)
+                raise TaskFileError(f"{where}: outcome set lists {dup!r} twice")
+            return [{state_of(x): Fraction(1)} for x in spec]
+        if all(isinstance(x, Mapping) for x in spec):
+            return [dist(x, f"{where}, distribution {i}") for i, x in enumerate(spec)]
+        raise TaskFileError(
+            f"{where}: {spec!r} mixes state names and distributions; expected a list of state "
+            "names (non-deterministic) or a list of distributions (partial adversary)")
+    raise TaskFileError(
+        f"{where}: outcome {spec!r} is not a state name, a list of states, a distribution or a "
+        "list of distributions")
+
+
+def _sensor(d: Mapping[str, Any], src: str, states: list[str], goal: np.ndarray) -> Sensor:
+    spec = d.get("sensor", {"type": "goal"})
+    if not isinstance(spec, Mapping):
+        raise TaskFileError(f"{src}: 'sensor' must be a table, got {spec!r}")
+    kind = spec.get("type", "goal")
+    if kind not in SENSOR_KINDS:
+        raise TaskFileError(f"{src}: sensor type {kind!r}; expected one of {list(SENSOR_KINDS)}")
+    extra = set(spec) - {"type", "readings"}
+    if extra:
+        raise TaskFileError(f"{src}: sensor has unknown key(s) {sorted(extra)}")
+    if kind == "goal":
+        return Sensor.goal_only(goal)
+    if kind == "perfect":
+        return Sensor.perfect(tuple(states))
+    readings = spec.get("readings")
+    if not isinstance(readings, Mapping):
+        raise TaskFileError(f"{src}: sensor type {kind!r} needs a table 'readings' (readings.STATE)")
+    for s in readings:
+        if s not in states:
+            raise TaskFileError(f"{src}: sensor readings name unknown state {s!r}")
+    labels: list[str] = []
+    lab_idx: dict[str, int] = {}
+
+    def lab(r: object, where: str) -> int:
+        if not isinstance(r, str) or not r:
+            raise TaskFileError(f"{where}: reading {r!r} is not a non-empty string")
+        if r not in lab_idx:
+            lab_idx[r] = len(labels)
+            labels.append(r)
+        return lab_idx[r]
+
+    state_ptr = [0]
+    row_ptr = [0]
+    reading: list[int] = []
+    prob: list[float] = []
+    exact: list[Fraction] = []
+    for s in states:
+        where = f"{src}: sensor readings.{s}"
+        if s not in readings:
+            raise TaskFileError(f"{where} missing; every state needs its readings")
+        v = readings[s]
+        if kind == "sets":
+            if isinstance(v, str):
+                v = [v]
+            if not isinstance(v, list) or not v:
+                raise TaskFileError(f"{where}: {v!r}; expected a non-empty list of readings")
+            if len(set(map(str, v))) != len(v):
+                raise TaskFileError(f"{where}: a reading is listed twice in {v!r}")
+            for r in v:  # one point-mass row per possible reading: the adversary picks
+                reading.append(lab(r, where))
+                prob.append(1.0)
+                exact.append(Fraction(1))
+                row_ptr.append(len(reading))
+            state_ptr.append(state_ptr[-1] + len(v))
+        else:
+            if not isinstance(v, Mapping) or not v:
+                raise TaskFileError(f"{where}: {v!r}; expected a table {{READING = p}}")
+            ps = {r: parse_probability(p, f"{where}, reading {r!r}") for r, p in v.items()}
+            tot = sum(ps.values(), Fraction(0))
+            if tot != 1 and abs(float(tot) - 1) > 1e-9:
+                raise TaskFileError(f"{where}: probabilities sum to {float(tot)!r}; expected 1")
+            for r, p in ps.items():
+                if p > 0:
+                    reading.append(lab(r, where))
+                    exact.append(p / tot)
+                    prob.append(float(p / tot))
+            row_ptr.append(len(reading))
+            state_ptr.append(state_ptr[-1] + 1)
+    return Sensor(kind, tuple(labels), np.array(state_ptr), np.array(row_ptr),
+                  np.array(reading), np.array(prob), tuple(exact))
+
+
+def task_from_dict(d: Mapping[str, Any], *, source: str = "<dict>") -> Task:
+    """Build and validate a :class:`Task` from a task-file dictionary.
+
+    Parameters
+    ----------
+    d : mapping
+        The parsed TOML/JSON document.
+    source : str
+        Name used in error messages (the file path).
+
+    Raises
+    ------
+    TaskFileError
+        One line naming the source, the action, the state and the offending value.
+
+    Examples
+    --------
+    >>> t = task_from_dict({"format": "jostle-task/1", "name": "coin", "states": ["a", "G"],
+    ...                     "goal": ["G"], "actions": {"flip": {"a": {"G": "1/2", "a": "1/2"}}}})
+    >>> t
+    Task('coin', n_states=2, n_actions=1, goal=1, start=1, sensor='goal')
+    """
+    src = source
+    if not isinstance(d, Mapping):
+        raise TaskFileError(f"{src}: a task must be a table/object, got {type(d).__name__}")
+    unknown = set(d) - _TOP_KEYS
+    if unknown:
+        raise TaskFileError(f"{src}: unknown key(s) {sorted(unknown)}; expected {sorted(_TOP_KEYS)}")
+    for key in ("format", "name", "states", "goal", "actions"):
+        if key not in d:
+            raise TaskFileError(f"{src}: missing required key {key!r}")
+    if d["format"] != FORMAT:
+        raise TaskFileError(f"{src}: format {d['format']!r}; expected {FORMAT!r}")
+    name = d["name"]
+    if not isinstance(name, str) or not name:
+        raise TaskFileError(f"{src}: 'name' must be a non-empty string, got {name!r}")
+    states = _names(d, "states", src)
+    sidx = {s: k for k, s in enumerate(states)}
+    goal_names = _names(d, "goal", src, known=sidx)
+    goal = np.zeros(len(states), dtype=bool)
+    goal[[sidx[g] for g in goal_names]] = True
+    if "start" in d:
+        start_names = _names(d, "start", src, known=sidx)
+        start = np.zeros(len(states), dtype=bool)
+        start[[sidx[s] for s in start_names]] = True
+    else:
+        start = ~goal
+        if not start.any():
+            raise TaskFileError(f"{src}: every state is a goal state; give 'start' explicitly")
+    actions = d["actions"]
+    if not isinstance(actions, Mapping) or not actions:
+        raise TaskFileError(f"{src}: 'actions' must be a non-empty table of actions")
+    anames = list(actions)
+    cols: tuple[list[int], list[int], list[int], list[int]] = ([], [], [], [])
+    probs: list[Fraction] = []
+    for ai, an in enumerate(anames):
+        table = actions[an]
+        if not isinstance(an, str) or not an:
+            raise TaskFileError(f"{src}: action name {an!r} is not a non-empty string")
+        if not isinstance(table, Mapping):
+            raise TaskFileError(f"{src}: action {an!r} must be a table STATE = outcome, got {table!r}")
+        for sn, spec in table.items():
+            where = f"{src}: action {an!r}, state {sn!r}"
+            if sn not in sidx:
+                raise TaskFileError(f"{where}: unknown state {sn!r}")
+            for ci, row in enumerate(_outcome_rows(spec, where, sidx)):
+                tot = sum(row.values(), Fraction(0))
+                for t, p in sorted(row.items()):
+                    for col, v in zip(cols, (sidx[sn], ai, ci, t)):
+                        col.append(v)
+                    probs.append(p / tot)
+    sensor = _sensor(d, src, states, goal)
+    if not cols[0]:
+        raise TaskFileError(f"{src}: no action applies in any state")
+    # from_coo sorts lexicographically by (state, action, choice, next); carry exact values along
+    s_, a_, c_, t_ = (np.asarray(c, dtype=np.int64) for c in cols)
+    order = np.lexsort((t_, c_, a_, s_))
+    pf = np.array([float(p) for p in probs])
+    model = from_coo(len(states), len(anames), s_, a_, c_, t_, pf, state_names=states,
+                     action_names=anames)
+    # the model inserts stay entries for states without actions; rebuild the exact list to match
+    exact_sorted = [probs[i] for i in order]
+    exact_full = _align_exact(model, s_[order], a_[order], c_[order], t_[order], exact_sorted)
+    task = Task(name, model, goal, start, sensor, exact_full)
+    strategies = d.get("strategies", {})
+    if not isinstance(strategies, Mapping):
+        raise TaskFileError(f"{src}: 'strategies' must be a table of strategies")
+    built: dict[str, object] = {}
+    for sname, sspec in strategies.items():
+        if not isinstance(sspec, Mapping):
+            raise TaskFileError(f"{src}: strategy {sname!r} must be a table")
+        info = sspec.get("information", "state")
+        if info not in ("state", "reading"):
+            raise TaskFileError(
+                f"{src}: strategy {sname!r}: information {info!r}; expected 'state' or 'reading'")
+        body = {k: v for k, v in sspec.items() if k != "information"}
+        built[sname] = strategy_from_table(task, sname, info, body, source=src)
+    object.__setattr__(task, "strategies", built)
+    return task
+
+
+def _align_exact(model: Any, s: np.ndarray, a: np.ndarray, c: np.ndarray, t: np.ndarray,
+                 exact_sorted: list[Fraction]) -> tuple[Fraction, ...]:
+    """Exact probabilities in model order (implicit stays get 1)."""
+    out: list[Fraction] = []
+    k = 0
+    for st in range(model.n_states):
+        if model.implicit_stay[st]:
+            out.append(Fraction(1))
+            continue
+        lo = int(model.row_ptr[model.pair_ptr[model.state_ptr[st]]])
+        hi = int(model.row_ptr[model.pair_ptr[model.state_ptr[st + 1]]])
+        out.extend(exact_sorted[k:k + hi - lo])
+        k += hi - lo
+    return tuple(out)
+
+
+def _fmt_prob(p: Fraction) -> str | float:
+    return str(p) if p.denominator != 1 else float(p)
+
+
+def task_to_dict(task: Task, *, strategies: Mapping[str, StationaryStrategy] | None = None
+                 ) -> dict[str, Any]:
+    """The task-file dictionary of ``task`` (inverse of :func:`task_from_dict`).
+
+    Probabilities are written as exact fraction strings when the task carries exact values.
+    """
+    m = task.model
+    names = task.state_names
+    exact = task.prob_exact
+    actions: dict[str, dict[str, Any]] = {a: {} for a in task.action_names}
+    for p in range(m.n_pairs):
+        a = int(m.pair_action[p])
+        if a == STAY_ACTION:
+            continue
+        s = int(m.pair_state[p])
+        rows = []
+        for r in range(int(m.pair_ptr[p]), int(m.pair_ptr[p + 1])):
+            lo, hi = int(m.row_ptr[r]), int(m.row_ptr[r + 1])
+            rows.append({names[int(m.succ[k])]: (exact[k] if exact else Fraction(float(m.prob[k])))
+                         for k in range(lo, hi)})
+        if all(len(r) == 1 for r in rows):
+            nexts = [next(iter(r)) for r in rows]
+            spec: Any = nexts[0] if len(nexts) == 1 else nexts
+        else:
+            dists = [{k: _fmt_prob(v) for k, v in r.items()} for r in rows]
+            spec = dists[0] if len(dists) == 1 else dists
+        actions[task.action_names[a]][names[s]] = spec
+    sensor = task.sensor
+    assert sensor is not None
+    sens: dict[str, Any] = {"type": sensor.kind}
+    if sensor.kind in ("sets", "probabilistic"):
+        rd: dict[str, Any] = {}
+        for s in range(task.n_states):
+            j0, j1 = int(sensor.state_ptr[s]), int(sensor.state_ptr[s + 1])
+            if sensor.kind == "sets":
+                rd[names[s]] = [sensor.readings[int(sensor.reading[sensor.row_ptr[j]])]
+                                for j in range(j0, j1)]
+            else:
+                lo, hi = int(sensor.row_ptr[j0]), int(sensor.row_ptr[j0 + 1])
+                rd[names[s]] = {
+                    sensor.readings[int(sensor.reading[k])]: _fmt_prob(
+                        sensor.prob_exact[k] if sensor.prob_exact else Fraction(float(sensor.prob[k])))
+                    for k in range(lo, hi)}
+        sens["readings"] = rd
+    out: dict[str, Any] = {
+        "format": FORMAT,
+        "name": task.name,
+        "states": list(names),
+        "goal": [names[i] for i in np.flatnonzero(task.goal)],
+        "start": [names[i] for i in np.flatnonzero(task.start)],
+        "actions": {a: t for a, t in actions.items() if t},
+        "sensor": sens,
+    }
+    strats = dict(strategies) if strategies is not None else {
+        k: v for k, v in task.strategies.items() if isinstance(v, StationaryStrategy)}
+    if strats:
+        sd: dict[str, Any] = {}
+        for sname, st in strats.items():
+            labels = names if st.information == "state" else sensor.readings
+            body: dict[str, Any] = {"information": st.information}
+            tab = st.table
+            for i in range(tab.shape[0]):
+                lo, hi = int(tab.indptr[i]), int(tab.indptr[i + 1])
+                if lo == hi:
+                    continue
+                body[labels[i]] = {
+                    task.action_names[int(tab.indices[k])]: _fmt_prob(
+                        st.table_exact[(i, int(tab.indices[k]))] if st.table_exact
+                        else Fraction(float(tab.data[k])))
+                    for k in range(lo, hi)}
+            sd[sname] = body
+        out["strategies"] = sd
+    return out

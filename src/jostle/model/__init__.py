@@ -1,0 +1,7 @@
+"""The canonical sparse model, tasks and sensors, and their builders."""
+
+from jostle.model.builders import from_coo, from_outcomes
+from jostle.model.sparse import SparseModel
+from jostle.model.task import Sensor, Task
+
+__all__ = ["Sensor", "SparseModel", "Task", "from_coo", "from_outcomes"]

@@ -1,0 +1,182 @@
+"""Stationary randomized strategies indexed by state or by sensor reading.
+
+A strategy maps what the robot knows to a distribution over actions.  Here the information is
+either the true state (``information="state"``, perfect information) or the current sensor reading
+only (``information="reading"``: the memoryless feedback loop of thesis §2.5 and §3.7).  Uniform
+random selection (thesis §1.3, figure 1.17) and deterministic policies are special cases.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from fractions import Fraction
+
+import numpy as np
+import scipy.sparse as sp
+
+from jostle._validate import check_choice
+from jostle.errors import ModelValidationError
+from jostle.model.sparse import STAY_ACTION
+from jostle.model.task import Task
+
+__all__ = ["INFORMATION_KINDS", "StationaryStrategy", "strategy_from_table", "uniform"]
+
+INFORMATION_KINDS = ("state", "reading")
+
+
+@dataclass(frozen=True, eq=False)
+class StationaryStrategy:
+    """A stationary randomized strategy: a CSR table (information index -> distribution over actions).
+
+    Parameters
+    ----------
+    name : str
+    information : {"state", "reading"}
+        What indexes the table: task states, or the task sensor's readings.
+    table : scipy.sparse.csr_array, shape (n_info, n_actions)
+        Row ``i`` is the action distribution used when the information is ``i``; an empty row
+        means "no action defined" (allowed only where nothing applies, e.g. goal states).
+    table_exact : dict, optional
+        ``{(i, a): Fraction}`` exact weights for ``--exact`` analyses.
+    """
+
+    name: str
+    information: str
+    table: sp.csr_array
+    table_exact: dict[tuple[int, int], Fraction] | None = None
+
+    def __post_init__(self) -> None:
+        check_choice("information", self.information, INFORMATION_KINDS)
+        t = sp.csr_array(self.table, dtype=np.float64)
+        t.sum_duplicates()
+        t.eliminate_zeros()
+        if (t.data < 0).any() or not np.isfinite(t.data).all():
+            raise ModelValidationError(f"strategy {self.name!r}: negative or non-finite weight")
+        sums = np.asarray(t.sum(axis=1)).ravel()
+        nonempty = np.diff(t.indptr) > 0
+        bad = nonempty & (np.abs(sums - 1) > 1e-12)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ModelValidationError(
+                f"strategy {self.name!r}: the distribution for {self.information} {i} sums to "
+                f"{sums[i]!r}; expected 1")
+        object.__setattr__(self, "table", t)
+
+    @property
+    def n_info(self) -> int:
+        """Number of information values (rows of the table)."""
+        return int(self.table.shape[0])
+
+    def __repr__(self) -> str:
+        return f"StationaryStrategy({self.name!r}, information={self.information!r})"
+
+
+def uniform(task: Task) -> StationaryStrategy:
+    """Every step, an action chosen uniformly at random among those that apply (thesis §1.3).
+
+    The choice is made among the actions applicable at the *current state*; where the sensor cannot
+    tell states apart this presumes, as in the thesis's examples, that the robot knows which
+    actions it can execute (in figure 1.17 both actions apply everywhere).
+
+    Examples
+    --------
+    >>> import jostle.tasks
+    >>> s = uniform(jostle.tasks.three_state())
+    >>> s.table.toarray().round(3).tolist()[:2]
+    [[0.5, 0.5], [0.5, 0.5]]
+    """
+    m = task.model
+    real = m.pair_action != STAY_ACTION
+    ps = m.pair_state[real]
+    pa = m.pair_action[real].astype(np.int64)
+    counts = np.bincount(ps, minlength=m.n_states)
+    w = 1.0 / counts[ps]
+    table = sp.csr_array((w, (ps, pa)), shape=(m.n_states, m.n_actions))
+    exact = {(int(s), int(a)): Fraction(1, int(counts[s])) for s, a in zip(ps, pa)} \
+        if m.n_pairs <= 100_000 else None
+    return StationaryStrategy("uniform", "state", table, exact)
+
+
+def _parse_weight(x: object, where: str) -> Fraction:
+    if isinstance(x, bool):
+        raise ModelValidationError(f"{where}: weight {x!r} is not a number")
+    if isinstance(x, int | float):
+        if x != x or x in (float("inf"), float("-inf")):
+            raise ModelValidationError(f"{where}: weight {x!r} is not finite")
+        return Fraction(repr(float(x))) if isinstance(x, float) else Fraction(x)
+    if isinstance(x, str):
+        try:
+            return Fraction(x.strip())
+        except (ValueError, ZeroDivisionError):
+            raise ModelValidationError(
+                f"{where}: malformed fraction {x!r}; expected e.g. \"1/3\"") from None
+    raise ModelValidationError(f"{where}: weight {x!r} is not a number or fraction string")
+
+
+def strategy_from_table(
+    task: Task,
+    name: str,
+    information: str,
+    table: Mapping[str, object],
+    *,
+    source: str = "<strategy>",
+) -> StationaryStrategy:
+    """Build a strategy from ``{info_label: action | [actions] | {action: weight}}``.
+
+    ``info_label`` is a state name (``information="state"``) or a reading label
+    (``information="reading"``).  A single action name means "always that action"; a list means
+    uniform over the list; a mapping gives weights (numbers or fraction strings), which must sum
+    to 1.  Information values not listed get no action (allowed only where none is needed).
+
+    Raises
+    ------
+    ModelValidationError
+        Naming the source, the entry and the offending value.
+    """
+    check_choice("information", information, INFORMATION_KINDS)
+    labels = task.state_names if information == "state" else task.sensor.readings  # type: ignore[union-attr]
+    lookup = {s: k for k, s in enumerate(labels)}
+    acts = {a: k for k, a in enumerate(task.action_names)}
+    rows: list[int] = []
+    cols: list[int] = []
+    exact: dict[tuple[int, int], Fraction] = {}
+    for key, spec in table.items():
+        where = f"{source}: strategy {name!r}, {information} {key!r}"
+        if key not in lookup:
+            raise ModelValidationError(
+                f"{where}: unknown {information}; expected one of {list(labels)}")
+        if isinstance(spec, str):
+            dist = {spec: Fraction(1)}
+        elif isinstance(spec, list):
+            if not spec:
+                raise ModelValidationError(f"{where}: empty action list")
+            dist = {}
+            for a in spec:
+                if not isinstance(a, str):
+                    raise ModelValidationError(f"{where}: action {a!r} is not a name")
+                if a in dist:
+                    raise ModelValidationError(f"{where}: action {a!r} listed twice")
+                dist[a] = Fraction(1, len(spec))
+        elif isinstance(spec, Mapping):
+            dist = {str(a): _parse_weight(w, f"{where}, action {a!r}") for a, w in spec.items()}
+        else:
+            raise ModelValidationError(
+                f"{where}: {spec!r} is not an action, a list of actions or {{action = weight}}")
+        total = sum(dist.values(), Fraction(0))
+        for a, w in dist.items():
+            if a not in acts:
+                raise ModelValidationError(f"{where}: unknown action {a!r}")
+            if w < 0:
+                raise ModelValidationError(f"{where}, action {a!r}: negative weight {w}")
+        if total != 1 and abs(float(total) - 1) > 1e-9:
+            raise ModelValidationError(f"{where}: weights sum to {float(total)!r}; expected 1")
+        for a, w in dist.items():
+            if w > 0:
+                rows.append(lookup[key])
+                cols.append(acts[a])
+                exact[(lookup[key], acts[a])] = w / total
+    data = np.array([float(exact[(r, c)]) for r, c in zip(rows, cols)])
+    tab = sp.csr_array((data, (np.array(rows, dtype=np.int64), np.array(cols, dtype=np.int64))),
+                       shape=(len(labels), len(acts)))
+    return StationaryStrategy(name, information, tab, exact)
