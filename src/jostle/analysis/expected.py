@@ -164,15 +164,123 @@ class ReachProbability:
 
 
 # ------------------------------------------------------------------------------------------------
-def _bellman(ind: InducedModel, v: np.ndarray, *, maximize: bool) -> tuple[np.ndarray, np.ndarray,
-                                                                            np.ndarray, np.ndarray]:
+def _bellman(ind: InducedModel, v: np.ndarray, *, maximize: bool,
+             allowed_rows: np.ndarray | None = None, allowed_sc: np.ndarray | None = None
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One Bellman step without cost: (state value, best sc, pair value, best row)."""
     m = ind.model
+    bad = -np.inf if maximize else np.inf
     q = m.rows @ v
+    if allowed_rows is not None:
+        q = np.where(allowed_rows, q, bad)
     pv, prow = segment_argbest(q, m.pair_ptr, maximize=maximize)
     z = ind.W @ pv
+    if allowed_sc is not None:
+        z = np.where(allowed_sc, z, bad)
     sv, ssc = segment_argbest(z, ind.sc_ptr, maximize=maximize)
     return sv, ssc, pv, prow
+
+
+def _mixture_chain(ind: InducedModel, allowed_rows: np.ndarray | None,
+                   allowed_sc: np.ndarray | None) -> Any:
+    """Chain under the adversary that mixes uniformly over its (allowed) choices at each level."""
+    import scipy.sparse as sp
+
+    m = ind.model
+    ar = np.ones(m.n_rows, dtype=bool) if allowed_rows is None else allowed_rows
+    cnt = np.add.reduceat(ar.astype(np.float64), m.pair_ptr[:-1])
+    wr = np.where(ar, 1.0 / np.maximum(cnt, 1.0)[m.row_pair], 0.0)
+    mix_rows = sp.csr_array((wr, (m.row_pair, np.arange(m.n_rows))), shape=(m.n_pairs, m.n_rows))
+    asc = np.ones(len(ind.sc_state), dtype=bool) if allowed_sc is None else allowed_sc
+    cs = np.add.reduceat(asc.astype(np.float64), ind.sc_ptr[:-1])
+    ws = np.where(asc, 1.0 / np.maximum(cs, 1.0)[ind.sc_state], 0.0)
+    mix_sc = sp.csr_array((ws, (ind.sc_state, np.arange(len(ws)))),
+                          shape=(ind.n_states, len(ws)))
+    return sp.csr_array(mix_sc @ ind.W @ (mix_rows @ m.rows))
+
+
+class _Evaluator:
+    """Policy evaluation with factorisation reuse.
+
+    A policy differing from the last factorised one in few rows is solved by GMRES preconditioned
+    with the old LU factors (the preconditioned operator is the identity plus a low-rank term, so
+    GMRES needs about as many iterations as rows changed); otherwise the matrix is refactorised.
+    Exactness is not assumed anywhere: the final answer is certified by its Bellman residual.
+    """
+
+    def __init__(self, F: np.ndarray, b: np.ndarray, outside: np.ndarray) -> None:
+        self.F, self.b, self.outside = F, b, outside
+        self.lu: Any = None
+        self.lu_rows: np.ndarray | None = None
+        self.lu_sc: np.ndarray | None = None
+        self.n_factor = 0
+
+    def __call__(self, ind: InducedModel, sc: np.ndarray, rows: np.ndarray,
+                 x0: np.ndarray | None) -> np.ndarray:
+        import scipy.sparse as sp
+        import scipy.sparse.linalg as spla
+
+        P = chain_matrix(ind, sc, rows)
+        F = self.F
+        idx = np.flatnonzero(F)
+        x = self.outside.astype(np.float64).copy()
+        if len(idx) == 0:
+            return x
+        rhs = self.b[idx].astype(np.float64)
+        rest = ~F
+        if rest.any():
+            fixed = np.where(rest, np.nan_to_num(self.outside, posinf=0.0), 0.0)
+            rhs = rhs + P[idx] @ fixed
+        A = sp.csc_array(sp.eye_array(len(idx), format="csc") - sp.csr_array(P[idx][:, idx]))
+        changed = None
+        if self.lu is not None and x0 is not None:
+            assert self.lu_rows is not None and self.lu_sc is not None
+            changed = int((self.lu_rows != rows).sum() + (self.lu_sc != sc).sum())
+        if changed is not None and changed <= 64:
+            M = spla.LinearOperator(A.shape, matvec=self.lu.solve, dtype=np.float64)
+            y, info = spla.gmres(A, rhs, x0=x0[idx], M=M, rtol=1e-15, atol=0.0,
+                                 restart=changed + 2, maxiter=3)
+            res = rhs - A @ y
+            if float(np.abs(res).max()) <= 1e-13 * (1.0 + float(np.abs(y).max())):
+                x[idx] = y
+                return x
+        self.lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A")
+        self.lu_rows, self.lu_sc = rows.copy(), sc.copy()
+        self.n_factor += 1
+        y = self.lu.solve(rhs)
+        y = y + self.lu.solve(rhs - A @ y)
+        x[idx] = y
+        return x
+
+
+def _gains(ind: InducedModel, v: np.ndarray, F: np.ndarray, sc: np.ndarray, rows: np.ndarray, *,
+           maximize: bool, allowed_rows: np.ndarray | None, allowed_sc: np.ndarray | None
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Greedy improvement of (sc, rows) w.r.t. ``v``: (switch rows?, best rows, switch sc?, best sc).
+
+    A choice switches only on a strict gain above a rounding threshold, so that ties never cycle.
+    """
+    m = ind.model
+    bad = -np.inf if maximize else np.inf
+    sign = 1.0 if maximize else -1.0
+    q = m.rows @ v
+    if allowed_rows is not None:
+        q = np.where(allowed_rows, q, bad)
+    best_q, best_row = segment_argbest(q, m.pair_ptr, maximize=maximize)
+    cur_q = q[rows]
+    fin = np.nan_to_num(cur_q, posinf=0.0, neginf=0.0)
+    with np.errstate(invalid="ignore"):
+        sw_row = F[m.pair_state] & (sign * (best_q - cur_q) > 1e-13 + 4 * _EPS * np.abs(fin))
+    new_rows = np.where(sw_row, best_row, rows)
+    z = ind.W @ q[new_rows]
+    if allowed_sc is not None:
+        z = np.where(allowed_sc, z, bad)
+    best_z, best_sc = segment_argbest(z, ind.sc_ptr, maximize=maximize)
+    cur_z = z[sc]
+    fin = np.nan_to_num(cur_z, posinf=0.0, neginf=0.0)
+    with np.errstate(invalid="ignore"):
+        sw_sc = F & (sign * (best_z - cur_z) > 1e-13 + 4 * _EPS * np.abs(fin))
+    return sw_row, best_row, sw_sc, best_sc
 
 
 def _policy_iteration(
@@ -185,41 +293,44 @@ def _policy_iteration(
     sc0: np.ndarray,
     row0: np.ndarray,
     max_iter: int,
+    allowed_rows: np.ndarray | None = None,
+    allowed_sc: np.ndarray | None = None,
+    sweeps: int = 25,
+    warm_iters: int = 3,
 ) -> tuple[np.ndarray, AdversaryPolicy, int]:
-    """Policy iteration on the transient set F with fixed values ``outside`` elsewhere."""
+    """Policy iteration on the transient set F with fixed values ``outside`` elsewhere.
+
+    Warm start (ours, chosen by measurement on the grid family, where it cuts policy-iteration
+    steps from O(N) to a handful): evaluate the adversary that mixes uniformly over its allowed
+    choices (proper whenever the allowed choices keep the process inside F ∪ targets, as they do
+    here), and for the first ``warm_iters`` improvements choose greedily w.r.t. ``sweeps`` Bellman
+    sweeps from the evaluated value (modified policy iteration).  After that, plain policy
+    iteration: switch only on strict gains w.r.t. the exactly evaluated value, which terminates
+    (finitely many policies, strictly improving).  Stops when the evaluated value admits no strict
+    gain.
+    """
+    evaluate = _Evaluator(F, np.where(F, cost, 0.0), outside)
+    sc, rows = sc0.copy(), row0.copy()
+    kw = {"maximize": maximize, "allowed_rows": allowed_rows, "allowed_sc": allowed_sc}
     m = ind.model
-    sc = sc0.copy()
-    rows = row0.copy()
-    b = np.where(F, cost, 0.0)
-    pair_in_F = F[m.pair_state]
-    sc_in_F = F[ind.sc_state]
-    sign = 1.0 if maximize else -1.0
+    v: np.ndarray | None = None
+    if F.any() and (m.n_rows > m.n_pairs or len(ind.sc_state) > ind.n_states):
+        mix = _mixture_chain(ind, allowed_rows, allowed_sc)
+        v = solve_transient(mix, F, np.where(F, cost, 0.0), outside)
     for it in range(1, max_iter + 1):
-        P = chain_matrix(ind, sc, rows)
-        v = solve_transient(P, F, b, outside)
-        q = m.rows @ v
-        best_q, best_row = segment_argbest(q, m.pair_ptr, maximize=maximize)
-        cur_q = q[rows]
-        thr = 1e-12 * (1.0 + np.abs(np.nan_to_num(cur_q, posinf=0.0)))
-        with np.errstate(invalid="ignore"):
-            gain = sign * (best_q - cur_q)
-        sw_row = pair_in_F & (gain > thr)
-        new_rows = np.where(sw_row, best_row, rows)
-        pv = q[new_rows]
-        z = ind.W @ pv
-        best_z, best_sc = segment_argbest(z, ind.sc_ptr, maximize=maximize)
-        cur_z = z[sc]
-        thr = 1e-12 * (1.0 + np.abs(np.nan_to_num(cur_z, posinf=0.0)))
-        with np.errstate(invalid="ignore"):
-            gz = sign * (best_z - cur_z)
-        sw_sc = F & (gz > thr)
-        sc_states = ind.sc_state[best_sc]
-        _ = sc_in_F
-        new_sc = np.where(sw_sc, best_sc, sc)
+        if v is not None:
+            w = v
+            if it <= warm_iters:
+                for _ in range(sweeps):
+                    sv, _, _, _ = _bellman(ind, w, **kw)  # type: ignore[arg-type]
+                    w = np.where(F, cost + sv, outside)
+            sw_row, best_row, sw_sc, best_sc = _gains(ind, w, F, sc, rows, **kw)  # type: ignore[arg-type]
+            rows = np.where(sw_row, best_row, rows)
+            sc = np.where(sw_sc, best_sc, sc)
+        v = evaluate(ind, sc, rows, v)
+        sw_row, _, sw_sc, _ = _gains(ind, v, F, sc, rows, **kw)  # type: ignore[arg-type]
         if not sw_row.any() and not sw_sc.any():
             return v, AdversaryPolicy(sc, rows), it
-        rows, sc = new_rows, new_sc
-        _ = sc_states
     raise ConvergenceError(
         f"policy iteration did not converge within max_iter={max_iter} iterations",
         n_iter=max_iter, gap=float("inf"), tol=0.0)
@@ -232,9 +343,9 @@ def _residual(ind: InducedModel, v: np.ndarray, F: np.ndarray, cost: float, *,
         return 0.0, 0.0
     sv, _, _, _ = _bellman(ind, v, maximize=maximize)
     tv = cost + sv
-    d = (tv - v)[F]
+    d = tv[F] - v[F]  # finite on F: every choice there stays among finite values
     scale = float(np.abs(v[F]).max()) + 1.0
-    slack = 64.0 * _EPS * scale
+    slack = 16.0 * _EPS * scale  # rounding of the sparse products (rows have few entries)
     return float(max(d.max(), 0.0)) + slack, float(max((-d).max(), 0.0)) + slack
 
 
@@ -412,16 +523,22 @@ def expected_steps(
     outside = np.where(ind.goal, 0.0, np.inf)
     outside[F] = 0.0
     sc0, row0 = _default_policy(ind)
+    allowed_rows = allowed_sc = None
     if not maximize and F.any():
         assert q.prob1e_witness is not None
         scw, pw = q.prob1e_witness
-        safe_row = ~((ind.model.rows @ (~finite).astype(np.float64)) > 0)
-        _, first_safe = segment_argbest(safe_row.astype(np.float64), ind.model.pair_ptr,
+        allowed_rows = ~((ind.model.rows @ (~finite).astype(np.float64)) > 0)
+        _, first_safe = segment_argbest(allowed_rows.astype(np.float64), ind.model.pair_ptr,
                                         maximize=True)
+        pair_safe = np.maximum.reduceat(allowed_rows.astype(np.float64), ind.model.pair_ptr[:-1])
+        wpos = ind.W.copy()
+        wpos.data[:] = 1.0
+        allowed_sc = (wpos @ (pair_safe < 0.5).astype(np.float64)) == 0
         sc0 = np.where(F & (scw >= 0), scw, sc0)
         row0 = np.where(pw >= 0, pw, first_safe)
     v, pol, it = _policy_iteration(ind, F, 1.0, outside, maximize=maximize, sc0=sc0, row0=row0,
-                                   max_iter=max_iter)
+                                   max_iter=max_iter, allowed_rows=allowed_rows,
+                                   allowed_sc=allowed_sc)
     dplus, dminus = _residual(ind, v, F, 1.0, maximize=maximize)
     lower = v.copy()
     upper = v.copy()
@@ -431,8 +548,8 @@ def expected_steps(
                                    gap=dplus, tol=tol)
         lower[F] = v[F] / (1.0 + dminus)
         upper[F] = v[F] / (1.0 - dplus)
-        gap = float(((upper - lower)[F] / np.maximum(1.0, lower[F])).max())
-        if gap > tol:
+        gap = float(((upper[F] - lower[F]) / np.maximum(1.0, lower[F])).max())
+        if gap > tol and not exact:  # exact=True supersedes the floating-point certificate
             raise ConvergenceError(
                 f"certified relative gap {gap:.3g} exceeds tol={tol:g} after {it} iterations",
                 n_iter=it, gap=gap, tol=tol)
@@ -503,7 +620,7 @@ def reach_probability(
         dplus, dminus = _residual(ind, v, F, 0.0, maximize=False)
         lower[F] = np.maximum(0.0, v[F] - dminus * h_up[F])
         upper[F] = np.minimum(1.0, v[F] + dplus * h_up[F])
-        gap = float((upper - lower)[F].max())
+        gap = float((upper[F] - lower[F]).max())
         if gap > tol:
             raise ConvergenceError(f"certified gap {gap:.3g} exceeds tol={tol:g}", n_iter=it,
                                    gap=gap, tol=tol)

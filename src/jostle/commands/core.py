@@ -1,13 +1,169 @@
-"""Core subcommands: analyze, export, reproduce (the foundation)."""
+"""Core subcommands: ``analyze``, ``export``, ``reproduce`` (the foundation, issue 2)."""
 
 from __future__ import annotations
 
 import argparse
+import math
+from fractions import Fraction
 from typing import Any
 
-__all__ = ["register"]
+import numpy as np
+
+from jostle.commands._common import CHECK_FAILED, OK, emit_json, format_table, info
+
+__all__ = ["analyze_report", "register"]
 
 
 def register(sub: Any) -> None:
     """Add the core subcommands to ``sub``."""
-    _ = (sub, argparse)
+    p = sub.add_parser("analyze", help="exact convergence analysis of a task under a strategy",
+                       description="Qualitative reachability, worst/best expected steps and the "
+                       "time-to-success distribution of TASK under a strategy.")
+    p.add_argument("task", metavar="TASK", help="task file (.toml or .json)")
+    p.add_argument("--strategy", default="uniform",
+                   help="uniform (default), a strategy named in the task file, or a strategy file")
+    p.add_argument("--exact", action="store_true", help="exact rational results (small models)")
+    p.add_argument("--json", action="store_true", help="machine-readable output on stdout")
+    p.add_argument("--horizon", type=int, default=None,
+                   help="time-to-success horizon in steps (default: until the tail is < 1e-9)")
+    p.add_argument("--tol", type=float, default=1e-9, help="certified relative tolerance")
+    p.set_defaults(func=_analyze)
+
+    e = sub.add_parser("export", help="export a task under a strategy (PRISM, DRN, DOT)",
+                       description="Write the induced model (adversary choices as nondeterminism) "
+                       "for PRISM/Storm, Storm's explicit DRN format, or Graphviz DOT.")
+    e.add_argument("task", metavar="TASK")
+    e.add_argument("--strategy", default="uniform")
+    e.add_argument("--to", choices=("prism", "drn", "dot"), required=True)
+    e.add_argument("-o", "--output", required=True, metavar="FILE")
+    e.add_argument("--steps", type=int, default=10,
+                   help="k for the bounded property Pmin=? [F<=m \"goal\"] (PRISM)")
+    e.set_defaults(func=_export)
+
+    r = sub.add_parser("reproduce", help="recompute the thesis's results into a report folder",
+                       description="Build every thesis example, compute its figures and compare "
+                       "them with the thesis's stated values; writes index.html, results.json and "
+                       "PNG figures.")
+    r.add_argument("--out", default="jostle-report", metavar="DIR")
+    r.add_argument("--quick", action="store_true", help="smaller runs (under a minute)")
+    r.add_argument("--seed", type=int, default=20261213)
+    r.add_argument("--only", default=None, help="comma-separated topics to run (default all)")
+    r.set_defaults(func=_reproduce)
+
+
+def _fmt_exact(x: Fraction | None) -> str:
+    return "inf" if x is None else str(x)
+
+
+def analyze_report(task: Any, strategy: Any, *, exact: bool = False, tol: float = 1e-9,
+                   horizon: int | None = None) -> dict[str, Any]:
+    """Everything ``jostle analyze`` prints, as a dictionary (also used by the report)."""
+    from jostle.analysis import expected_steps, qualitative, reach_probability
+    from jostle.analysis.distribution import time_to_success
+    from jostle.induced import induce
+
+    ind = induce(task, strategy)
+    q = qualitative(ind)
+    worst = expected_steps(ind, adversary="worst", exact=exact, tol=tol, qual=q)
+    best = expected_steps(ind, adversary="best", exact=exact, tol=tol, qual=q)
+    reach = reach_probability(ind, exact=exact, tol=tol, qual=q)
+    start = ind.start
+    best_start = float(best.values[start].max())  # worst over the start knowledge state
+    dist = None
+    if np.isfinite(worst.start) or horizon is not None:
+        dist = time_to_success(ind, horizon=horizon if horizon is not None
+                               else (None if np.isfinite(worst.start) else 100), qual=q)
+    return {
+        "induced": ind, "qual": q, "worst": worst, "best": best, "reach": reach,
+        "best_start": best_start, "dist": dist,
+    }
+
+
+def _analyze(args: argparse.Namespace) -> int:
+    from jostle.io.files import load_strategy, load_task
+
+    task = load_task(args.task)
+    strategy = load_strategy(task, args.strategy)
+    rep = analyze_report(task, strategy, exact=args.exact, tol=args.tol, horizon=args.horizon)
+    worst, best, reach, q = rep["worst"], rep["best"], rep["reach"], rep["qual"]
+    names = task.state_names
+    if args.json:
+        emit_json({
+            "task": task.name,
+            "strategy": strategy.name,
+            "states": {
+                s: {"p_reach_worst": float(reach.values[i]),
+                    "expected_steps_worst": float(worst.values[i]),
+                    "expected_steps_best": float(best.values[i])}
+                for i, s in enumerate(names)},
+            "start": {"p_reach_worst": reach.start, "expected_steps_worst": worst.start,
+                      "expected_steps_best": rep["best_start"]},
+        })
+        return OK
+    print(f"task {task.name!r} under strategy {strategy.name!r}: {task.n_states} states, "
+          f"sensor {task.sensor.kind!r}"  # type: ignore[union-attr]
+          + ("" if task.goal_recognizable else " (goal NOT recognizable by the sensor)"))
+    rows = []
+    for i, s in enumerate(names):
+        if args.exact:
+            vals: list[Any] = [_fmt_exact(reach.exact[i]) if reach.exact else "",
+                               _fmt_exact(worst.exact[i]) if worst.exact else "",
+                               _fmt_exact(best.exact[i]) if best.exact else ""]
+        else:
+            vals = [float(reach.values[i]), float(worst.values[i]), float(best.values[i])]
+        role = "goal" if task.goal[i] else ("start" if task.start[i] else "")
+        rows.append([s, role, q.category[i], *vals])
+    print(format_table(rows, header=["state", "role", "reached", "P(reach) worst",
+                                     "E[steps] worst", "E[steps] best"]))
+    ws = worst.start_exact if args.exact else worst.start
+    print(f"\nstart {{{', '.join(names[i] for i in np.flatnonzero(task.start))}}} "
+          f"(the adversary picks): P(reach) >= {reach.start:.6g}, "
+          f"E[steps] worst = {ws if args.exact and ws is not None else _num(worst.start)} "
+          f"(from {worst.start_state}), best = {_num(rep['best_start'])}")
+    if not args.exact:
+        fin = np.isfinite(worst.values)
+        gap = float((worst.upper[fin] - worst.lower[fin]).max()) if fin.any() else 0.0
+        print(f"certified: worst-case bracket width <= {gap:.3g} "
+              f"(policy iteration, {worst.n_iter} steps, residual certificate, tol {args.tol:g})")
+    d = rep["dist"]
+    if d is not None:
+        print(f"time to success from {d.start_state} under the worst adversary: mean "
+              f"{_num(d.mean)}, sd {_num(math.sqrt(d.variance)) if np.isfinite(d.variance) else 'inf'}, "
+              f"median {_num(d.quantile(0.5))}, 95th percentile {_num(d.quantile(0.95))} "
+              f"(horizon {d.horizon}, mass beyond {d.tail:.2g})")
+    return OK
+
+
+def _num(x: float) -> str:
+    return "inf" if not math.isfinite(x) else f"{x:.10g}"
+
+
+def _export(args: argparse.Namespace) -> int:
+    from jostle.induced import induce
+    from jostle.io import export
+    from jostle.io.files import load_strategy, load_task
+
+    task = load_task(args.task)
+    ind = induce(task, load_strategy(task, args.strategy))
+    if args.to == "prism":
+        export.write_prism(ind, args.output, steps=args.steps)
+    elif args.to == "drn":
+        export.write_drn(ind, args.output)
+    else:
+        export.write_dot(ind, args.output)
+    info(f"wrote {args.output}")
+    return OK
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from jostle.report.reproduce import reproduce
+
+    only = tuple(t.strip() for t in args.only.split(",")) if args.only else None
+    rep = reproduce(args.out, quick=args.quick, seed=args.seed, only=only, log=info)
+    failed = [s for s in rep if not s.passed]
+    info(f"report written to {args.out}/index.html: {len(rep)} sections, "
+         f"{sum(len(s.checks) for s in rep)} checks, {len(failed)} section(s) failing")
+    for s in failed:
+        reason = s.error or "; ".join(c.name for c in s.checks if not c.passed)
+        info(f"  FAILED {s.id}: {reason}")
+    return CHECK_FAILED if failed else OK

@@ -1,0 +1,22 @@
+"""Analyses of induced models: qualitative sets, expected steps, time to success (design §1.6)."""
+
+from jostle.analysis.expected import (
+    AdversaryPolicy,
+    ExpectedSteps,
+    ReachProbability,
+    expected_steps,
+    reach_probability,
+    worst_adversary,
+)
+from jostle.analysis.qualitative import Qualitative, qualitative
+
+__all__ = [
+    "AdversaryPolicy",
+    "ExpectedSteps",
+    "Qualitative",
+    "ReachProbability",
+    "expected_steps",
+    "qualitative",
+    "reach_probability",
+    "worst_adversary",
+]
