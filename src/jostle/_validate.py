@@ -8,7 +8,7 @@ from typing import TypeVar
 
 from jostle.errors import ParameterError
 
-__all__ = ["check_choice", "check_positive", "check_probability", "check_nonnegative_int"]
+__all__ = ["check_choice", "check_nonnegative_int", "check_positive", "check_probability"]
 
 T = TypeVar("T", bound=str)
 

@@ -46,7 +46,9 @@ class SimulationResult:
     @property
     def sem(self) -> float:
         """Standard error of the mean."""
-        return float(self.steps.std(ddof=1) / np.sqrt(len(self.steps))) if len(self.steps) > 1 else float("nan")
+        if len(self.steps) < 2:
+            return float("nan")
+        return float(self.steps.std(ddof=1) / np.sqrt(len(self.steps)))
 
     def ci95(self) -> tuple[float, float]:
         """Normal-approximation 95% confidence interval of the mean."""

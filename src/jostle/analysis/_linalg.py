@@ -40,7 +40,7 @@ def solve_transient(P: sp.csr_array, F: np.ndarray, b: np.ndarray, x_out: np.nda
         fixed = np.where(rest, np.nan_to_num(x_out, posinf=0.0), 0.0)
         rhs = rhs + P[idx] @ fixed
     A = sp.csc_array(sp.eye_array(len(idx), format="csc") - PF)
-    lu = spla.splu(A, permc_spec="COLAMD")
+    lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A")
     y = lu.solve(rhs)
     r = rhs - A @ y
     y = y + lu.solve(r)
@@ -65,7 +65,7 @@ def segment_argbest(values: np.ndarray, ptr: np.ndarray, *, maximize: bool) -> t
 def solve_exact(A: list[list[Fraction]], b: list[Fraction]) -> list[Fraction]:
     """Solve the dense rational system ``A x = b`` by Gauss-Jordan elimination (exact)."""
     n = len(b)
-    M = [row[:] + [b[i]] for i, row in enumerate(A)]
+    M = [[*row[:], b[i]] for i, row in enumerate(A)]
     for col in range(n):
         piv = next((r for r in range(col, n) if M[r][col] != 0), None)
         if piv is None:

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from jostle._validate import check_choice
-from jostle.analysis._linalg import chain_matrix, segment_argbest, solve_exact, solve_transient
+from jostle.analysis._linalg import chain_matrix, segment_argbest, solve_exact
 from jostle.analysis.qualitative import Qualitative, attractor, qualitative
 from jostle.errors import ConvergenceError
 from jostle.induced import InducedModel
@@ -200,13 +200,19 @@ def _mixture_chain(ind: InducedModel, allowed_rows: np.ndarray | None,
 
 
 class _Evaluator:
-    """Policy evaluation with factorisation reuse.
+    """Policy evaluation: solve ``(I - P_pi) v = b`` on F for successive policies.
 
-    A policy differing from the last factorised one in few rows is solved by GMRES preconditioned
-    with the old LU factors (the preconditioned operator is the identity plus a low-rank term, so
-    GMRES needs about as many iterations as rows changed); otherwise the matrix is refactorised.
-    Exactness is not assumed anywhere: the final answer is certified by its Bellman residual.
+    Each system is factorised by sparse LU (SuperLU, minimum degree on A+A^T, chosen by
+    measurement over COLAMD on the grid family) with one step of iterative refinement.  A policy
+    that differs from the last factorised one in at most ``stale_rows`` rows is solved instead by
+    GMRES preconditioned with the old factors: the preconditioned operator is the identity plus a
+    low-rank term, so GMRES needs about as many iterations as rows changed.  (Measured: an
+    incomplete-LU preconditioner reused across policies made evaluations inexact enough to slow
+    policy iteration down overall, so it is not used.)  Exactness is never assumed: every answer
+    is certified afterwards by its Bellman residual.
     """
+
+    stale_rows = 8
 
     def __init__(self, F: np.ndarray, b: np.ndarray, outside: np.ndarray) -> None:
         self.F, self.b, self.outside = F, b, outside
@@ -217,10 +223,20 @@ class _Evaluator:
 
     def __call__(self, ind: InducedModel, sc: np.ndarray, rows: np.ndarray,
                  x0: np.ndarray | None) -> np.ndarray:
+        changed = None
+        if self.lu_rows is not None and self.lu_sc is not None:
+            changed = int((self.lu_rows != rows).sum() + (self.lu_sc != sc).sum())
+        out = self.solve(chain_matrix(ind, sc, rows), x0, changed=changed)
+        if self.lu_rows is None or changed is None or changed > self.stale_rows:
+            self.lu_rows, self.lu_sc = rows.copy(), sc.copy()
+        return out
+
+    def solve(self, P: Any, x0: np.ndarray | None, *, changed: int | None = None,
+              keep: bool = True) -> np.ndarray:
+        """Solve for the chain matrix ``P`` (all states; F selects the unknowns)."""
         import scipy.sparse as sp
         import scipy.sparse.linalg as spla
 
-        P = chain_matrix(ind, sc, rows)
         F = self.F
         idx = np.flatnonzero(F)
         x = self.outside.astype(np.float64).copy()
@@ -232,24 +248,20 @@ class _Evaluator:
             fixed = np.where(rest, np.nan_to_num(self.outside, posinf=0.0), 0.0)
             rhs = rhs + P[idx] @ fixed
         A = sp.csc_array(sp.eye_array(len(idx), format="csc") - sp.csr_array(P[idx][:, idx]))
-        changed = None
-        if self.lu is not None and x0 is not None:
-            assert self.lu_rows is not None and self.lu_sc is not None
-            changed = int((self.lu_rows != rows).sum() + (self.lu_sc != sc).sum())
-        if changed is not None and changed <= 64:
+        if (keep and self.lu is not None and x0 is not None and changed is not None
+                and changed <= self.stale_rows):
             M = spla.LinearOperator(A.shape, matvec=self.lu.solve, dtype=np.float64)
-            y, info = spla.gmres(A, rhs, x0=x0[idx], M=M, rtol=1e-15, atol=0.0,
-                                 restart=changed + 2, maxiter=3)
-            res = rhs - A @ y
-            if float(np.abs(res).max()) <= 1e-13 * (1.0 + float(np.abs(y).max())):
+            y, _ = spla.gmres(A, rhs, x0=np.nan_to_num(x0[idx], posinf=0.0), M=M, rtol=1e-15,
+                              atol=0.0, restart=changed + 2, maxiter=3)
+            if float(np.abs(rhs - A @ y).max()) <= 1e-13 * (1.0 + float(np.abs(y).max())):
                 x[idx] = y
                 return x
-        self.lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A")
-        self.lu_rows, self.lu_sc = rows.copy(), sc.copy()
+        lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A")
         self.n_factor += 1
-        y = self.lu.solve(rhs)
-        y = y + self.lu.solve(rhs - A @ y)
-        x[idx] = y
+        if keep:
+            self.lu = lu
+        y = lu.solve(rhs)
+        x[idx] = y + lu.solve(rhs - A @ y)
         return x
 
 
@@ -295,19 +307,20 @@ def _policy_iteration(
     max_iter: int,
     allowed_rows: np.ndarray | None = None,
     allowed_sc: np.ndarray | None = None,
-    sweeps: int = 25,
-    warm_iters: int = 3,
+    sweeps: int = 50,
+    certify: Any = None,
 ) -> tuple[np.ndarray, AdversaryPolicy, int]:
     """Policy iteration on the transient set F with fixed values ``outside`` elsewhere.
 
     Warm start (ours, chosen by measurement on the grid family, where it cuts policy-iteration
     steps from O(N) to a handful): evaluate the adversary that mixes uniformly over its allowed
     choices (proper whenever the allowed choices keep the process inside F ∪ targets, as they do
-    here), and for the first ``warm_iters`` improvements choose greedily w.r.t. ``sweeps`` Bellman
-    sweeps from the evaluated value (modified policy iteration).  After that, plain policy
-    iteration: switch only on strict gains w.r.t. the exactly evaluated value, which terminates
-    (finitely many policies, strictly improving).  Stops when the evaluated value admits no strict
-    gain.
+    here).  Each improvement is greedy w.r.t. ``sweeps`` Bellman sweeps from the evaluated value
+    (modified policy iteration), which is monotone: with w = T^k v_pi, the greedy policy's value is
+    at least w, itself at least v_pi, strictly so while v_pi is not optimal, so nothing cycles.
+
+    Stopping rule: the evaluated value admits no strict gain, or ``certify(v, policy)`` (the
+    residual certificate of the caller) returns a relative gap already within the tolerance.
     """
     evaluate = _Evaluator(F, np.where(F, cost, 0.0), outside)
     sc, rows = sc0.copy(), row0.copy()
@@ -315,38 +328,73 @@ def _policy_iteration(
     m = ind.model
     v: np.ndarray | None = None
     if F.any() and (m.n_rows > m.n_pairs or len(ind.sc_state) > ind.n_states):
-        mix = _mixture_chain(ind, allowed_rows, allowed_sc)
-        v = solve_transient(mix, F, np.where(F, cost, 0.0), outside)
+        v = evaluate.solve(_mixture_chain(ind, allowed_rows, allowed_sc), None, keep=False)
     for it in range(1, max_iter + 1):
         if v is not None:
             w = v
-            if it <= warm_iters:
-                for _ in range(sweeps):
-                    sv, _, _, _ = _bellman(ind, w, **kw)  # type: ignore[arg-type]
-                    w = np.where(F, cost + sv, outside)
+            for _ in range(sweeps):
+                sv, _, _, _ = _bellman(ind, w, **kw)  # type: ignore[arg-type]
+                w = np.where(F, cost + sv, outside)
             sw_row, best_row, sw_sc, best_sc = _gains(ind, w, F, sc, rows, **kw)  # type: ignore[arg-type]
             rows = np.where(sw_row, best_row, rows)
             sc = np.where(sw_sc, best_sc, sc)
         v = evaluate(ind, sc, rows, v)
+        pol = AdversaryPolicy(sc, rows)
         sw_row, _, sw_sc, _ = _gains(ind, v, F, sc, rows, **kw)  # type: ignore[arg-type]
         if not sw_row.any() and not sw_sc.any():
-            return v, AdversaryPolicy(sc, rows), it
+            return v, pol, it
+        if certify is not None and certify(v, pol):
+            return v, pol, it
     raise ConvergenceError(
         f"policy iteration did not converge within max_iter={max_iter} iterations",
         n_iter=max_iter, gap=float("inf"), tol=0.0)
 
 
 def _residual(ind: InducedModel, v: np.ndarray, F: np.ndarray, cost: float, *,
-              maximize: bool) -> tuple[float, float]:
-    """(d⁺, d⁻): positive parts of T v - v and v - T v on F, plus a rounding slack."""
+              maximize: bool, policy: AdversaryPolicy | None = None
+              ) -> tuple[float, float, float, float]:
+    """Residual bounds on F, each with a rounding slack added.
+
+    Returns ``(d⁺, d⁻, p⁺, p⁻)``: the largest positive parts of ``T v - v`` and ``v - T v`` for
+    the Bellman operator ``T`` (max or min over the adversary's choices), and of ``T_pi v - v`` and
+    ``v - T_pi v`` for the fixed ``policy`` (zero when no policy is given).
+    """
     if not F.any():
-        return 0.0, 0.0
-    sv, _, _, _ = _bellman(ind, v, maximize=maximize)
-    tv = cost + sv
-    d = tv[F] - v[F]  # finite on F: every choice there stays among finite values
+        return 0.0, 0.0, 0.0, 0.0
     scale = float(np.abs(v[F]).max()) + 1.0
     slack = 16.0 * _EPS * scale  # rounding of the sparse products (rows have few entries)
-    return float(max(d.max(), 0.0)) + slack, float(max((-d).max(), 0.0)) + slack
+    sv, _, _, _ = _bellman(ind, v, maximize=maximize)
+    d = (cost + sv)[F] - v[F]  # finite on F: every choice there stays among finite values
+    dp, dm = float(max(d.max(), 0.0)) + slack, float(max((-d).max(), 0.0)) + slack
+    pp = pm = 0.0
+    if policy is not None:
+        P = policy.chain(ind)
+        fixed = np.where(F, v, np.nan_to_num(v, posinf=0.0))
+        e = (cost + P @ fixed)[F] - v[F]
+        pp, pm = float(max(e.max(), 0.0)) + slack, float(max((-e).max(), 0.0)) + slack
+    return dp, dm, pp, pm
+
+
+def _bracket(v: np.ndarray, F: np.ndarray, res: tuple[float, float, float, float], *,
+             maximize: bool) -> tuple[np.ndarray, np.ndarray, float]:
+    """Certified (lower, upper, relative gap) from the residuals of ``v`` (module docstring).
+
+    Worst case (max): every proper adversary has v_sigma <= v/(1 - d⁺); the evaluated policy has
+    v_pi >= v/(1 + p⁻).  Best case (min): every proper adversary has v_sigma >= v/(1 + d⁻); the
+    evaluated (proper) policy has v_pi <= v/(1 - p⁺).
+    """
+    dp, dm, pp, pm = res
+    hi_d = dp if maximize else pp
+    lo_d = pm if maximize else dm
+    lower, upper = v.copy(), v.copy()
+    if not F.any():
+        return lower, upper, 0.0
+    if hi_d >= 1.0:
+        return lower, np.where(F, np.inf, upper), float("inf")
+    lower[F] = v[F] / (1.0 + lo_d)
+    upper[F] = v[F] / (1.0 - hi_d)
+    gap = float(((upper[F] - lower[F]) / np.maximum(1.0, lower[F])).max())
+    return lower, upper, gap
 
 
 def _default_policy(ind: InducedModel) -> tuple[np.ndarray, np.ndarray]:
@@ -444,7 +492,7 @@ def _exact_pi(
                     changed = True
                 pair_val[p] = best_v
         for s in idx:
-            def sc_val(j: int) -> Fraction | None:
+            def sc_val(j: int, pair_val: dict[int, Fraction | None] = pair_val) -> Fraction | None:
                 acc = Fraction(0)
                 for p, w in n_sc_rows[j]:
                     pv = pair_val.get(p)
@@ -536,23 +584,20 @@ def expected_steps(
         allowed_sc = (wpos @ (pair_safe < 0.5).astype(np.float64)) == 0
         sc0 = np.where(F & (scw >= 0), scw, sc0)
         row0 = np.where(pw >= 0, pw, first_safe)
+    def certify(vv: np.ndarray, pp: AdversaryPolicy) -> bool:
+        res = _residual(ind, vv, F, 1.0, maximize=maximize, policy=pp)
+        return _bracket(vv, F, res, maximize=maximize)[2] <= tol
+
     v, pol, it = _policy_iteration(ind, F, 1.0, outside, maximize=maximize, sc0=sc0, row0=row0,
                                    max_iter=max_iter, allowed_rows=allowed_rows,
-                                   allowed_sc=allowed_sc)
-    dplus, dminus = _residual(ind, v, F, 1.0, maximize=maximize)
-    lower = v.copy()
-    upper = v.copy()
-    if F.any():
-        if dplus >= 1.0:
-            raise ConvergenceError(f"residual {dplus:g} too large to certify", n_iter=it,
-                                   gap=dplus, tol=tol)
-        lower[F] = v[F] / (1.0 + dminus)
-        upper[F] = v[F] / (1.0 - dplus)
-        gap = float(((upper[F] - lower[F]) / np.maximum(1.0, lower[F])).max())
-        if gap > tol and not exact:  # exact=True supersedes the floating-point certificate
-            raise ConvergenceError(
-                f"certified relative gap {gap:.3g} exceeds tol={tol:g} after {it} iterations",
-                n_iter=it, gap=gap, tol=tol)
+                                   allowed_sc=allowed_sc, certify=certify)
+    lower, upper, gap = _bracket(v, F, _residual(ind, v, F, 1.0, maximize=maximize, policy=pol),
+                                 maximize=maximize)
+    if gap > tol and not exact:  # exact=True supersedes the floating-point certificate
+        raise ConvergenceError(
+            f"certified relative gap {gap:.3g} exceeds tol={tol:g} after {it} policy-iteration "
+            "steps (double precision cannot certify more tightly at this horizon; use a larger "
+            "tol, or exact=True on small models)", n_iter=it, gap=gap, tol=tol)
     exact_vals: tuple[Fraction | None, ...] | None = None
     if exact:
         outside_x: list[Fraction | None] = [Fraction(0) if g else None for g in ind.goal]
@@ -615,9 +660,9 @@ def reach_probability(
         # h: the largest expected time spent in F (all adversaries absorb), certified the same way
         h, _, _ = _policy_iteration(ind, F, 1.0, np.zeros(ind.n_states), maximize=True, sc0=sc0,
                                     row0=row0, max_iter=max_iter)
-        hp, _ = _residual(ind, h, F, 1.0, maximize=True)
+        hp = _residual(ind, h, F, 1.0, maximize=True)[0]
         h_up = h / (1.0 - hp) if hp < 1 else np.full_like(h, np.inf)
-        dplus, dminus = _residual(ind, v, F, 0.0, maximize=False)
+        dplus, dminus, _, _ = _residual(ind, v, F, 0.0, maximize=False)
         lower[F] = np.maximum(0.0, v[F] - dminus * h_up[F])
         upper[F] = np.minimum(1.0, v[F] + dplus * h_up[F])
         gap = float((upper[F] - lower[F]).max())

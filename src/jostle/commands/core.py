@@ -146,7 +146,7 @@ def _export(args: argparse.Namespace) -> int:
     task = load_task(args.task)
     ind = induce(task, load_strategy(task, args.strategy))
     if args.to == "prism":
-        export.write_prism(ind, args.output, steps=args.steps)
+        export.write_prism(ind, args.output, k=args.steps)
     elif args.to == "drn":
         export.write_drn(ind, args.output)
     else:

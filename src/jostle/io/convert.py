@@ -15,11 +15,11 @@ from typing import Any
 
 import numpy as np
 
-from jostle.errors import TaskFileError
+from jostle.errors import ModelValidationError, TaskFileError
 from jostle.model.builders import from_coo
 from jostle.model.sparse import STAY_ACTION
 from jostle.model.task import SENSOR_KINDS, Sensor, Task
-from jostle.strategy.tabular import StationaryStrategy, strategy_from_table
+from jostle.strategy.tabular import StationaryStrategy, _check_number_text, strategy_from_table
 
 __all__ = ["FORMAT", "parse_probability", "task_from_dict", "task_to_dict"]
 
@@ -42,9 +42,10 @@ def parse_probability(x: object, where: str) -> Fraction:
             raise TaskFileError(f"{where}: probability {x!r} is not finite")
         val = Fraction(repr(x))
     elif isinstance(x, str):
+        _check_number_text(x, where)
         try:
             val = Fraction(x.strip())
-        except (ValueError, ZeroDivisionError):
+        except (ValueError, ZeroDivisionError, ModelValidationError):
             raise TaskFileError(
                 f"{where}: malformed fraction {x!r}; expected a number or a string like \"1/3\""
             ) from None
@@ -54,6 +55,8 @@ def parse_probability(x: object, where: str) -> Fraction:
         raise TaskFileError(f"{where}: probability {x!r} is negative")
     if val > 1:
         raise TaskFileError(f"{where}: probability {x!r} exceeds 1")
+    if val > 0 and float(val) < 1e-300:
+        raise TaskFileError(f"{where}: probability {x!r} is too small to represent (below 1e-300)")
     return val
 
 
@@ -336,8 +339,8 @@ def task_to_dict(task: Task, *, strategies: Mapping[str, StationaryStrategy] | N
             lo, hi = int(m.row_ptr[r]), int(m.row_ptr[r + 1])
             rows.append({names[int(m.succ[k])]: (exact[k] if exact else Fraction(float(m.prob[k])))
                          for k in range(lo, hi)})
-        if all(len(r) == 1 for r in rows):
-            nexts = [next(iter(r)) for r in rows]
+        nexts = [next(iter(r)) for r in rows]
+        if all(len(r) == 1 for r in rows) and len(set(nexts)) == len(nexts):
             spec: Any = nexts[0] if len(nexts) == 1 else nexts
         else:
             dists = [{k: _fmt_prob(v) for k, v in r.items()} for r in rows]
@@ -366,7 +369,7 @@ def task_to_dict(task: Task, *, strategies: Mapping[str, StationaryStrategy] | N
         "states": list(names),
         "goal": [names[i] for i in np.flatnonzero(task.goal)],
         "start": [names[i] for i in np.flatnonzero(task.start)],
-        "actions": {a: t for a, t in actions.items() if t},
+        "actions": actions,  # an action that applies nowhere stays, as an empty table
         "sensor": sens,
     }
     strats = dict(strategies) if strategies is not None else {

@@ -17,6 +17,18 @@ from jostle.strategy.tabular import StationaryStrategy, strategy_from_table, uni
 __all__ = ["load_strategy", "load_task", "read_document", "save_task"]
 
 
+def _no_duplicates(p: Path) -> Any:
+    def hook(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, v in pairs:
+            if k in out:
+                raise TaskFileError(f"{p}: duplicate key {k!r} in a JSON object")
+            out[k] = v
+        return out
+
+    return hook
+
+
 def read_document(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Parse a TOML (``.toml``) or JSON (``.json``) document, with one-line errors."""
     p = Path(path)
@@ -33,7 +45,7 @@ def read_document(path: str | os.PathLike[str]) -> dict[str, Any]:
         raise TaskFileError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     if suffix == ".json":
         try:
-            doc = json.loads(text)
+            doc = json.loads(text, object_pairs_hook=_no_duplicates(p))
         except json.JSONDecodeError as exc:
             raise TaskFileError(f"{p}: invalid JSON at line {exc.lineno}: {exc.msg}") from None
         except RecursionError:

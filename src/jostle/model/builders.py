@@ -101,7 +101,7 @@ def from_coo(
             keep = np.ones(m, dtype=bool)
             keep[1:] = ~dup
             grp = np.cumsum(keep) - 1
-            p = np.bincount(grp, weights=p)
+            p = np.bincount(grp, weights=p).astype(np.float64)
             s, a, c, t = s[keep], a[keep], c[keep], t[keep]
             new_pair, new_row = new_pair[keep], new_row[keep]
             m = len(s)

@@ -174,13 +174,13 @@ class SparseModel:
             row = int(np.searchsorted(self.row_ptr, bad, side="right") - 1)
             raise ModelValidationError(
                 f"{self._where(row)} gives next state {self.state_label(int(self.succ[bad]))!r} "
-                f"probability {prob[bad]!r}; expected a number in (0, 1]")
+                f"probability {float(prob[bad])!r}; expected a number in (0, 1]")
         sums = np.add.reduceat(prob, self.row_ptr[:-1].astype(np.int64))
         off = np.abs(sums - 1.0) > self.atol
         if off.any():
             r = int(np.flatnonzero(off)[0])
             raise ModelValidationError(
-                f"{self._where(r)} sums to {sums[r]!r}; expected 1 within atol={self.atol:g}")
+                f"{self._where(r)} sums to {float(sums[r])!r}; expected 1 within atol={self.atol:g}")
         return prob / np.repeat(sums, np.diff(self.row_ptr))
 
     # -- derived -----------------------------------------------------------------------------

@@ -21,7 +21,7 @@ SENSOR_KINDS = ("goal", "perfect", "sets", "probabilistic")
 
 
 def _ro(a: np.ndarray, dtype: type) -> np.ndarray:
-    out = np.array(a, dtype=dtype, copy=True)
+    out: np.ndarray = np.array(a, dtype=dtype, copy=True)
     out.setflags(write=False)
     return out
 
@@ -66,7 +66,7 @@ class Sensor:
         sums = np.add.reduceat(self.prob, self.row_ptr[:-1])
         if (np.abs(sums - 1) > 1e-12).any():
             j = int(np.flatnonzero(np.abs(sums - 1) > 1e-12)[0])
-            raise ModelValidationError(f"sensor row {j} sums to {sums[j]!r}; expected 1")
+            raise ModelValidationError(f"sensor row {j} sums to {float(sums[j])!r}; expected 1")
 
     @property
     def n_states(self) -> int:

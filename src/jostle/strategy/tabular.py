@@ -60,7 +60,7 @@ class StationaryStrategy:
             i = int(np.flatnonzero(bad)[0])
             raise ModelValidationError(
                 f"strategy {self.name!r}: the distribution for {self.information} {i} sums to "
-                f"{sums[i]!r}; expected 1")
+                f"{float(sums[i])!r}; expected 1")
         object.__setattr__(self, "table", t)
 
     @property
@@ -98,6 +98,16 @@ def uniform(task: Task) -> StationaryStrategy:
     return StationaryStrategy("uniform", "state", table, exact)
 
 
+_EXP = __import__("re").compile(r"[eE]\s*([+-]?\d+)")
+
+
+def _check_number_text(x: str, where: str) -> None:
+    """Reject number strings whose exponent would make Fraction build a gigantic integer."""
+    m = _EXP.search(x)
+    if len(x) > 200 or (m is not None and abs(int(m.group(1)[:12])) > 400):
+        raise ModelValidationError(f"{where}: number {x[:40]!r} is out of range")
+
+
 def _parse_weight(x: object, where: str) -> Fraction:
     if isinstance(x, bool):
         raise ModelValidationError(f"{where}: weight {x!r} is not a number")
@@ -106,6 +116,7 @@ def _parse_weight(x: object, where: str) -> Fraction:
             raise ModelValidationError(f"{where}: weight {x!r} is not finite")
         return Fraction(repr(float(x))) if isinstance(x, float) else Fraction(x)
     if isinstance(x, str):
+        _check_number_text(x, where)
         try:
             return Fraction(x.strip())
         except (ValueError, ZeroDivisionError):
@@ -169,8 +180,9 @@ def strategy_from_table(
                 raise ModelValidationError(f"{where}: unknown action {a!r}")
             if w < 0:
                 raise ModelValidationError(f"{where}, action {a!r}: negative weight {w}")
-        if total != 1 and abs(float(total) - 1) > 1e-9:
-            raise ModelValidationError(f"{where}: weights sum to {float(total)!r}; expected 1")
+        if total != 1 and abs(total - 1) > Fraction(1, 10**9):
+            shown = float(total) if abs(total) < 10**300 else "a huge number"
+            raise ModelValidationError(f"{where}: weights sum to {shown!r}; expected 1")
         for a, w in dist.items():
             if w > 0:
                 rows.append(lookup[key])

@@ -8,6 +8,7 @@ objects, and closed forms (derived in the thesis notes) only as independent chec
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from fractions import Fraction
 
 import numpy as np
@@ -32,6 +33,12 @@ CLAIMS = {
     "a1_s2": Claim("fig1.17/always-A1/s2", "thesis-ch1.txt L1383-1388",
                    "... and from s2 in the expected time of three steps", 3.0, abs_tol=1e-9),
 }
+
+
+def _finite(x: Fraction | None) -> Fraction:
+    if x is None:
+        raise ValueError("expected a finite exact value")
+    return x
 
 
 def _frac(x: Fraction | None) -> str:
@@ -84,7 +91,7 @@ def _fig117(ctx: ReportContext) -> Section:
     h.ax.set_title("Figure 1.17: time to success of uniform randomization")
     path = ctx.figure_path("fig1.17-time-to-success")
     save_figure(h.figure, path)
-    table = [["state", "E[steps] worst", "E[steps] best", "exact worst"]]
+    table: list[list[object]] = [["state", "E[steps] worst", "E[steps] best", "exact worst"]]
     for i, s in enumerate(task.state_names):
         table.append([s, float(worst.values[i]), float(best.values[i]),
                       _frac(worst.exact[i] if worst.exact else None)])
@@ -124,14 +131,14 @@ def _walks(ctx: ReportContext) -> Section:
 
     n = 10
     checks: list[Check] = []
-    curves: dict[str, list[float]] = {}
-    marks: dict[str, list[float]] = {}
+    curves: dict[str, Sequence[float]] = {}
+    marks: dict[str, Sequence[float]] = {}
     ours: dict[str, object] = {}
     for p in (Fraction(1, 2), Fraction(3, 5), Fraction(2, 5)):
         t = random_walk(n, p)
         e = expected_steps(induce(t, uniform(t)), exact=True)
         assert e.exact is not None
-        vals = [e.exact[t.state_index(str(i))] for i in range(1, n + 1)]
+        vals = [_finite(e.exact[t.state_index(str(i))]) for i in range(1, n + 1)]
         cf = _closed_form(n, p)
         ok = all(v == c for v, c in zip(vals, cf))
         checks.append(Check(f"p={p}: E_i exactly equal to the closed form for i=1..{n}",
@@ -174,7 +181,8 @@ def _walks(ctx: ReportContext) -> Section:
 
 def _keys(ctx: ReportContext) -> Section:
     checks: list[Check] = []
-    table = [["n", "k", "fixed order (worst)", "random, with replacement", "random, without",
+    table: list[list[object]] = [["n", "k", "fixed order (worst)", "random, with replacement",
+                                  "random, without",
               "arrangements, uniform"]]
     ours: dict[str, object] = {}
     cases = [(10, 3), (5, 1), (8, 2)] if ctx.quick else [(10, 3), (5, 1), (8, 2), (12, 4), (100, 50)]
@@ -219,7 +227,8 @@ def _grid(ctx: ReportContext) -> Section:
     from jostle.plotting import new_axes, save_figure
 
     sizes = (10, 30) if ctx.quick else (10, 30, 100, 200)
-    table = [["N", "states", "adversary choices", "E worst from (N-1,N-1)", "certified bracket",
+    table: list[list[object]] = [["N", "states", "adversary choices", "E worst from (N-1,N-1)",
+                                  "certified bracket",
               "PI steps", "seconds", "Monte Carlo mean (95% CI)"]]
     checks: list[Check] = []
     ours: dict[str, object] = {}

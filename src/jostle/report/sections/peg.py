@@ -57,7 +57,6 @@ def _fig(ctx: ReportContext, handles: Any, name: str) -> str:
 
 def build(ctx: ReportContext) -> list[Section]:
     """The peg-in-hole sections of ``jostle reproduce`` (``ctx.quick``: fewer trials)."""
-    from jostle.commands.peg import foundation_solver
     from jostle.continuous.peg import PegParams, compare, experiment, trajectories
     from jostle.plotting.peg import (
         plot_comparison,
@@ -66,6 +65,7 @@ def build(ctx: ReportContext) -> list[Section]:
         plot_start_plane,
         plot_trajectories,
     )
+    from jostle.solvers import foundation_solver
 
     params = PegParams()
     n = 3000 if ctx.quick else 20000

@@ -1,0 +1,252 @@
+"""Benchmark: jostle against Storm on the grid family G(N) (issue 2, "Performance").
+
+For each N (default 300 and 1000): build ``jostle.tasks.grid(N)``, then
+
+* jostle: time ``expected_steps(induce(task, uniform(task)), adversary="worst")`` (the pipeline
+  from a built task) and take the value at (N-1, N-1), the start state;
+* Storm: export the induced model as DRN (``jostle.io.export.write_drn``), load it with
+  ``stormpy.build_model_from_drn`` and time ``R{"steps"}max=? [F "goal"]`` with every min-max
+  method Storm offers for MDPs, each in a forked child process with a timeout so that the script
+  cannot hang.
+
+Model building, exporting and loading are printed but counted in neither side's solve time.  The
+script prints both values, their relative difference (must be <= 1e-6), whether jostle's value lies
+in Storm's certified bracket, every method's time, the fastest *sound* Storm method whose value
+agrees, and the ratio storm_best / jostle (> 1 means jostle is faster).
+
+Storm and stormpy are GPL: this script (outside ``src/jostle``) imports stormpy; jostle does not.
+
+Usage::
+
+    python benchmarks/bench_grid.py [--sizes 300 1000] [--timeout 900] [--methods ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+# Storm's min-max methods for MDPs, with the environment each runs in and whether Storm
+# certifies the result (sound=True: the result carries lower and upper bounds).  "plain" is
+# Storm's default (non-sound) environment, "sound" stormpy.environments.sound().
+METHODS: list[tuple[str, str]] = [
+    ("VALUE_ITERATION", "plain"),
+    ("POLICY_ITERATION", "sound"),
+    ("LINEAR_PROGRAMMING", "sound"),
+    ("TOPOLOGICAL", "sound"),
+    ("INTERVAL_ITERATION", "sound"),
+    ("SOUND_VALUE_ITERATION", "sound"),
+    ("OPTIMISTIC_VALUE_ITERATION", "sound"),
+    ("RATIONAL_SEARCH", "sound"),
+]
+REL_TOL = 1e-6
+PROPERTY = 'R{"steps"}max=? [ F "goal" ]'
+
+
+def _run_child(fn: Callable[[], dict[str, Any]], timeout: float) -> dict[str, Any]:
+    """Run ``fn`` in a forked child; return its dict, or {"error": ...} on failure or timeout."""
+    ctx = mp.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+
+    def target() -> None:
+        try:
+            out = fn()
+        except BaseException as exc:  # report anything to the parent
+            out = {"error": f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"}
+        send.send(out)
+        send.close()
+
+    proc = ctx.Process(target=target, daemon=True)
+    proc.start()
+    send.close()
+    out: dict[str, Any] | None = None
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if recv.poll(min(1.0, max(0.0, deadline - time.monotonic()))):
+            try:
+                out = recv.recv()
+            except EOFError:
+                out = {"error": f"child exited with code {proc.exitcode}"}
+            break
+        if not proc.is_alive() and not recv.poll(0):
+            out = {"error": f"child exited with code {proc.exitcode}"}
+            break
+    if out is None:
+        out = {"error": f"timeout after {timeout:g} s", "timeout": True}
+    if proc.is_alive():
+        proc.terminate()  # our own child, by its handle
+        proc.join(5)
+        if proc.is_alive():
+            proc.kill()
+    proc.join()
+    return out
+
+
+def _jostle(task: Any) -> dict[str, Any]:
+    from jostle.analysis.expected import expected_steps
+    from jostle.induced import induce
+    from jostle.strategy import uniform
+
+    t0 = time.perf_counter()
+    res = expected_steps(induce(task, uniform(task)), adversary="worst")
+    dt = time.perf_counter() - t0
+    s = task.n_states - 1  # (N-1, N-1) is index x*N + y = N*N - 1
+    return {"value": float(res.values[s]), "lower": float(res.lower[s]),
+            "upper": float(res.upper[s]), "time": dt, "n_iter": res.n_iter,
+            "method": res.method}
+
+
+def _storm(model: Any, method: str, env_kind: str, precision: float) -> dict[str, Any]:
+    import stormpy
+    import stormpy.environments as E
+
+    env = E.sound() if env_kind == "sound" else E.Environment()
+    mm = env.solver().min_max()
+    mm.method = getattr(E.MinMaxMethod, method)
+    mm.precision = stormpy.Rational(precision)
+    prop = stormpy.parse_properties(PROPERTY)[0]
+    init = model.initial_states[0]
+    t0 = time.perf_counter()
+    res = stormpy.model_checking(model, prop, only_initial_states=True, environment=env)
+    dt = time.perf_counter() - t0
+    out: dict[str, Any] = {"value": float(res.get_value(init)), "time": dt}
+    if res.has_lower_bounds() and res.has_upper_bounds():
+        out["lower"] = float(res.get_lower_bound(init))
+        out["upper"] = float(res.get_upper_bound(init))
+    return out
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.12g}"
+
+
+def bench(N: int, *, timeout: float, precision: float, methods: Sequence[tuple[str, str]],
+          workdir: Path) -> dict[str, Any]:
+    """Run the benchmark for one N; print and return the figures."""
+    import stormpy
+
+    import jostle.tasks
+    from jostle.induced import induce
+    from jostle.io.export import write_drn
+    from jostle.strategy import uniform
+
+    print(f"== grid G({N}): {N * N} states ==", flush=True)
+    t0 = time.perf_counter()
+    task = jostle.tasks.grid(N)
+    t_build = time.perf_counter() - t0
+    print(f"build grid({N}) (not timed on either side): {t_build:.2f} s", flush=True)
+
+    jo = _run_child(lambda: _jostle(task), timeout)
+    if "error" in jo:
+        print(f"jostle expected_steps: {jo['error']}", flush=True)
+    else:
+        print(f"jostle expected_steps(induce(task, uniform(task)), adversary='worst'): "
+              f"{_fmt(jo['value'])} [certified {_fmt(jo['lower'])}, {_fmt(jo['upper'])}] "
+              f"in {jo['time']:.3f} s ({jo['n_iter']} iterations, {jo['method']})", flush=True)
+
+    t0 = time.perf_counter()
+    ind = induce(task, uniform(task))
+    drn = workdir / f"grid-{N}.drn"
+    ex = write_drn(ind, drn)
+    t_export = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    model = stormpy.build_model_from_drn(str(drn))
+    t_load = time.perf_counter() - t0
+    print(f"export DRN ({drn.stat().st_size / 1e6:.1f} MB, {ex.sidecar['n_nodes']} nodes, "
+          f"{ex.sidecar['n_choices']} choices, p={ex.steps_per_robot_step}): {t_export:.2f} s; "
+          f"stormpy load: {t_load:.2f} s (neither timed)", flush=True)
+    del ind
+
+    rows: list[dict[str, Any]] = []
+    for method, env_kind in methods:
+        r = _run_child(lambda m=method, e=env_kind: _storm(model, m, e, precision), timeout)
+        r.update(method=method, env=env_kind)
+        rows.append(r)
+        if "error" in r:
+            print(f"  storm {method:<27} ({env_kind}): {r['error']}", flush=True)
+            continue
+        sound = "lower" in r
+        rel = (abs(r["value"] - jo["value"]) / abs(jo["value"]) if "value" in jo
+               else float("nan"))
+        r["sound"] = sound
+        r["rel_diff"] = rel
+        r["agrees"] = rel <= REL_TOL
+        inside = ""
+        if sound and "value" in jo:
+            r["contains_jostle"] = r["lower"] <= jo["value"] <= r["upper"]
+            inside = (f" bracket [{_fmt(r['lower'])}, {_fmt(r['upper'])}] "
+                      f"{'contains' if r['contains_jostle'] else 'EXCLUDES'} jostle's value")
+        print(f"  storm {method:<27} ({env_kind}): {_fmt(r['value'])} in {r['time']:.3f} s; "
+              f"{'sound' if sound else 'not certified'}; rel. diff {rel:.2e}"
+              f"{'' if r['agrees'] else ' (> 1e-6!)'}{inside}", flush=True)
+
+    ok = [r for r in rows if "error" not in r and r.get("sound") and r.get("agrees")]
+    summary: dict[str, Any] = {"N": N, "jostle": jo, "storm": rows, "build_s": t_build,
+                               "export_s": t_export, "load_s": t_load}
+    if ok and "value" in jo:
+        best = min(ok, key=lambda r: r["time"])
+        ratio = best["time"] / jo["time"]
+        summary.update(best=best["method"], ratio=ratio)
+        print(f"jostle value {_fmt(jo['value'])}, Storm ({best['method']}) {_fmt(best['value'])}, "
+              f"relative difference {best['rel_diff']:.2e} (<= 1e-6: {best['rel_diff'] <= REL_TOL})",
+              flush=True)
+        print(f"jostle {jo['time']:.3f} s; best sound Storm method {best['method']} "
+              f"{best['time']:.3f} s; ratio storm_best/jostle = {ratio:.3f} "
+              f"({'jostle faster' if ratio > 1 else 'Storm faster'})", flush=True)
+    else:
+        print("no sound Storm method agreeing with jostle finished; no ratio", flush=True)
+    try:
+        drn.unlink()
+        drn.with_suffix(".json").unlink()
+    except OSError:
+        pass
+    return summary
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command-line entry point; returns an exit status."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
+    ap.add_argument("--sizes", type=int, nargs="+", default=[300, 1000], metavar="N")
+    ap.add_argument("--timeout", type=float, default=900.0,
+                    help="seconds per method (and for jostle) before the child is stopped")
+    ap.add_argument("--precision", type=float, default=1e-6,
+                    help="Storm's min-max precision (relative; Storm's default 1e-6)")
+    ap.add_argument("--methods", nargs="+", default=None,
+                    help="subset of Storm methods, e.g. INTERVAL_ITERATION TOPOLOGICAL")
+    ap.add_argument("--workdir", type=Path, default=None,
+                    help="where to write the DRN files (default: a temporary directory)")
+    args = ap.parse_args(argv)
+    try:
+        import stormpy  # noqa: F401
+    except ImportError:
+        print("stormpy is not installed (pip install stormpy): the Storm comparison is skipped.")
+        return 0
+    methods = METHODS
+    if args.methods:
+        known = {m for m, _ in METHODS}
+        bad = [m for m in args.methods if m not in known]
+        if bad:
+            print(f"unknown method(s) {bad}; expected some of {sorted(known)}", file=sys.stderr)
+            return 2
+        methods = [(m, e) for m, e in METHODS if m in args.methods]
+    with tempfile.TemporaryDirectory(prefix="jostle-bench-") as tmp:
+        work = args.workdir or Path(tmp)
+        work.mkdir(parents=True, exist_ok=True)
+        print(f"python {sys.version.split()[0]}, pid {os.getpid()}, Storm methods: "
+              f"{', '.join(m for m, _ in methods)}; per-method timeout {args.timeout:g} s",
+              flush=True)
+        for N in args.sizes:
+            bench(N, timeout=args.timeout, precision=args.precision, methods=methods,
+                  workdir=work)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

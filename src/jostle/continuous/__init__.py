@@ -1,0 +1,91 @@
+"""Continuous-space models: the planar feedback loop and its diffusion analysis (thesis ch. 5).
+
+Other continuous models (peg-in-hole, preimages) live in their own modules of this package and
+are imported from there.
+"""
+
+from __future__ import annotations
+
+from jostle.continuous.diffusion import (
+    DEFAULT_OUTER,
+    RadialDiffusion,
+    TimeGrid,
+    bessel_time,
+    brownian_interval_time,
+    drift_bound,
+    loop_diffusion,
+    passage_time,
+    time_grid,
+)
+from jostle.continuous.errors import (
+    THESIS_SIGMA_SENSE,
+    THESIS_SIGMA_VEL,
+    BoundedSensing,
+    BoundedVelocityError,
+    GaussianSensing,
+    ProportionalVelocityError,
+    Thresholds,
+    guaranteed_approach_length,
+    guaranteed_thresholds,
+    worst_case_thresholds,
+)
+from jostle.continuous.feedback2d import (
+    DEFAULT_STEP,
+    HIT_RULES,
+    MOTIONS,
+    START_LAWS,
+    FeedbackLoop,
+    MomentEstimate,
+    PlaneEpisodes,
+    RadialMoments,
+    Trajectories,
+    convergence_times,
+    estimate_radial_moments,
+    feedback_init,
+    feedback_step,
+    radial_moments,
+    sample_displacement,
+    sample_trajectories,
+    step_for_zero,
+    zero_velocity_radius,
+)
+
+__all__ = [
+    "DEFAULT_OUTER",
+    "DEFAULT_STEP",
+    "HIT_RULES",
+    "MOTIONS",
+    "START_LAWS",
+    "THESIS_SIGMA_SENSE",
+    "THESIS_SIGMA_VEL",
+    "BoundedSensing",
+    "BoundedVelocityError",
+    "FeedbackLoop",
+    "GaussianSensing",
+    "MomentEstimate",
+    "PlaneEpisodes",
+    "ProportionalVelocityError",
+    "RadialDiffusion",
+    "RadialMoments",
+    "Thresholds",
+    "TimeGrid",
+    "Trajectories",
+    "bessel_time",
+    "brownian_interval_time",
+    "convergence_times",
+    "drift_bound",
+    "estimate_radial_moments",
+    "feedback_init",
+    "feedback_step",
+    "guaranteed_approach_length",
+    "guaranteed_thresholds",
+    "loop_diffusion",
+    "passage_time",
+    "radial_moments",
+    "sample_displacement",
+    "sample_trajectories",
+    "step_for_zero",
+    "time_grid",
+    "worst_case_thresholds",
+    "zero_velocity_radius",
+]

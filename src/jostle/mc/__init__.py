@@ -1,0 +1,38 @@
+"""The vectorised Monte-Carlo engine and its backends (design §1.8)."""
+
+from __future__ import annotations
+
+from jostle.mc.backends import BACKENDS, DaskBackend, SerialBackend, get_backend
+from jostle.mc.engine import (
+    DEFAULT_CHUNK_SIZE,
+    ChunkResult,
+    ChunkStore,
+    GeometricParams,
+    SimulationResult,
+    SweepResult,
+    WorkUnit,
+    geometric_init,
+    geometric_step,
+    run_chunk,
+    simulate,
+    sweep,
+)
+
+__all__ = [
+    "BACKENDS",
+    "DEFAULT_CHUNK_SIZE",
+    "ChunkResult",
+    "ChunkStore",
+    "DaskBackend",
+    "GeometricParams",
+    "SerialBackend",
+    "SimulationResult",
+    "SweepResult",
+    "WorkUnit",
+    "geometric_init",
+    "geometric_step",
+    "get_backend",
+    "run_chunk",
+    "simulate",
+    "sweep",
+]

@@ -1,0 +1,266 @@
+"""Optimal probabilistic strategies under perfect information (thesis §3.2.3, §3.12.1).
+
+Two planners for the game in which the robot picks an action knowing the state, the adversary a
+row of (state, action), and chance the successor:
+
+* :func:`plan_min_expected`: minimal worst-case expected steps (a stochastic shortest path game).
+  First the robot's almost-sure region W is computed as a greatest fixed point (actions are *safe*
+  when every row stays in W; W keeps the states that can force a positive-probability path to the
+  goal with safe actions).  Starting from uniform choice among the safe actions (proper on W),
+  strategy improvement switches a state to the greedy action ``argmin_a max_rows E[v(x')]`` only
+  on a strict gain; each strategy is evaluated by the analysis engine
+  (:func:`jostle.analysis.expected.expected_steps`, certified).  Improving on a proper strategy
+  keeps it proper (unit step costs bound the expected steps of every adversary by the previous
+  value), so the values fall monotonically to the optimum; the result records the final
+  Bellman residual as a certificate.
+* :func:`plan_max_within`: the time-dependent strategy maximising the worst-case probability of
+  success within k steps, ``F_t(x) = max_a min_rows E[F_{t-1}(x')]``, exported as a
+  :class:`~jostle.strategy.finite.FiniteMemoryStrategy` whose mode is the number of steps left.
+
+Both read the true state (``information="state"``): on a task with imperfect sensing they solve the
+perfect-information relaxation, whose values bound every strategy's from below (resp. above);
+the plan says so.  Optimal strategies here are deterministic: with the probabilities known,
+randomization buys nothing (thesis-ch1.txt L1283-1287).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from jostle.analysis.expected import expected_steps
+from jostle.errors import ConvergenceError, ParameterError
+from jostle.induced import induce
+from jostle.model.sparse import STAY_ACTION
+from jostle.model.task import Task
+from jostle.strategy.finite import FiniteMemoryStrategy
+from jostle.strategy.tabular import StationaryStrategy
+
+__all__ = ["MaxWithin", "MinExpected", "almost_sure_region", "plan_max_within",
+           "plan_min_expected"]
+
+
+def _pair_tables(task: Task) -> tuple[np.ndarray, np.ndarray]:
+    m = task.model
+    goal = np.asarray(task.goal, bool)
+    real = (m.pair_action != STAY_ACTION) & ~goal[m.pair_state]
+    return real, m.pair_state
+
+
+def almost_sure_region(task: Task) -> tuple[np.ndarray, np.ndarray]:
+    """The robot's almost-sure winning region W and the safe pairs (perfect information).
+
+    Returns
+    -------
+    W : ndarray of bool, shape (n_states,)
+    safe : ndarray of bool, shape (n_pairs,)
+        Pairs at states of W all of whose rows stay in W (goal states count as in W).
+    """
+    m = task.model
+    goal = np.asarray(task.goal, bool)
+    real, ps = _pair_tables(task)
+    W = np.ones(m.n_states, dtype=bool)
+    while True:
+        outside = (m.rows @ (~W).astype(np.float64)) > 0  # per row: may leave W
+        leave = np.maximum.reduceat(outside.astype(np.float64), m.pair_ptr[:-1].astype(np.int64))
+        safe = real & (leave < 0.5) & W[ps]
+        # positive-probability attractor of the goal with safe actions
+        A = goal.copy()
+        while True:
+            hit = (m.rows @ A.astype(np.float64)) > 0  # per row: reaches A with positive prob
+            allrows = np.minimum.reduceat(hit.astype(np.float64), m.pair_ptr[:-1].astype(np.int64))
+            good = safe & (allrows > 0.5)
+            newA = A.copy()
+            newA[ps[good]] = True
+            if (newA == A).all():
+                break
+            A = newA
+        if (A == W).all():
+            return W, safe
+        W = A
+
+
+@dataclass(frozen=True, eq=False)
+class MinExpected:
+    """Minimal worst-case expected steps under perfect information.
+
+    Attributes
+    ----------
+    values : ndarray of float64
+        Optimal worst-case expected steps per state (``inf`` outside the almost-sure region).
+    strategy : StationaryStrategy
+        Deterministic on the almost-sure region.
+    n_iter : int
+        Strategy-improvement steps.
+    residual : float
+        ``max_x (v(x) - (1 + min_a max_rows E[v]))`` over the finite non-goal states (a certificate
+        of optimality: no action improves by more than this).
+    perfect_information_relaxation : bool
+        True when the task's sensor is not perfect.
+    """
+
+    values: np.ndarray = field(repr=False)
+    strategy: StationaryStrategy = field(repr=False)
+    n_iter: int
+    residual: float
+    perfect_information_relaxation: bool
+
+
+def plan_min_expected(task: Task, *, tol: float = 1e-9, max_iter: int = 200) -> MinExpected:
+    """Minimal worst-case expected steps by strategy improvement (see module notes).
+
+    Parameters
+    ----------
+    task : Task
+    tol : float
+        Relative gain below which a switch is not made; also the analysis tolerance.
+    max_iter : int
+        Limit on improvement steps.
+
+    Raises
+    ------
+    ConvergenceError
+        When strategy improvement does not stop within ``max_iter``.
+
+    Examples
+    --------
+    >>> import jostle.tasks
+    >>> r = plan_min_expected(jostle.tasks.three_state(probabilistic=True))
+    >>> r.values.tolist()   # A1 at s1, A2 at s2: one step (perfect information)
+    [1.0, 1.0, 0.0]
+    """
+    m = task.model
+    n = m.n_states
+    goal = np.asarray(task.goal, bool)
+    W, safe = almost_sure_region(task)
+    real, ps = _pair_tables(task)
+    use = np.where(W[ps], safe, real)
+    act = m.pair_action.astype(np.int64)
+    cnt = np.bincount(ps[use], minlength=n)
+    w = np.where(use, 1.0 / np.maximum(cnt[ps], 1), 0.0)
+    table = sp.csr_array((w[use], (ps[use], act[use])), shape=(n, m.n_actions))
+    strat = StationaryStrategy("optimal", "state", table)
+    v = expected_steps(induce(task, strat), tol=tol).values
+    it = 0
+    for it in range(1, max_iter + 1):  # noqa: B007 - the count is reported
+        vv = np.where(np.isfinite(v), v, 0.0)
+        q = m.rows @ vv
+        # rows that may leave the finite set count as infinite
+        leave = (m.rows @ (~np.isfinite(v)).astype(np.float64)) > 0
+        q = np.where(leave, np.inf, q)
+        pv = np.maximum.reduceat(q, m.pair_ptr[:-1].astype(np.int64))
+        pv = np.where(safe, pv, np.inf)
+        # greedy pair per state: smallest pv (first on ties)
+        order = np.lexsort((np.arange(m.n_pairs), pv, ps))
+        first = np.ones(m.n_pairs, dtype=bool)
+        first[1:] = ps[order][1:] != ps[order][:-1]
+        best_pair = order[first]
+        bstate = ps[best_pair]
+        fin_b = np.isfinite(pv[best_pair]) & np.isfinite(v[bstate])
+        gain = np.where(fin_b, (np.where(fin_b, v[bstate], 0.0) - 1.0)
+                        - np.where(fin_b, pv[best_pair], 0.0), 0.0)
+        switch = fin_b & (gain > tol * np.maximum(1.0, np.where(fin_b, v[bstate], 1.0))) & W[bstate]
+        if not switch.any():
+            break
+        rows_t = sp.csr_array(strat.table).tolil()
+        for s, p in zip(bstate[switch], best_pair[switch]):  # only the switched states
+            rows_t.rows[int(s)] = [int(act[p])]
+            rows_t.data[int(s)] = [1.0]
+        strat = StationaryStrategy("optimal", "state", sp.csr_array(rows_t.tocsr()))
+        v = expected_steps(induce(task, strat), tol=tol).values
+    else:
+        raise ConvergenceError(f"strategy improvement did not stop in {max_iter} steps",
+                               n_iter=max_iter)
+    fin = np.isfinite(v) & ~goal
+    vv = np.where(np.isfinite(v), v, 0.0)
+    q = m.rows @ vv
+    pv = np.where(safe, np.maximum.reduceat(q, m.pair_ptr[:-1].astype(np.int64)), np.inf)
+    bestv = np.full(n, np.inf)
+    np.minimum.at(bestv, ps, pv)
+    res = float(np.max(v[fin] - (1.0 + bestv[fin]))) if fin.any() else 0.0
+    sensor = task.sensor
+    relax = sensor is None or sensor.kind != "perfect"
+    return MinExpected(v, strat, it, res, relax)
+
+
+@dataclass(frozen=True, eq=False)
+class MaxWithin:
+    """The time-dependent strategy maximising worst-case P[success within k steps].
+
+    Attributes
+    ----------
+    horizon : int
+    values : ndarray of float64, shape (horizon + 1, n_states)
+        ``values[t, x]``: the best worst-case probability of success within t steps from x.
+    actions : ndarray of int64, shape (horizon + 1, n_states)
+        The action with t steps left (-1 at t = 0, at the goal and where none applies).
+    strategy : FiniteMemoryStrategy
+        Mode j = j steps left (the initial mode is ``horizon``); mode 0 repeats the one-step
+        choice.
+    perfect_information_relaxation : bool
+    """
+
+    horizon: int
+    values: np.ndarray = field(repr=False)
+    actions: np.ndarray = field(repr=False)
+    strategy: FiniteMemoryStrategy = field(repr=False)
+    perfect_information_relaxation: bool
+
+
+def plan_max_within(task: Task, horizon: int) -> MaxWithin:
+    """Backward induction ``F_t(x) = max_a min_rows E[F_{t-1}(x')]`` (perfect information).
+
+    Parameters
+    ----------
+    task : Task
+    horizon : int
+        k >= 1.
+
+    Examples
+    --------
+    >>> import jostle.tasks
+    >>> r = plan_max_within(jostle.tasks.random_walk(3, "1/2"), 3)
+    >>> [round(float(x), 6) for x in r.values[:, 3]]  # from 3: three steps down
+    [0.0, 0.0, 0.0, 0.125]
+    """
+    if not isinstance(horizon, int) or horizon < 1:
+        raise ParameterError(f"horizon={horizon!r}: expected an integer >= 1")
+    m = task.model
+    n = m.n_states
+    goal = np.asarray(task.goal, bool)
+    real, ps = _pair_tables(task)
+    act = m.pair_action.astype(np.int64)
+    F = np.zeros((horizon + 1, n))
+    A = np.full((horizon + 1, n), -1, dtype=np.int64)
+    F[0] = goal
+    for t in range(1, horizon + 1):  # loop over the horizon, vectorised over the model
+        q = m.rows @ F[t - 1]
+        pv = np.minimum.reduceat(q, m.pair_ptr[:-1].astype(np.int64))
+        pv = np.where(real, pv, -np.inf)
+        order = np.lexsort((np.arange(m.n_pairs), -pv, ps))
+        first = np.ones(m.n_pairs, dtype=bool)
+        first[1:] = ps[order][1:] != ps[order][:-1]
+        bp = order[first]
+        ok = np.isfinite(pv[bp])
+        F[t] = goal.astype(np.float64)
+        F[t, ps[bp][ok]] = np.maximum(pv[bp][ok], 0.0)
+        A[t, ps[bp][ok]] = act[bp][ok]
+        F[t, goal] = 1.0
+    # finite-memory export: mode j = steps left; mode 0 reuses the one-step action
+    nm = horizon + 1
+    rows, cols = [], []
+    for j in range(nm):  # loop over modes (the horizon), vectorised over states
+        aj = A[max(j, 1)]
+        xs = np.flatnonzero(aj >= 0)
+        rows.append(j * n + xs)
+        cols.append(aj[xs] * nm + max(j - 1, 0))
+    r = np.concatenate(rows)
+    c = np.concatenate(cols)
+    table = sp.csr_array((np.ones(len(r)), (r, c)), shape=(nm * n, m.n_actions * nm))
+    strat = FiniteMemoryStrategy(f"max-within-{horizon}", "state", nm, n, m.n_actions, table,
+                                 horizon, tuple(f"{j}-left" for j in range(nm)))
+    sensor = task.sensor
+    relax = sensor is None or sensor.kind != "perfect"
+    return MaxWithin(horizon, F, A, strat, relax)

@@ -1,0 +1,292 @@
+"""Report sections of planning (issue 3): figure 1.17, the progress theorem, complexity families.
+
+Every figure is computed by the planners and re-checked by the analysis engine on the induced
+model; the thesis's statements live only in :data:`CLAIMS`.  Constructions the thesis text does not
+give (the guessing details, the families) are ours and labelled so.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from jostle.analysis import expected_steps
+from jostle.induced import induce
+from jostle.model.task import Task
+from jostle.planning.families import PRIMES, combination_lock, near_sensorless, prime_clocks
+from jostle.planning.guaranteed import plan_guaranteed
+from jostle.planning.progress import progress_check
+from jostle.planning.randomized import make_plan
+from jostle.report.framework import Check, Claim, ReportContext, Section
+from jostle.sim import simulate
+from jostle.strategy import uniform
+from jostle.tasks import random_walk, three_state
+
+__all__ = ["CLAIMS", "build"]
+
+CLAIMS = {
+    "none": Claim("fig1.17/guaranteed-none", "thesis-ch1.txt L1302-1304 (figure 1.17)",
+                  "no guaranteed strategy exists from {s1, s2}: the worst-case label of K0 is "
+                  "infinite", math.inf),
+    "uniform": Claim("fig1.17/uniform", "thesis-ch1.txt L1355-1362 (figure 1.17)",
+                     "uniform random choice attains the goal in two expected steps against every "
+                     "adversary", 2.0, abs_tol=1e-9),
+    "guess": Claim("fig1.17/guess-bound", "thesis-notes.md §3.9 (derived reading of §3.9)",
+                   "guess-and-commit with the cover {s1}, {s2}: M = 2, k = 1, E[T] <= M k = 2",
+                   2.0, abs_tol=0.0),
+    "progress": Claim("fig1.17/progress", "thesis-ch1.txt L177-179; thesis-notes.md §3.6",
+                      "expected time <= max label / min expected velocity; on figure 1.17 with "
+                      "uniform choice delta = 1/2 and the bound is 2", 2.0, abs_tol=1e-9),
+    "walk_bound": Claim("3.4.2/walk-bound", "thesis-notes.md §3.4.2 (derived)",
+                        "biased walk n = 10, p = 0.6: label/velocity bound 10/0.2 = 50", 50.0,
+                        rel_tol=1e-9),
+    "walk_exact": Claim("3.4.2/walk-exact", "thesis-notes.md §3.4.2 (derived)",
+                        "biased walk n = 10, p = 0.6: E_10 = 40.17", 40.17, abs_tol=0.005),
+    "lock": Claim("3.10/combination-lock", "thesis-notes.md §3.10 (d) (ours)",
+                  "combination lock: random play needs 2^(n+1) - 2 expected steps against n for "
+                  "the known plan"),
+}
+
+
+def _fig117(ctx: ReportContext) -> Section:
+    task = three_state()
+    t0 = time.perf_counter()
+    g = make_plan(task, "guaranteed")
+    gp = plan_guaranteed(task)
+    u = make_plan(task, "uniform")
+    q = make_plan(task, "guess")
+    assert u.figures is not None and q.figures is not None and q.guessing is not None
+    checks = [
+        CLAIMS["none"].check(gp.bound, name="guaranteed planner: label of K0 = {s1, s2}"),
+        Check("certificate: the blocking set {s1,s2} is closed under every action",
+              float(gp.verify_certificate()), 1.0, 0.0, gp.verify_certificate(),
+              "thesis-notes.md §3.2.4", "checked independently of the planner"),
+        CLAIMS["uniform"].check(u.figures.expected_steps_worst,
+                                name="uniform: worst-case expected steps (analysis engine)"),
+        CLAIMS["uniform"].check(u.figures.expected_steps_best,
+                                name="uniform: best-case expected steps (analysis engine)"),
+        CLAIMS["guess"].check(q.guessing.bound, name="guessing: M k"),
+        CLAIMS["uniform"].check(q.figures.expected_steps_worst,
+                                name="guessing: exact worst-case expected steps (analysis engine)"),
+    ]
+    # from a known state a guaranteed plan exists (thesis-notes.md §3.2.4): label 1, checked on
+    # the induced model
+    known = {}
+    for s in ("s1", "s2"):
+        t1 = Task(task.name, task.model, task.goal,
+                  np.array([x == s for x in task.state_names]), task.sensor)
+        k1 = make_plan(t1, "guaranteed")
+        assert k1.figures is not None
+        known[s] = {"label": k1.planner_bound, "worst_case_steps": k1.figures.worst_case_steps}
+        checks.append(Check(f"guaranteed from {{{s}}}: label = worst case on the induced model = 1",
+                            k1.figures.worst_case_steps, 1.0, 0.0,
+                            k1.figures.worst_case_steps == 1.0 == k1.planner_bound,
+                            "thesis-notes.md §3.2.4 (derived)"))
+    # Monte Carlo of the guessing strategy's product model: T is geometric(1/2) under every
+    # adversary, so the mean of n runs has sd sqrt(2/n); 4.5 s.e. fail falsely ~7e-6 of the time
+    n_ep = 20_000 if ctx.quick else 100_000
+    assert q.induced is not None
+    sim = simulate(q.induced, n_episodes=n_ep, horizon=10_000, rng=ctx.seed)
+    tol = 4.5 * float(np.sqrt(2.0 / n_ep))
+    checks.append(Check("guessing: Monte Carlo mean steps on the product model (worst adversary)",
+                        sim.mean, 2.0, tol, abs(sim.mean - 2.0) <= tol, "simulation",
+                        f"{n_ep} episodes, seed {ctx.seed}, 4.5 s.e., false-failure rate ~7e-6"))
+    ours: dict[str, Any] = {
+        "known_start": known, "guess_monte_carlo_mean": sim.mean,
+        "guaranteed": {"exists": g.exists, "label_K0": gp.bound,
+                       "blocking": [list(b) for b in gp.blocking]},
+        "uniform": u.figures.to_dict(),
+        "guess": {**q.figures.to_dict(), "M": q.guessing.M, "k": q.guessing.k,
+                  "bound_Mk": q.guessing.bound},
+    }
+    table: list[list[Any]] = [["strategy", "exists", "worst-case steps", "E[steps] worst", "E[steps] best",
+              "95th pct"],
+             ["guaranteed", "no", "inf", "inf", "inf", "inf"],
+             ["uniform", "yes", u.figures.worst_case_steps, u.figures.expected_steps_worst,
+              u.figures.expected_steps_best, u.figures.p95_worst],
+             ["guess (M k = 2)", "yes", q.figures.worst_case_steps, q.figures.expected_steps_worst,
+              q.figures.expected_steps_best, q.figures.p95_worst]]
+    return Section(
+        id="planning-fig1.17", title="Figure 1.17: no guaranteed strategy, randomization succeeds",
+        claim="From K0 = {s1, s2} no guaranteed strategy exists; choosing A1 or A2 at random "
+              "reaches the goal in 2 expected steps whatever the adversary does.",
+        thesis="guaranteed: none; uniform: 2 expected steps", ours=ours,
+        model="jostle.tasks.three_state() (goal recognition only); guaranteed planning by "
+              "backchaining over knowledge states; guessing with singleton covers (ours, §3.9).",
+        command="jostle plan three-state --strategy guaranteed|uniform|guess --json",
+        checks=checks, table=table, seconds=time.perf_counter() - t0,
+        notes="The guessing strategy's details (singleton cover, re-guess on inconsistency) are "
+              "our reconstruction of §3.9.")
+
+
+def _progress(ctx: ReportContext) -> Section:
+    t0 = time.perf_counter()
+    task = three_state()
+    c = progress_check(task, uniform(task))
+    walk = random_walk(10, "0.6")
+    w = progress_check(walk, uniform(walk))
+    e10 = float(expected_steps(induce(walk, uniform(walk))).value_of("10"))
+    checks = [
+        Check("figure 1.17: min expected velocity delta", c.min_velocity, 0.5, 1e-12,
+              abs(c.min_velocity - 0.5) <= 1e-12, "thesis-notes.md §3.6 (derived)"),
+        CLAIMS["progress"].check(c.bound, name="figure 1.17: bound max label / delta"),
+        Check("figure 1.17: exact expected time <= bound", c.expected_worst, c.bound, 0.0,
+              c.expected_worst <= c.bound + 1e-9, "thesis-ch1.txt L177-179"),
+        CLAIMS["walk_bound"].check(w.bound, name="walk n=10, p=0.6: bound 10 / delta"),
+        CLAIMS["walk_exact"].check(e10, name="walk n=10, p=0.6: exact E_10 (analysis engine)"),
+        Check("walk: exact expected time <= bound", w.expected_worst, w.bound, 0.0,
+              w.expected_worst <= w.bound + 1e-9, "thesis-ch1.txt L177-179"),
+    ]
+    table: list[list[Any]] = [["task", "min velocity", "max label / velocity", "exact E[T] (worst)"],
+             ["three-state, uniform", c.min_velocity, c.bound, c.expected_worst],
+             ["walk n=10 p=0.6, step", w.min_velocity, w.bound, w.expected_worst]]
+    return Section(
+        id="planning-progress", title="The expected-progress theorem (§3.5-§3.6)",
+        claim="Expected time to the goal is at most the maximum progress label over the minimum "
+              "expected velocity.",
+        thesis="figure 1.17: delta = 1/2, bound 2 (derived in the notes)",
+        ours={"three_state": c.to_dict(), "walk_n10_p0.6": w.to_dict()},
+        model="labels: distance to the goal of a nominal plan without uncertainty (ours); the "
+              "velocity is the worst-case one-step expected decrease on the induced model.",
+        command="python -c \"import jostle.tasks as T; from jostle.strategy import uniform; "
+                "from jostle.planning.progress import progress_check as p; "
+                "t=T.three_state(); print(p(t, uniform(t)).to_dict())\"",
+        checks=checks, table=table, seconds=time.perf_counter() - t0)
+
+
+def _families(ctx: ReportContext) -> Section:
+    from jostle.plotting import new_axes, save_figure
+
+    t0 = time.perf_counter()
+    lock_n = list(range(1, 9 if ctx.quick else 13))
+    ns_n = list(range(2, 9 if ctx.quick else 13))
+    guess_n = list(range(2, 6 if ctx.quick else 8))
+    checks: list[Check] = []
+    lock_rows = []
+    lock_u, lock_g = [], []
+    for n in lock_n:
+        t = combination_lock(n)
+        gp = make_plan(t, "guaranteed")
+        up = make_plan(t, "uniform")
+        assert gp.figures is not None and up.figures is not None
+        lock_u.append(up.figures.expected_steps_worst)
+        lock_g.append(gp.figures.worst_case_steps)
+        lock_rows.append([f"lock n={n}", gp.figures.worst_case_steps, up.figures.expected_steps_worst])
+        closed = float(2 ** (n + 1) - 2)
+        checks.append(Check(f"combination lock n={n}: uniform E = 2^(n+1) - 2", lock_u[-1], closed,
+                            1e-9 * closed, abs(lock_u[-1] - closed) <= 1e-9 * closed,
+                            CLAIMS["lock"].where))
+        checks.append(Check(f"combination lock n={n}: guaranteed = n", lock_g[-1], float(n), 0.0,
+                            lock_g[-1] == n, CLAIMS["lock"].where))
+    ns_rows = []
+    ns_g, ns_k, ns_u, ns_q, ns_mk = [], [], [], [], []
+    for n in ns_n:
+        t = near_sensorless(n)
+        gp0 = plan_guaranteed(t)
+        gp = make_plan(t, "guaranteed")
+        up = make_plan(t, "uniform")
+        assert gp.figures is not None and up.figures is not None
+        ns_g.append(gp.figures.worst_case_steps)
+        ns_k.append(int((~gp0.graph.post_goal).sum()))
+        ns_u.append(up.figures.expected_steps_worst)
+        checks.append(Check(f"near-sensorless n={n}: planner label = worst case on induced model",
+                            gp.figures.worst_case_steps, gp.planner_bound, 0.0,
+                            gp.figures.worst_case_steps == gp.planner_bound, "design §1.7"))
+        row: list[Any] = [f"near-sensorless n={n}", gp.figures.worst_case_steps, ns_k[-1],
+                          up.figures.expected_steps_worst]
+        if n in guess_n:
+            qp = make_plan(t, "guess")
+            assert qp.figures is not None and qp.guessing is not None
+            ns_q.append(qp.figures.expected_steps_worst)
+            ns_mk.append(qp.guessing.bound)
+            checks.append(Check(f"near-sensorless n={n}: guessing E <= M k",
+                                qp.figures.expected_steps_worst, qp.guessing.bound, 0.0,
+                                qp.figures.expected_steps_worst <= qp.guessing.bound + 1e-9,
+                                "thesis-notes.md §3.9"))
+            row += [qp.figures.expected_steps_worst, qp.guessing.bound]
+        else:
+            row += ["", ""]
+        ns_rows.append(row)
+    clock_m = list(range(1, 5 if ctx.quick else 6))
+    clock_rows = []
+    ck_g, ck_q, ck_mk, ck_u = [], [], [], []
+    for mm in clock_m:
+        t = prime_clocks(mm)
+        gp = make_plan(t, "guaranteed")
+        qp = make_plan(t, "guess")
+        up = make_plan(t, "uniform")
+        assert gp.figures is not None and qp.figures is not None and qp.guessing is not None
+        assert up.figures is not None
+        prim = float(math.prod(PRIMES[:mm]))
+        ck_g.append(gp.figures.worst_case_steps)
+        ck_q.append(qp.figures.expected_steps_worst)
+        ck_mk.append(qp.guessing.bound)
+        ck_u.append(up.figures.expected_steps_worst)
+        checks.append(Check(f"prime clocks m={mm}: guaranteed = p_1...p_m (worst case on the "
+                            "induced model)", ck_g[-1], prim, 0.0, ck_g[-1] == prim,
+                            "families.prime_clocks (ours, derived)"))
+        checks.append(Check(f"prime clocks m={mm}: guessing E <= M k", ck_q[-1], ck_mk[-1], 0.0,
+                            ck_q[-1] <= ck_mk[-1] + 1e-9, "thesis-notes.md §3.9"))
+        clock_rows.append([f"prime clocks m={mm} ({t.n_states} states)", ck_g[-1], "", ck_u[-1],
+                           ck_q[-1], ck_mk[-1]])
+    fig, ax = new_axes(figsize=(14.0, 4.0))
+    ax.remove()
+    a1 = fig.add_subplot(1, 3, 1)
+    a2 = fig.add_subplot(1, 3, 2)
+    a3 = fig.add_subplot(1, 3, 3)
+    a3.semilogy(clock_m, ck_g, "s-", label="guaranteed worst case")
+    a3.semilogy(clock_m, ck_u, "o-", label="uniform random, E[T] worst")
+    a3.semilogy(clock_m, ck_q, "^-", label="guess-and-commit, E[T] worst")
+    a3.semilogy(clock_m, ck_mk, "v--", label="guessing bound M k")
+    a3.set_xlabel("m (clocks of prime periods)")
+    a3.set_title("prime clocks (ours): guessing is polynomial")
+    a3.legend(fontsize=7)
+    a1.semilogy(lock_n, lock_u, "o-", label="uniform random, E[T] worst")
+    a1.semilogy(lock_n, lock_g, "s-", label="guaranteed (known plan)")
+    a1.set_xlabel("n (digits)")
+    a1.set_ylabel("robot steps")
+    a1.set_title("combination lock (ours): randomization cannot help")
+    a1.legend()
+    a2.semilogy(ns_n, ns_g, "s-", label="guaranteed worst case")
+    a2.semilogy(ns_n, ns_u, "o-", label="uniform random, E[T] worst")
+    a2.semilogy(guess_n[:len(ns_q)], ns_q, "^-", label="guess-and-commit, E[T] worst")
+    a2.semilogy(guess_n[:len(ns_mk)], ns_mk, "v--", label="guessing bound M k")
+    a2.semilogy(ns_n, ns_k, "k:", label="knowledge states explored")
+    a2.set_xlabel("n (states)")
+    a2.set_title("near-sensorless family (ours)")
+    a2.legend(fontsize=7)
+    path = ctx.figure_path("planning-families")
+    save_figure(fig, path)
+    table: list[list[Any]] = [["task", "guaranteed worst case", "knowledge states", "uniform E[T]",
+              "guess E[T]", "M k"], *([r[0], r[1], "", r[2], "", ""] for r in lock_rows),
+             *ns_rows, *clock_rows]
+    return Section(
+        id="planning-families", title="Complexity families (§3.13; constructions ours)",
+        claim="In some near-sensorless tasks randomizing turns exponential completion time into "
+              "polynomial time (prime clocks: guaranteed p_1...p_m, guessing polynomial); in "
+              "others it cannot help (the combination lock: random play 2^(n+1) - 2 against "
+              "n); guaranteed planning explores up to 2^n knowledge states.",
+        thesis="exponential -> polynomial in some tasks, no help in others (CMU-ALG abstract, "
+               "thesis-notes.md §3.13); combination lock 2^(n+1) - 2 vs n (§3.10 (d), ours)",
+        ours={"combination_lock": {"n": lock_n, "uniform": lock_u, "guaranteed": lock_g},
+              "near_sensorless": {"n": ns_n, "guaranteed": ns_g, "knowledge_states": ns_k,
+                                  "uniform": ns_u, "guess_n": guess_n[:len(ns_q)], "guess": ns_q,
+                                  "guess_bound_Mk": ns_mk},
+              "prime_clocks": {"m": clock_m, "guaranteed": ck_g, "uniform": ck_u, "guess": ck_q,
+                               "guess_bound_Mk": ck_mk}},
+        model="jostle.planning.families.combination_lock(n), near_sensorless(n), "
+              "prime_clocks(m) (all ours)",
+        command="jostle plan combination-lock-8 --strategy uniform --json; "
+                "jostle plan near-sensorless-8 --strategy guaranteed --json; "
+                "jostle compare prime-clocks-4 --strategies guaranteed,guess,uniform",
+        checks=checks, figures=[ctx.rel(path)], table=table, seconds=time.perf_counter() - t0,
+        notes="The thesis's own constructions for §3.13.3-§3.13.6 were not found; both families "
+              "are ours.")
+
+
+def build(ctx: ReportContext) -> list[Section]:
+    """The planning sections of ``jostle reproduce``."""
+    return [_fig117(ctx), _progress(ctx), _families(ctx)]

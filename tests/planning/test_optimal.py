@@ -1,0 +1,92 @@
+"""Optimal perfect-information strategies (thesis §3.2.3), re-checked by analysis."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+
+import jostle.tasks
+from catalogue import task_dicts
+from jostle.analysis import expected_steps
+from jostle.analysis._reference import reference
+from jostle.analysis.distribution import time_to_success
+from jostle.errors import ParameterError
+from jostle.induced import induce
+from jostle.induced_product import induce_product
+from jostle.io.convert import task_from_dict
+from jostle.planning.optimal import almost_sure_region, plan_max_within, plan_min_expected
+from jostle.planning.randomized import make_plan
+from jostle.strategy import uniform
+
+
+def test_probabilistic_three_state() -> None:
+    # thesis-notes.md §3.2.3: with the probabilities known a deterministic policy is optimal;
+    # under perfect information A1 at s1 and A2 at s2 take one step
+    t = jostle.tasks.three_state(probabilistic=True)
+    r = plan_min_expected(t)
+    assert r.values.tolist() == [1.0, 1.0, 0.0]
+    assert r.perfect_information_relaxation and r.residual <= 1e-9
+
+
+def test_biased_walk_single_action() -> None:
+    # one action: the optimum is the walk itself, E_i = closed form of thesis-notes.md §3.4.2
+    t = jostle.tasks.random_walk(10, "0.6")
+    r = plan_min_expected(t)
+    assert r.values[10] == pytest.approx(40.1734153, rel=1e-7)
+
+
+@settings(max_examples=50, deadline=None)
+@given(task_dicts(max_non_goal=3, max_actions=2, sensors=("perfect",)))
+def test_optimal_is_no_worse_than_any_deterministic_policy(doc: dict) -> None:
+    task = task_from_dict(doc)
+    r = plan_min_expected(task)
+    v = expected_steps(induce(task, r.strategy)).values
+    np.testing.assert_allclose(v, r.values, rtol=1e-9, atol=1e-9)
+    u = expected_steps(induce(task, uniform(task))).values
+    assert (r.values <= u + 1e-7).all()  # never worse than uniform choice
+    W, _ = almost_sure_region(task)
+    assert (np.isfinite(r.values) == W).all()
+    # exhaustive: the reference enumerates the robot's deterministic choices via its strategy-free
+    # dense solver on each deterministic policy
+    m = task.model
+    import itertools
+
+    import scipy.sparse as sp
+
+    from jostle.strategy.tabular import StationaryStrategy
+    choices = []
+    for s in range(task.n_states):
+        acts = [a for a in m.applicable(s).tolist()] if not task.goal[s] else []
+        choices.append(acts or [None])
+    best = np.full(task.n_states, np.inf)
+    for combo in itertools.product(*choices):
+        rows = [s for s, a in enumerate(combo) if a is not None]
+        cols = [a for a in combo if a is not None]
+        st = StationaryStrategy("d", "state", sp.csr_array(
+            (np.ones(len(rows)), (rows, cols)), shape=(task.n_states, m.n_actions)))
+        best = np.minimum(best, reference(induce(task, st)).worst_values)
+    np.testing.assert_allclose(r.values, best, rtol=1e-9, atol=1e-9)
+
+
+def test_max_within_matches_envelope() -> None:
+    t = jostle.tasks.random_walk(6, "0.4")
+    k = 7
+    mw = plan_max_within(t, k)
+    ind = induce_product(t, mw.strategy)
+    for s in np.flatnonzero(ind.start):
+        env = time_to_success(ind, adversary="envelope", start=ind.state_names[s], horizon=k)
+        assert env.cdf[k] == pytest.approx(mw.values[k, ind.product_state[s]], abs=1e-12)
+    assert (np.diff(mw.values, axis=0) >= -1e-15).all()  # monotone in the horizon
+    with pytest.raises(ParameterError, match="horizon=0"):
+        plan_max_within(t, 0)
+
+
+def test_make_plan_optimal_and_feedback() -> None:
+    t = jostle.tasks.three_state()
+    o = make_plan(t, "optimal")
+    assert o.figures is not None and o.figures.expected_steps_worst == 1.0
+    f = make_plan(t, "feedback")
+    assert f.figures is not None and f.planner_bound == 2.0
+    assert f.figures.expected_steps_worst == pytest.approx(2.0, abs=1e-9)
+    assert f.table == [{"reading": "not-goal", "actions": {"A1": 0.5, "A2": 0.5}}]

@@ -1,0 +1,26 @@
+"""The planning sections of ``jostle reproduce`` (quick mode) pass their checks and write figures."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from jostle.report.framework import ReportContext
+
+
+def test_sections_quick(tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    from jostle.report.sections.planning import build
+
+    secs = build(ReportContext(tmp_path, quick=True, seed=1))
+    assert [s.id for s in secs] == ["planning-fig1.17", "planning-progress", "planning-families"]
+    for s in secs:
+        assert s.passed, [c.name for c in s.checks if not c.passed]
+        assert s.checks and s.command
+        s.to_dict()
+    fam = secs[2]
+    assert (tmp_path / fam.figures[0]).stat().st_size > 5000
+    fig = secs[0]
+    assert fig.ours["guaranteed"]["exists"] is False
+    assert fig.ours["uniform"]["expected_steps_worst"] == pytest.approx(2.0, abs=1e-9)
