@@ -121,12 +121,6 @@ def test_random_walk_exact_is_not_limited_by_the_float_certificate() -> None:
     assert round(float(es.exact[30])) == 2_876_101
 
 
-@pytest.mark.xfail(strict=True, raises=ConvergenceError, reason=(
-    "expected.py _residual adds a rounding slack of 16*eps*(max|v|+1) steps to the absolute "
-    "residual, and the bound v/(1-d) turns it into a relative gap >= ~32*eps*max|v|: 2.1e-8 for "
-    "max E = 2.9e6, so a 31-state chain cannot be certified at the default tol=1e-9 (fails from "
-    "max E ~ 1.4e5); a residual computed in extended precision (or per-state relative slack) "
-    "would certify it"))
 def test_random_walk_long_horizon_certifies_at_default_tol() -> None:
     ind = _uniform(jostle.tasks.random_walk(30, "2/5"))
     es = expected_steps(ind)

@@ -265,6 +265,22 @@ class _Evaluator:
         return x
 
 
+def _sweep(ind: InducedModel, v: np.ndarray, *, maximize: bool,
+           allowed_rows: np.ndarray | None = None, allowed_sc: np.ndarray | None = None
+           ) -> np.ndarray:
+    """Bellman step without cost and without argmax bookkeeping (for the improvement sweeps)."""
+    m = ind.model
+    red = np.maximum if maximize else np.minimum
+    bad = -np.inf if maximize else np.inf
+    q = m.rows @ v
+    if allowed_rows is not None:
+        q = np.where(allowed_rows, q, bad)
+    z = ind.W @ red.reduceat(q, m.pair_ptr[:-1])
+    if allowed_sc is not None:
+        z = np.where(allowed_sc, z, bad)
+    return red.reduceat(z, ind.sc_ptr[:-1])
+
+
 def _gains(ind: InducedModel, v: np.ndarray, F: np.ndarray, sc: np.ndarray, rows: np.ndarray, *,
            maximize: bool, allowed_rows: np.ndarray | None, allowed_sc: np.ndarray | None
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -333,8 +349,7 @@ def _policy_iteration(
         if v is not None:
             w = v
             for _ in range(sweeps):
-                sv, _, _, _ = _bellman(ind, w, **kw)  # type: ignore[arg-type]
-                w = np.where(F, cost + sv, outside)
+                w = np.where(F, cost + _sweep(ind, w, **kw), outside)  # type: ignore[arg-type]
             sw_row, best_row, sw_sc, best_sc = _gains(ind, w, F, sc, rows, **kw)  # type: ignore[arg-type]
             rows = np.where(sw_row, best_row, rows)
             sc = np.where(sw_sc, best_sc, sc)
@@ -395,6 +410,57 @@ def _bracket(v: np.ndarray, F: np.ndarray, res: tuple[float, float, float, float
     upper[F] = v[F] / (1.0 - hi_d)
     gap = float(((upper[F] - lower[F]) / np.maximum(1.0, lower[F])).max())
     return lower, upper, gap
+
+
+def _bracket_extended(ind: InducedModel, v: np.ndarray, F: np.ndarray, pol: AdversaryPolicy,
+                      cost: float, *, maximize: bool, rounds: int = 3
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """The certificate recomputed in extended precision (``np.longdouble``).
+
+    In double precision the residual's rounding alone is about eps * max|v|, and the certificate
+    turns it into a relative gap of that size: long-horizon models (expected steps above ~1e5)
+    cannot be certified at 1e-9.  Here the policy's value is refined by iterative refinement with
+    residuals in extended precision (corrections from a double-precision LU), and the Bellman
+    residuals are evaluated in extended precision on the model's own float64 probabilities.
+    Returns (value, lower, upper, gap); lower/upper are rounded outward to float64.
+    """
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    ld = np.longdouble
+    m = ind.model
+    R = sp.csr_array((m.prob.astype(ld), m.succ, m.row_ptr), shape=(m.n_rows, m.n_states))
+    W = sp.csr_array((ind.W.data.astype(ld), ind.W.indices, ind.W.indptr), shape=ind.W.shape)
+    P = sp.csr_array(W[pol.sc_choice] @ R[pol.row_choice])
+    idx = np.flatnonzero(F)
+    A = sp.csc_array(sp.eye_array(len(idx), format="csc")
+                     - sp.csr_array(P[idx][:, idx]).astype(np.float64))
+    lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A")
+    x = np.where(F, v, 0.0).astype(ld)
+    for _ in range(rounds):
+        r = (cost + P @ x)[idx] - x[idx]
+        x[idx] += lu.solve(r.astype(np.float64)).astype(ld)
+    q = R @ x
+    pv = (np.maximum if maximize else np.minimum).reduceat(q, m.pair_ptr[:-1])
+    sv = (np.maximum if maximize else np.minimum).reduceat(W @ pv, ind.sc_ptr[:-1])
+    scale = ld(np.abs(x[idx]).max()) + 1
+    slack = 16 * np.finfo(ld).eps * scale
+    d = (cost + sv)[idx] - x[idx]
+    e = (cost + P @ x)[idx] - x[idx]
+    dp, dm = max(d.max(), ld(0)) + slack, max((-d).max(), ld(0)) + slack
+    pp, pm = max(e.max(), ld(0)) + slack, max((-e).max(), ld(0)) + slack
+    hi_d = dp if maximize else pp
+    lo_d = pm if maximize else dm
+    val = x.astype(np.float64)
+    lower, upper = val.copy(), val.copy()
+    if hi_d >= 1:
+        return val, lower, np.where(F, np.inf, upper), float("inf")
+    lo = x[idx] / (1 + lo_d)
+    hi = x[idx] / (1 - hi_d)
+    lower[idx] = np.nextafter(lo.astype(np.float64), -np.inf)
+    upper[idx] = np.nextafter(hi.astype(np.float64), np.inf)
+    gap = float(((hi - lo) / np.maximum(ld(1), lo)).max())
+    return val, lower, upper, gap
 
 
 def _default_policy(ind: InducedModel) -> tuple[np.ndarray, np.ndarray]:
@@ -573,7 +639,6 @@ def expected_steps(
     sc0, row0 = _default_policy(ind)
     allowed_rows = allowed_sc = None
     if not maximize and F.any():
-        assert q.prob1e_witness is not None
         scw, pw = q.prob1e_witness
         allowed_rows = ~((ind.model.rows @ (~finite).astype(np.float64)) > 0)
         _, first_safe = segment_argbest(allowed_rows.astype(np.float64), ind.model.pair_ptr,
@@ -593,6 +658,12 @@ def expected_steps(
                                    allowed_sc=allowed_sc, certify=certify)
     lower, upper, gap = _bracket(v, F, _residual(ind, v, F, 1.0, maximize=maximize, policy=pol),
                                  maximize=maximize)
+    method = "policy-iteration+residual-certificate"
+    if gap > tol and F.any():
+        v2, lo2, up2, gap2 = _bracket_extended(ind, v, F, pol, 1.0, maximize=maximize)
+        if gap2 < gap:
+            v, lower, upper, gap = v2, lo2, up2, gap2
+            method += " (extended precision)"
     if gap > tol and not exact:  # exact=True supersedes the floating-point certificate
         raise ConvergenceError(
             f"certified relative gap {gap:.3g} exceeds tol={tol:g} after {it} policy-iteration "
@@ -605,8 +676,8 @@ def expected_steps(
         exact_vals = tuple(xs)
         v = np.array([float(x) if x is not None else np.inf for x in xs])
         lower = upper = v
-    return ExpectedSteps(v, lower, upper, adversary, pol, "policy-iteration+residual-certificate",
-                         it, True, tol, ind.start, ind.state_names, exact_vals)
+    return ExpectedSteps(v, lower, upper, adversary, pol, method, it, True, tol, ind.start,
+                         ind.state_names, exact_vals)
 
 
 def reach_probability(

@@ -133,16 +133,70 @@ def attractor(
     return _Attractor(inside, rank, sc_w, pair_w)
 
 
-@dataclass(frozen=True, eq=False)
 class Qualitative:
-    """Qualitative reachability sets of an induced model (boolean masks over states)."""
+    """Qualitative reachability sets of an induced model (boolean masks over states).
 
-    sure: np.ndarray
-    almost_sure: np.ndarray
-    positive: np.ndarray
-    possible: np.ndarray
-    almost_sure_some: np.ndarray
-    prob1e_witness: tuple[np.ndarray, np.ndarray] | None = None
+    Each set is computed on first access (and cached), so an analysis that needs only the
+    probability-1 set against every adversary does not pay for the others.
+    """
+
+    def __init__(self, ind: InducedModel) -> None:
+        self._ind = ind
+
+    @cached_property
+    def sure(self) -> np.ndarray:
+        """Every run reaches the goal (bounded time whatever happens)."""
+        return attractor(self._ind, self._ind.goal, row="all", pair="all", sc="all",
+                         state="all").inside
+
+    @cached_property
+    def positive(self) -> np.ndarray:
+        """Pmin > 0: positive probability against every adversary."""
+        return attractor(self._ind, self._ind.goal, row="any", pair="all", sc="any",
+                         state="all").inside
+
+    @cached_property
+    def possible(self) -> np.ndarray:
+        """Pmax > 0: positive probability for some adversary."""
+        return attractor(self._ind, self._ind.goal, row="any", pair="any", sc="any",
+                         state="any").inside
+
+    @cached_property
+    def almost_sure(self) -> np.ndarray:
+        """Pmin = 1: no adversary reaches a Pmin = 0 state with positive probability."""
+        bad = attractor(self._ind, ~self.positive, row="any", pair="any", sc="any",
+                        state="any", within=~self._ind.goal).inside
+        return ~bad
+
+    @cached_property
+    def _prob1e(self) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
+        # Pmax = 1: greatest fixpoint of "reach the goal while staying safe inside U".
+        ind = self._ind
+        u = self.possible.copy()
+        wpos = ind.W.copy()
+        wpos.data[:] = 1.0
+        while True:
+            safe_row = ~_rows_touching(ind, ~u)
+            pair_safe = np.maximum.reduceat(safe_row.astype(np.int8),
+                                            ind.model.pair_ptr[:-1]).astype(bool)
+            sc_safe = (wpos @ (~pair_safe).astype(np.float64)) == 0
+            att = attractor(ind, ind.goal, row="any", pair="any", sc="any", state="any",
+                            within=u, allowed_rows=safe_row, allowed_sc=sc_safe, witness=True)
+            if np.array_equal(att.inside, u):
+                break
+            u = att.inside
+        assert att.sc_witness is not None and att.pair_witness is not None
+        return u, (att.sc_witness, att.pair_witness)
+
+    @property
+    def almost_sure_some(self) -> np.ndarray:
+        """Pmax = 1: probability 1 for some adversary (best-case expected steps finite)."""
+        return self._prob1e[0]
+
+    @property
+    def prob1e_witness(self) -> tuple[np.ndarray, np.ndarray]:
+        """(sensor choice per state, row per pair) of a proper adversary on the Pmax = 1 set."""
+        return self._prob1e[1]
 
     @property
     def trap(self) -> np.ndarray:
@@ -178,29 +232,4 @@ def qualitative(ind: InducedModel) -> Qualitative:
     >>> list(q.category)
     ['almost-sure', 'almost-sure', 'sure']
     """
-    goal = ind.goal
-    sure = attractor(ind, goal, row="all", pair="all", sc="all", state="all").inside
-    pos_a = attractor(ind, goal, row="any", pair="all", sc="any", state="all").inside
-    pos_e = attractor(ind, goal, row="any", pair="any", sc="any", state="any").inside
-    # Pmin = 1: no adversary reaches a Pmin = 0 state with positive probability.
-    bad = attractor(ind, ~pos_a, row="any", pair="any", sc="any", state="any",
-                    within=~goal).inside
-    prob1a = ~bad
-    # Pmax = 1: greatest fixpoint of "reach the goal while staying safe inside U".
-    u = pos_e.copy()
-    W = ind.W
-    wpos = W.copy()
-    wpos.data[:] = 1.0
-    while True:
-        safe_row = ~_rows_touching(ind, ~u)
-        pair_safe = np.maximum.reduceat(safe_row.astype(np.int8),
-                                        ind.model.pair_ptr[:-1]).astype(bool)
-        sc_safe = (wpos @ (~pair_safe).astype(np.float64)) == 0
-        att = attractor(ind, goal, row="any", pair="any", sc="any", state="any", within=u,
-                        allowed_rows=safe_row, allowed_sc=sc_safe, witness=True)
-        r = att.inside
-        if np.array_equal(r, u):
-            break
-        u = r
-    assert att.sc_witness is not None and att.pair_witness is not None
-    return Qualitative(sure, prob1a, pos_a, pos_e, u, (att.sc_witness, att.pair_witness))
+    return Qualitative(ind)
