@@ -62,27 +62,18 @@ class AdversaryPolicy:
 
 
 @dataclass(frozen=True, eq=False)
-class _Solved:
-    value: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
-    policy: AdversaryPolicy
-    n_iter: int
-    exact: tuple[Fraction | None, ...] | None = None
-
-
-@dataclass(frozen=True, eq=False)
-class ExpectedSteps:
-    """Expected robot steps to the goal against the worst or best adversary.
+class _PerState:
+    """A certified per-state value with the worst case over the start knowledge state.
 
     Attributes
     ----------
     values, lower, upper : ndarray, shape (n_states,)
-        The value and its certified bracket per state (``inf`` where the goal is not reached with
-        probability 1 under this quantifier).
-    adversary : {"worst", "best"}
+        The value and its certified bracket per state.
+    adversary : str
     policy : AdversaryPolicy
-        An extremal adversary (on the finite states).
+        An extremal adversary (on the states where the value is finite).
+    method : str
+        How the value was computed and certified.
     exact : tuple of Fraction or None
         Exact values (None where infinite) when computed with ``exact=True``.
     """
@@ -100,16 +91,22 @@ class ExpectedSteps:
     state_names: tuple[str, ...]
     exact: tuple[Fraction | None, ...] | None = field(default=None, repr=False)
 
+    #: True when the adversary picking the start maximises this quantity (steps), False when it
+    #: minimises it (probabilities).
+    _start_max = True
+
     @property
     def start(self) -> float:
         """Worst value over the start knowledge state (the adversary picks the start)."""
-        return float(self.values[self.start_mask].max())
+        vals = self.values[self.start_mask]
+        return float(vals.max() if self._start_max else vals.min())
 
     @property
     def start_state(self) -> str:
         """The start state attaining :attr:`start`."""
         idx = np.flatnonzero(self.start_mask)
-        return self.state_names[int(idx[np.argmax(self.values[idx])])]
+        pick = np.argmax if self._start_max else np.argmin
+        return self.state_names[int(idx[pick(self.values[idx])])]
 
     @property
     def start_exact(self) -> Fraction | None:
@@ -119,7 +116,8 @@ class ExpectedSteps:
         vals = [self.exact[i] for i in np.flatnonzero(self.start_mask)]
         if any(v is None for v in vals):
             return None
-        return max(v for v in vals if v is not None)
+        finite = [v for v in vals if v is not None]
+        return max(finite) if self._start_max else min(finite)
 
     def value_of(self, state: str) -> float:
         """Value at the state named ``state``."""
@@ -137,30 +135,18 @@ class ExpectedSteps:
 
 
 @dataclass(frozen=True, eq=False)
-class ReachProbability:
+class ExpectedSteps(_PerState):
+    """Expected robot steps to the goal against the worst or best adversary.
+
+    ``inf`` where the goal is not reached with probability 1 under this quantifier.
+    """
+
+
+@dataclass(frozen=True, eq=False)
+class ReachProbability(_PerState):
     """Probability of ever reaching the goal against the worst adversary (Pmin)."""
 
-    values: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
-    adversary: str
-    policy: AdversaryPolicy
-    n_iter: int
-    converged: bool
-    tol: float
-    start_mask: np.ndarray
-    state_names: tuple[str, ...]
-    exact: tuple[Fraction | None, ...] | None = field(default=None, repr=False)
-
-    @property
-    def start(self) -> float:
-        """Worst (smallest) value over the start knowledge state."""
-        return float(self.values[self.start_mask].min())
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary."""
-        return {"adversary": self.adversary, "n_iter": self.n_iter, "converged": self.converged,
-                "start": self.start, "values": dict(zip(self.state_names, self.values.tolist()))}
+    _start_max = False
 
 
 # ------------------------------------------------------------------------------------------------
@@ -747,8 +733,8 @@ def reach_probability(
         exact_vals = tuple(xs)
         v = np.array([float(x) if x is not None else np.inf for x in xs])
         lower = upper = v
-    return ReachProbability(v, lower, upper, "worst", pol, it, True, tol, ind.start,
-                            ind.state_names, exact_vals)
+    return ReachProbability(v, lower, upper, "worst", pol, "policy-iteration+residual-certificate",
+                            it, True, tol, ind.start, ind.state_names, exact_vals)
 
 
 def worst_adversary(ind: InducedModel, *, qual: Qualitative | None = None) -> AdversaryPolicy:
