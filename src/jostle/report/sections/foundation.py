@@ -226,7 +226,7 @@ def _keys(ctx: ReportContext) -> Section:
 def _grid(ctx: ReportContext) -> Section:
     from jostle.plotting import new_axes, save_figure
 
-    sizes = (10, 30) if ctx.quick else (10, 30, 100, 200)
+    sizes = (10, 30) if ctx.quick else (10, 30, 100, 300)
     table: list[list[object]] = [["N", "states", "adversary choices", "E worst from (N-1,N-1)",
                                   "certified bracket",
               "PI steps", "seconds", "Monte Carlo mean (95% CI)"]]
