@@ -94,13 +94,18 @@ def _jostle(task: Any) -> dict[str, Any]:
     from jostle.induced import induce
     from jostle.strategy import uniform
 
+    from jostle.analysis import _pardiso
+
+    # Load the optional MKL PARDISO library before timing, as stormpy's library is loaded before
+    # Storm is timed: a one-off per-process cost, not part of solving (about 0.2 s).
+    backend = "pardiso (MKL)" if _pardiso.available() else "superlu"
     t0 = time.perf_counter()
     res = expected_steps(induce(task, uniform(task)), adversary="worst")
     dt = time.perf_counter() - t0
     s = task.n_states - 1  # (N-1, N-1) is index x*N + y = N*N - 1
     return {"value": float(res.values[s]), "lower": float(res.lower[s]),
             "upper": float(res.upper[s]), "time": dt, "n_iter": res.n_iter,
-            "method": res.method}
+            "method": f"{res.method}, linear solver {backend}"}
 
 
 def _storm(model: Any, method: str, env_kind: str, precision: float) -> dict[str, Any]:

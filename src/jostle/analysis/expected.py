@@ -200,12 +200,40 @@ class _Evaluator:
 
     stale_rows = 8
 
-    def __init__(self, F: np.ndarray, b: np.ndarray, outside: np.ndarray) -> None:
+    def __init__(self, F: np.ndarray, b: np.ndarray, outside: np.ndarray, *,
+                 linear_solver: str = "auto", pattern: Any = None) -> None:
         self.F, self.b, self.outside = F, b, outside
         self.lu: Any = None
         self.lu_rows: np.ndarray | None = None
         self.lu_sc: np.ndarray | None = None
         self.n_factor = 0
+        self.pardiso: Any = None
+        self.backend = "superlu"
+        if pattern is not None and linear_solver in ("auto", "pardiso"):
+            from jostle.analysis import _pardiso
+
+            if _pardiso.available():
+                import scipy.sparse as sp
+
+                idx = np.flatnonzero(F)
+                try:
+                    self.pardiso = _pardiso.PatternSolver(
+                        sp.eye_array(len(idx), format="csr") + abs(sp.csr_array(pattern)[idx][:, idx]))
+                    self.backend = "pardiso"
+                except Exception:
+                    if linear_solver == "pardiso":
+                        raise
+                    self.pardiso = None
+            elif linear_solver == "pardiso":
+                from jostle.errors import MissingDependencyError
+
+                raise MissingDependencyError(
+                    "linear_solver='pardiso' needs pypardiso: pip install 'jostle[fast]'")
+
+    def close(self) -> None:
+        """Release solver memory."""
+        if self.pardiso is not None:
+            self.pardiso.close()
 
     def __call__(self, ind: InducedModel, sc: np.ndarray, rows: np.ndarray,
                  x0: np.ndarray | None) -> np.ndarray:
@@ -234,6 +262,12 @@ class _Evaluator:
             fixed = np.where(rest, np.nan_to_num(self.outside, posinf=0.0), 0.0)
             rhs = rhs + P[idx] @ fixed
         A = sp.csc_array(sp.eye_array(len(idx), format="csc") - sp.csr_array(P[idx][:, idx]))
+        if self.pardiso is not None:
+            y = self.pardiso.solve(A, rhs)
+            if y is not None and float(np.abs(rhs - A @ y).max()) <= 1e-12 * (
+                    1.0 + float(np.abs(y).max())):
+                x[idx] = y
+                return x
         if (keep and self.lu is not None and x0 is not None and changed is not None
                 and changed <= self.stale_rows):
             M = spla.LinearOperator(A.shape, matvec=self.lu.solve, dtype=np.float64)
@@ -261,10 +295,27 @@ def _sweep(ind: InducedModel, v: np.ndarray, *, maximize: bool,
     q = m.rows @ v
     if allowed_rows is not None:
         q = np.where(allowed_rows, q, bad)
-    z = ind.W @ red.reduceat(q, m.pair_ptr[:-1])
+    pv = red.reduceat(q, m.pair_ptr[:-1])
+    W = ind.W
+    if _deterministic_w(ind):  # each sensor choice executes one pair with weight 1: a gather
+        z = pv[W.indices]
+    else:
+        z = W @ pv
     if allowed_sc is not None:
         z = np.where(allowed_sc, z, bad)
+    if len(z) == ind.n_states:  # one sensor choice per state: nothing left to choose
+        return z
     return red.reduceat(z, ind.sc_ptr[:-1])
+
+
+def _deterministic_w(ind: InducedModel) -> bool:
+    """True when every sensor choice executes exactly one pair, with weight 1 (cached per model)."""
+    cache = ind.__dict__
+    if "_det_w" not in cache:
+        W = ind.W
+        cache["_det_w"] = bool(W.nnz == W.shape[0] and (np.diff(W.indptr) == 1).all()
+                               and (W.data == 1.0).all())
+    return bool(cache["_det_w"])
 
 
 def _gains(ind: InducedModel, v: np.ndarray, F: np.ndarray, sc: np.ndarray, rows: np.ndarray, *,
@@ -311,6 +362,8 @@ def _policy_iteration(
     allowed_sc: np.ndarray | None = None,
     sweeps: int = 50,
     certify: Any = None,
+    linear_solver: str = "auto",
+    pardiso_min: int = 20_000,
 ) -> tuple[np.ndarray, AdversaryPolicy, int]:
     """Policy iteration on the transient set F with fixed values ``outside`` elsewhere.
 
@@ -324,13 +377,30 @@ def _policy_iteration(
     Stopping rule: the evaluated value admits no strict gain, or ``certify(v, policy)`` (the
     residual certificate of the caller) returns a relative gap already within the tolerance.
     """
-    evaluate = _Evaluator(F, np.where(F, cost, 0.0), outside)
+    m = ind.model
+    mix = None
+    if F.any() and (m.n_rows > m.n_pairs or len(ind.sc_state) > ind.n_states):
+        mix = _mixture_chain(ind, allowed_rows, allowed_sc)
+    evaluate = _Evaluator(F, np.where(F, cost, 0.0), outside, linear_solver=linear_solver,
+                          pattern=mix if F.sum() >= pardiso_min else None)
+    try:
+        return _pi_loop(ind, F, cost, outside, evaluate, mix, maximize=maximize, sc0=sc0,
+                        row0=row0, max_iter=max_iter, allowed_rows=allowed_rows,
+                        allowed_sc=allowed_sc, sweeps=sweeps, certify=certify)
+    finally:
+        evaluate.close()
+
+
+def _pi_loop(ind: InducedModel, F: np.ndarray, cost: float, outside: np.ndarray,
+             evaluate: _Evaluator, mix: Any, *, maximize: bool, sc0: np.ndarray,
+             row0: np.ndarray, max_iter: int, allowed_rows: np.ndarray | None,
+             allowed_sc: np.ndarray | None, sweeps: int, certify: Any
+             ) -> tuple[np.ndarray, AdversaryPolicy, int]:
     sc, rows = sc0.copy(), row0.copy()
     kw = {"maximize": maximize, "allowed_rows": allowed_rows, "allowed_sc": allowed_sc}
-    m = ind.model
     v: np.ndarray | None = None
-    if F.any() and (m.n_rows > m.n_pairs or len(ind.sc_state) > ind.n_states):
-        v = evaluate.solve(_mixture_chain(ind, allowed_rows, allowed_sc), None, keep=False)
+    if mix is not None:
+        v = evaluate.solve(mix, None, keep=False)
     for it in range(1, max_iter + 1):
         if v is not None:
             w = v
@@ -574,6 +644,7 @@ def expected_steps(
     max_iter: int = 1000,
     exact: bool = False,
     qual: Qualitative | None = None,
+    linear_solver: str = "auto",
 ) -> ExpectedSteps:
     """Expected number of robot steps to the goal against an adversary.
 
@@ -590,6 +661,10 @@ def expected_steps(
         Also compute exact rational values (small models).
     qual : Qualitative, optional
         Precomputed qualitative sets.
+    linear_solver : {"auto", "superlu", "pardiso"}
+        Policy evaluations by SciPy's SuperLU, or by MKL PARDISO (extra ``fast``) with one
+        symbolic analysis shared by all policies; ``"auto"`` uses PARDISO from 20 000 unknowns
+        when it is installed.
 
     Returns
     -------
@@ -616,6 +691,7 @@ def expected_steps(
     2.0
     """
     check_choice("adversary", adversary, ("worst", "best"))
+    check_choice("linear_solver", linear_solver, ("auto", "superlu", "pardiso"))
     q = qual if qual is not None else qualitative(ind)
     maximize = adversary == "worst"
     finite = q.almost_sure if maximize else q.almost_sure_some
@@ -641,7 +717,8 @@ def expected_steps(
 
     v, pol, it = _policy_iteration(ind, F, 1.0, outside, maximize=maximize, sc0=sc0, row0=row0,
                                    max_iter=max_iter, allowed_rows=allowed_rows,
-                                   allowed_sc=allowed_sc, certify=certify)
+                                   allowed_sc=allowed_sc, certify=certify,
+                                   linear_solver=linear_solver)
     lower, upper, gap = _bracket(v, F, _residual(ind, v, F, 1.0, maximize=maximize, policy=pol),
                                  maximize=maximize)
     method = "policy-iteration+residual-certificate"

@@ -13,6 +13,10 @@ families here are ours and named as such:
   wait until all are aligned, lcm = the primorial (exponential in m), while guessing one state
   needs at most ``p_m`` steps per trial, so guessing takes polynomial expected time: a family
   where randomization turns an exponential guaranteed time into a polynomial expected one.
+* :func:`subset_elimination` (ours): exponential-sized backchaining: the planner labels all
+  2^n - 1 non-empty subsets although the plan takes n steps.
+* :func:`odometer` (ours): an odometer-like counting task: only the lowest digit of a d-digit
+  odometer is visible, so the knowledge state must count through the hidden digits.
 
 Closed forms are given for tests and the report; results always come from the analysis engine.
 """
@@ -23,9 +27,10 @@ import numpy as np
 
 from jostle.errors import ParameterError
 from jostle.model.builders import from_coo
-from jostle.model.task import Task
+from jostle.model.task import Sensor, Task
 
-__all__ = ["PRIMES", "combination_lock", "near_sensorless", "prime_clocks"]
+__all__ = ["PRIMES", "combination_lock", "near_sensorless", "odometer", "prime_clocks",
+           "subset_elimination"]
 
 #: The first primes, the clock periods of :func:`prime_clocks`.
 PRIMES = (2, 3, 5, 7, 11, 13, 17, 19)
@@ -167,3 +172,84 @@ def prime_clocks(m: int) -> Task:
     start = np.zeros(n + 1, dtype=bool)
     start[off[:-1] + 1] = True  # position 1 of every clock
     return Task(f"prime-clocks-m{m}", model, goal, start)
+
+
+def subset_elimination(n: int) -> Task:
+    """Exponential-sized backchaining: 2^n - 1 knowledge states for a plan of n steps (ours).
+
+    States ``0..n-1`` and the goal ``G``; goal recognition only; K0 = {0, ..., n-1}.  Action
+    ``try{i}`` takes state i to G and leaves every other state where it is.  After trying a set
+    ``S`` of doors without success the knowledge state is ``K0 \\ S``, so *every* non-empty
+    subset is a reachable knowledge state and backchaining over knowledge states labels
+    2^n - 1 non-goal posteriors (plus as many priors), although the guaranteed plan (try every
+    door once) takes only n steps and the fully observable task needs one.  Unlike
+    :func:`near_sensorless`, the exponential size is in the search, not in the plan: the plan
+    visits n knowledge states.
+
+    Closed forms (derived): ℓ(K0) = n; the explored non-goal posteriors are exactly the 2^n - 1
+    non-empty subsets; uniform random play takes E = n from every start (each try hits the
+    true door with probability 1/n: a geometric time).
+
+    Parameters
+    ----------
+    n : int
+        Number of doors, 1..20.
+    """
+    n = _check_n(n, 1, 20)
+    i = np.arange(n, dtype=np.int64)
+    s = np.tile(i, n)
+    a = np.repeat(i, n)
+    t = np.where(s == a, n, s)
+    model = from_coo(n + 1, n, s, a, np.zeros_like(s), t, np.ones(len(s)),
+                     state_names=[str(k) for k in range(n)] + ["G"],
+                     action_names=[f"try{k}" for k in range(n)])
+    goal = np.zeros(n + 1, dtype=bool)
+    goal[n] = True
+    return Task(f"subset-elimination-n{n}", model, goal, ~goal)
+
+
+def odometer(d: int, base: int = 2) -> Task:
+    """An odometer-like counting task: the robot must count past hidden digits (ours).
+
+    States ``v = 0..N-1`` (N = base^d), the value of a d-digit odometer, and the goal ``G``; the
+    sensor shows only the lowest digit ``v mod base``; K0 = every value.  Actions:
+
+    * ``inc``: v -> v + 1 (mod N), the odometer advances with carries into the hidden digits;
+    * ``finish``: at v = 0 -> G; elsewhere nothing happens (the failure is seen as "not in the
+      goal").
+
+    The robot never sees the hidden digits, so a guaranteed strategy must *count*: its knowledge
+    state is the set of values consistent with the readings and failed finishes, and it acts as a
+    counter over the N / base candidates.  Closed form (derived for the tests): the strategy
+    "inc until the lowest digit reads 0, finish, then (inc ``base`` times, finish) repeatedly"
+    has worst case ``base + (base^(d-1) - 1)(base + 1)`` steps (worst start: lowest digit 1), which is
+    what the planner finds: exponential in the number of digits d.  Guessing one value
+    (M = base^(d-1) candidates after the first reading, k <= N) is no faster in the worst case;
+    the family shows a counting task where the knowledge state itself is the odometer.
+
+    Parameters
+    ----------
+    d : int
+        Number of digits, 1..12.
+    base : int
+        Digit base, 2..10 (N = base^d at most 4096 states).
+    """
+    d = _check_n(d, 1, 12)
+    base = _check_n(base, 2, 10)
+    N = base ** d
+    if N > 4096:
+        raise ParameterError(f"odometer(d={d}, base={base}): {N} states; expected at most 4096")
+    v = np.arange(N, dtype=np.int64)
+    s = np.concatenate([v, v])
+    a = np.repeat(np.arange(2), N)
+    t = np.concatenate([(v + 1) % N, np.where(v == 0, N, v)])
+    model = from_coo(N + 1, 2, s, a, np.zeros_like(s), t, np.ones(len(s)),
+                     state_names=[str(k) for k in range(N)] + ["G"],
+                     action_names=["inc", "finish"])
+    goal = np.zeros(N + 1, dtype=bool)
+    goal[N] = True
+    # the visible wheel: reading "low{v mod base}"; the goal has its own reading "goal"
+    readings = (*(f"low{j}" for j in range(base)), "goal")
+    sensor = Sensor("sets", readings, np.arange(N + 2), np.arange(N + 2),
+                    np.concatenate([v % base, [base]]), np.ones(N + 1))
+    return Task(f"odometer-d{d}-b{base}", model, goal, ~goal, sensor)

@@ -168,14 +168,19 @@ class GuessingInfo:
     k : int
         Longest guaranteed plan among the guesses (largest ``ℓ({x})``).
     bound : float
-        ``M * k``, the thesis's bound on the expected steps.
+        ``M * k``, the thesis's bound on the expected steps; for the multi-guess table
+        ``max(L_g, M * k)`` (see :func:`plan_guessing`).
     n_modes : int
+    guaranteed_label : int
+        Multi-guess only: ``L_g``, the largest label of a guaranteed entry the table takes at a
+        decision point (0 when none, and for plain guessing).
     """
 
     M: int
     k: int
     bound: float
     n_modes: int
+    guaranteed_label: int = 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -229,7 +234,8 @@ class Plan:
             out["figures"] = f.to_dict()
         if self.guessing is not None:
             out["guessing"] = {"M": self.guessing.M, "k": self.guessing.k,
-                               "bound_Mk": self.guessing.bound, "n_modes": self.guessing.n_modes}
+                               "bound_Mk": self.guessing.bound, "n_modes": self.guessing.n_modes,
+                               "guaranteed_label": self.guessing.guaranteed_label}
         if self.blocking:
             out["blocking"] = [list(b) for b in self.blocking]
         return out
@@ -273,18 +279,25 @@ def plan_guessing(task: Task, *, max_states: int | None = None, tol: float = 1e-
     tol : float
         Certified tolerance of the analysis.
     multi : bool
-        Multi-guess randomization (§3.11, our reading of the augmented table): the table holds, for
-        every true knowledge state T, either T's own guaranteed action (when ℓ⁺(T) is finite:
-        no guess is needed, and a pending guess is abandoned for the certain plan) or a cover of T
-        by singletons with uniform guessing probabilities; guesses are thus made at any stage,
-        only where needed.  Knowledge states reachable from K0 are explored too.
+        Multi-guess randomization with the augmented dynamic-programming table (§3.11; the
+        construction is ours).  Every true knowledge state T has two candidate entries, each with
+        an expected-time bound: T's guaranteed action, bound ℓ⁺(T) (when finite), and a guess
+        from the singleton cover of T, bound ``M(T) k(T)`` (M(T) candidates in T, k(T) their
+        longest plan).  At a decision point (no pending guess, or the guess was refuted) the
+        table takes the entry with the smaller bound (ties: the guarantee); a pending guess is
+        abandoned for T's certain plan when ℓ⁺(T) is at most the guessed plan's remaining
+        label.  So every trial lasts at most k steps and succeeds with probability >= 1/M, and
+        a guaranteed entry taken at a decision point ends within L_g steps: by the recursion
+        ``W <= max(L_g, k + (1 - 1/M) W)`` the expected time is at most ``max(L_g, M k)``
+        (M, k over the guess entries, L_g the largest guaranteed decision label), the
+        ``planner_bound``.  Knowledge states reachable from K0 are explored too.
 
     Returns
     -------
     Plan
         ``kind="guess"`` (``"multiguess"`` with ``multi=True``); ``planner_bound`` is ``M·k``
-        (see :class:`GuessingInfo`; with ``multi``, M counts only states where a guess is made
-        and k includes the plans of guaranteed true knowledge states).
+        (see :class:`GuessingInfo`; with ``multi``, ``max(L_g, M k)`` where M and k count only
+        the entries where a guess is made).
 
     Raises
     ------
@@ -320,6 +333,9 @@ def plan_guessing(task: Task, *, max_states: int | None = None, tol: float = 1e-
     x_ok[cand_states[single_label != _INF]] = True
     x_post = np.full(n, -1, dtype=np.int64)
     x_post[cand_states] = single_post
+    x_label = np.zeros(n, dtype=np.int64)  # ℓ⁺({x}) where finite, 0 elsewhere
+    x_label[x_ok] = po[x_post[x_ok]]
+    L_g = 0  # largest label of a guaranteed entry taken at a decision point (multi only)
     sense_src = np.repeat(np.arange(g.n_priors), np.diff(g.sense_ptr))
     sense_key = sense_src * nr + g.sense_reading  # sorted (CSR by prior, then reading)
     act_src = np.repeat(np.arange(g.n_posts), np.diff(g.act_ptr))
@@ -361,14 +377,26 @@ def plan_guessing(task: Task, *, max_states: int | None = None, tol: float = 1e-
         valid = (qpost >= 0)
         valid[valid] = (~g.post_goal[qpost[valid]]) & (pa[qpost[valid]] >= 0)
         if multi:
-            # T⁺ is an explored posterior (the exploration from K0 takes every action)
+            # the augmented table (§3.11, ours): T⁺ is an explored posterior (the exploration
+            # from K0 takes every action); its entry is the guaranteed action when
+            # ℓ⁺(T⁺) <= the guess bound M(T⁺) k(T⁺) of T⁺, else a guess.  A pending guess is
+            # abandoned for the certain plan only when ℓ⁺(T⁺) <= the guessed plan's remaining
+            # label, so a trial still lasts at most k steps (see the bound in the docstring).
             tp = post_sort[np.minimum(np.searchsorted(post_keys[post_sort], keys_of(Tp)),
                                       len(post_sort) - 1)]
-            sure = (keys_of(g.posts[tp]) == keys_of(Tp)) & (pa[tp] >= 0)
+            known = (keys_of(g.posts[tp]) == keys_of(Tp)) & (pa[tp] >= 0)
+            lab_t = np.where(known, po[tp], _INF)
+            allm = ks.unpack(Tp) & x_ok[None, :]
+            m_t = allm.sum(axis=1)
+            k_t = np.where(allm, x_label[None, :], 0).max(axis=1, initial=0)
+            b_guess = np.where(m_t > 0, m_t * k_t, _INF)
+            rem = np.where(valid, po[np.maximum(qpost, 0)], _INF)
+            sure = known & np.where(valid, lab_t <= rem, lab_t <= b_guess)
             qpost = np.where(sure, tp, qpost)
+            decide_sure = sure & ~valid
             valid = valid | sure
-            if sure.any():
-                k = max(k, int(po[tp[sure]].max()))
+            if decide_sure.any():
+                L_g = max(L_g, int(lab_t[decide_sure].max()))
         # continuing options (one each)
         opt_b = [np.flatnonzero(valid)]
         opt_post = [qpost[valid]]
@@ -453,12 +481,13 @@ def plan_guessing(task: Task, *, max_states: int | None = None, tol: float = 1e-
     kind = "multiguess" if multi else "guess"
     strat = FiniteMemoryStrategy(kind, "reading", nm, nr, na, table, 0, labels)
     ind = induce_product(task, strat, max_states=max_states)
-    info = GuessingInfo(M, k, float(M * k) if M else float(k), nm)
+    bound = float(max(L_g, M * k)) if multi else (float(M * k) if M else float(k))
+    info = GuessingInfo(M, k, bound, nm, L_g)
     names = task.state_names
     tab = [{"guess": names[int(x)], "plan_steps": float(po[x_post[x]]),
             "first_action": task.action_names[int(pa[x_post[x]])]}
            for x in np.flatnonzero(x_ok)]
-    return Plan(task, kind, True, strat, float(M * k) if M else float(k), evaluate(ind, tol=tol),
+    return Plan(task, kind, True, strat, bound, evaluate(ind, tol=tol),
                 tab, guessing=info, induced=ind)
 
 
