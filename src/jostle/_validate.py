@@ -48,3 +48,18 @@ def check_nonnegative_int(name: str, value: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < 0:
         raise ParameterError(f"{name}={value!r}: expected a non-negative integer")
     return value
+
+
+def check_real(name: str, value: object, *, positive: bool = False, nonneg: bool = False) -> float:
+    """Return ``value`` as a finite float (optionally > 0 or >= 0), else raise naming it."""
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name}={value!r}: expected a real number") from None
+    if not math.isfinite(x):
+        raise ParameterError(f"{name}={value!r}: expected a finite number")
+    if positive and x <= 0:
+        raise ParameterError(f"{name}={value!r}: expected a positive number")
+    if nonneg and x < 0:
+        raise ParameterError(f"{name}={value!r}: expected a non-negative number")
+    return x

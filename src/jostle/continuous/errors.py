@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from jostle._validate import check_real
 from jostle.errors import ParameterError
 
 __all__ = [
@@ -50,18 +51,7 @@ THESIS_SIGMA_SENSE: float = 7.0 / 3.0
 THESIS_SIGMA_VEL: float = 1.0 / 6.0
 
 
-def _finite(name: str, value: float, *, positive: bool = False, nonneg: bool = False) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name}={value!r}: expected a real number") from None
-    if not math.isfinite(x):
-        raise ParameterError(f"{name}={value!r}: expected a finite number")
-    if positive and x <= 0:
-        raise ParameterError(f"{name}={value!r}: expected a positive number")
-    if nonneg and x < 0:
-        raise ParameterError(f"{name}={value!r}: expected a non-negative number")
-    return x
+_finite = check_real  # shared with the rest of jostle (jostle._validate)
 
 
 def _dim(dim: Any) -> int:

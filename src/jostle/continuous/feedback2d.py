@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from jostle._rng import RNGLike, as_generator
+from jostle._validate import check_real
 from jostle.continuous.errors import (
     THESIS_SIGMA_SENSE,
     THESIS_SIGMA_VEL,
@@ -76,18 +77,7 @@ def _option(name: str, value: Any, valid: tuple[str, ...]) -> str:
     return str(value)
 
 
-def _real(name: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name}={value!r}: expected a real number") from None
-    if not math.isfinite(x):
-        raise ParameterError(f"{name}={value!r}: expected a finite number")
-    if positive and x <= 0:
-        raise ParameterError(f"{name}={value!r}: expected a positive number")
-    if nonneg and x < 0:
-        raise ParameterError(f"{name}={value!r}: expected a non-negative number")
-    return x
+_real = check_real  # shared with the rest of jostle (jostle._validate)
 
 
 @dataclass(frozen=True)
