@@ -90,11 +90,10 @@ def _run_child(fn: Callable[[], dict[str, Any]], timeout: float) -> dict[str, An
 
 
 def _jostle(task: Any) -> dict[str, Any]:
+    from jostle.analysis import _pardiso
     from jostle.analysis.expected import expected_steps
     from jostle.induced import induce
     from jostle.strategy import uniform
-
-    from jostle.analysis import _pardiso
 
     # Load the optional MKL PARDISO library before timing, as stormpy's library is loaded before
     # Storm is timed: a one-off per-process cost, not part of solving (about 0.2 s).

@@ -95,11 +95,22 @@ def python_backchain(task: Task) -> tuple[float, int]:
     return label[k0 - goal], len(succ)
 
 
+def corridor(n: int) -> Task:
+    """A deterministic corridor 0 -> 1 -> ... -> n-1 (goal): n - 1 attractor layers of one state."""
+    i = np.arange(n - 1)
+    model = from_coo(n, 1, i, np.zeros_like(i), np.zeros_like(i), i + 1, np.ones(n - 1),
+                     state_names=[str(k) for k in range(n)], action_names=["go"])
+    goal = np.zeros(n, dtype=bool)
+    goal[-1] = True
+    return Task(f"corridor-{n}", model, goal, ~goal)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--n", type=int, default=20)
     ap.add_argument("--n-ref", type=int, default=12)
     ap.add_argument("--grid", type=int, default=1000, help="side of the attractor grid")
+    ap.add_argument("--corridor", type=int, default=200_000, help="length of the corridor")
     args = ap.parse_args()
 
     gt = adversarial_grid(args.grid)
@@ -108,6 +119,25 @@ def main() -> None:
     t_att = time.perf_counter() - t0
     print(f"fully observable attractor, {gt.n_states:,} states ({gt.model.nnz:,} entries): "
           f"{t_att:.2f} s ({gt.n_states / t_att:,.0f} states/s), bound {ap_.bound:g}")
+
+    ct = corridor(args.corridor)
+    t0 = time.perf_counter()
+    cp = attractor_plan(ct)
+    t_small = time.perf_counter() - t0
+    import jostle.planning.guaranteed as guaranteed
+
+    saved = guaranteed._SMALL_LEVEL
+    guaranteed._SMALL_LEVEL = 0  # every layer through the vectorised path
+    try:
+        t0 = time.perf_counter()
+        cp0 = attractor_plan(ct)
+        t_vec = time.perf_counter() - t0
+    finally:
+        guaranteed._SMALL_LEVEL = saved
+    same = bool((cp.labels == cp0.labels).all() and (cp.action == cp0.action).all())
+    print(f"corridor of {ct.n_states:,} states (one state per layer): small-layer path "
+          f"{t_small:.2f} s vs every layer vectorised {t_vec:.2f} s: ratio {t_vec / t_small:.1f}x "
+          f"(bound {cp.bound:g}, identical labels and actions: {same})")
 
     task = near_sensorless(args.n)
     tracemalloc.start()

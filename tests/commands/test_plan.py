@@ -109,3 +109,24 @@ def test_compare(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert _run(["compare", "three-state", "--strategies", "bogus"]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--strategies: 'bogus'" in err
+
+
+def test_multiguess_augmented_table(capsys: pytest.CaptureFixture[str]) -> None:
+    assert _run(["plan", "prime-clocks-4", "--strategy", "multiguess", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    # at K0 the guess bound M k = 4 * 7 = 28 beats the guarantee's label 210 (= 2*3*5*7)
+    k0 = d["augmented_table"][0]
+    assert k0["entry"] == "guess" and k0["guaranteed_label"] == 210.0
+    assert k0["guess_bound"] == 28.0
+    assert d["start"]["expected_steps_worst"] <= d["planner_bound"] == 119.0  # 17 * 7
+    assert _run(["plan", "prime-clocks-2", "--strategy", "multiguess"]) == 0
+    out = capsys.readouterr().out
+    assert "augmented table" in out and "guarantee" in out
+
+
+def test_new_family_names(capsys: pytest.CaptureFixture[str]) -> None:
+    assert _run(["plan", "odometer-3", "--strategy", "guaranteed", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["task"] == "odometer-d3-b2" and d["worst_case_bound"] == 11.0  # 2 + 3 (2^2 - 1)
+    assert _run(["plan", "subset-elimination-5", "--strategy", "guaranteed", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["worst_case_bound"] == 5.0

@@ -9,7 +9,8 @@ import pytest
 
 MODULES = ["jostle.strategy.knowledge", "jostle.strategy.finite", "jostle.induced_product",
            "jostle.planning.guaranteed", "jostle.planning.randomized", "jostle.planning.progress",
-           "jostle.planning.optimal", "jostle.planning.connectivity", "jostle.planning.families"]
+           "jostle.planning.optimal", "jostle.planning.connectivity", "jostle.planning.families",
+           "jostle.planning.select"]
 
 
 @pytest.mark.parametrize("name", MODULES)

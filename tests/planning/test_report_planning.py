@@ -14,7 +14,8 @@ def test_sections_quick(tmp_path: Path) -> None:
     from jostle.report.sections.planning import build
 
     secs = build(ReportContext(tmp_path, quick=True, seed=1))
-    assert [s.id for s in secs] == ["planning-fig1.17", "planning-progress", "planning-families"]
+    assert [s.id for s in secs] == ["planning-fig1.17", "planning-progress", "planning-families",
+                                    "planning-select"]
     for s in secs:
         assert s.passed, [c.name for c in s.checks if not c.passed]
         assert s.checks and s.command
@@ -24,3 +25,9 @@ def test_sections_quick(tmp_path: Path) -> None:
     fig = secs[0]
     assert fig.ours["guaranteed"]["exists"] is False
     assert fig.ours["uniform"]["expected_steps_worst"] == pytest.approx(2.0, abs=1e-9)
+    fam_names = [r[0] for r in fam.table]
+    assert any(n.startswith("subset elimination") for n in fam_names)
+    assert any(n.startswith("odometer") for n in fam_names)
+    assert fam.ours["prime_clocks"]["multiguess"][-1] < fam.ours["prime_clocks"]["guaranteed"][-1]
+    sel = secs[3]
+    assert sel.ours["three-state"]["maximal_lp"]["bound"] == 2.0

@@ -1,7 +1,8 @@
 """``jostle plan TASK --strategy ...`` and ``jostle compare TASK`` (issue 3).
 
 TASK is a task file (``.toml``/``.json``) or a built-in name: ``three-state``,
-``three-state-probabilistic``, ``near-sensorless-N``, ``combination-lock-N``, ``prime-clocks-M``.
+``three-state-probabilistic``, ``near-sensorless-N``, ``combination-lock-N``, ``prime-clocks-M``,
+``subset-elimination-N``, ``odometer-D`` (base 2).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ __all__ = ["BUILTIN_TASKS", "compare_plans", "register", "resolve_task", "strate
 
 #: Built-in task names accepted in place of a task file (N: the family size).
 BUILTIN_TASKS = ("three-state", "three-state-probabilistic", "near-sensorless-N",
-                 "combination-lock-N", "prime-clocks-M")
+                 "combination-lock-N", "prime-clocks-M", "subset-elimination-N", "odometer-D")
 
 
 def resolve_task(spec: str) -> Any:
@@ -30,12 +31,15 @@ def resolve_task(spec: str) -> Any:
         return jostle.tasks.three_state()
     if spec == "three-state-probabilistic":
         return jostle.tasks.three_state(probabilistic=True)
-    m = re.fullmatch(r"(near-sensorless|combination-lock|prime-clocks)-(\d+)", spec)
+    m = re.fullmatch(
+        r"(near-sensorless|combination-lock|prime-clocks|subset-elimination|odometer)-(\d+)", spec)
     if m:
         n = int(m.group(2))
         build = {"near-sensorless": families.near_sensorless,
                  "combination-lock": families.combination_lock,
-                 "prime-clocks": families.prime_clocks}[m.group(1)]
+                 "prime-clocks": families.prime_clocks,
+                 "subset-elimination": families.subset_elimination,
+                 "odometer": families.odometer}[m.group(1)]
         return build(n)
     p = Path(spec)
     if p.suffix.lower() in (".toml", ".json"):
@@ -313,7 +317,17 @@ def _plan(args: argparse.Namespace) -> int:
     print(f"  expected steps worst / best: {_num(f.expected_steps_worst)} / "
           f"{_num(f.expected_steps_best)}")
     print(f"  95th percentile of the time to success (worst adversary): {_num(f.p95_worst)}")
-    if plan.guessing is not None:
+    if plan.guessing is not None and args.strategy == "multiguess":
+        g = plan.guessing
+        print("\naugmented table (thesis §3.11, ours) at the decision points:")
+        drows = [["{" + ",".join(d["knowledge"]) + "}", d["entry"], _num(d["guaranteed_label"]),
+                  _num(d["guess_bound"])] for d in g.decisions[: args.limit]]
+        print(format_table(drows, header=["true knowledge state", "entry", "guaranteed label",
+                                          "guess bound"]))
+        print(f"  multi-guess bound max(L_g, M*k) = max({g.guaranteed_label}, {g.M}*{g.k}) = "
+              f"{_num(g.bound)}, against the exact worst-case expectation "
+              f"{_num(f.expected_steps_worst)}")
+    elif plan.guessing is not None:
         g = plan.guessing
         if g.M:
             print(f"  guessing bound M*k = {g.M}*{g.k} = {_num(g.bound)} (thesis §3.9, §3.11), "

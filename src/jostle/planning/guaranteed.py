@@ -48,6 +48,8 @@ __all__ = ["AttractorPlan", "GuaranteedPlan", "KnowledgeGraph", "attractor_plan"
            "explore_knowledge", "plan_guaranteed"]
 
 _INF = np.iinfo(np.int64).max
+#: Layers of at most this many states are labelled entry by entry (see :func:`attractor_plan`).
+_SMALL_LEVEL = 16
 
 
 def _ranges(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -546,7 +548,34 @@ def attractor_plan(task: Task) -> AttractorPlan:
     level = np.flatnonzero(goal)
     label[level] = 0
     t = 0
+    lists: tuple[list[int], list[int], list[int], list[int]] | None = None
     while len(level):
+        if len(level) <= _SMALL_LEVEL:
+            # deep, narrow graphs (a corridor: one state per layer) pay numpy's per-call overhead
+            # once per layer; small layers are processed entry by entry on Python lists, the same
+            # algorithm and the same tie-break (smallest pair id, i.e. smallest action)
+            if lists is None:
+                lists = (r_ptr.tolist(), r_pair.tolist(), m.pair_state.tolist(),
+                         m.pair_action.tolist())
+            rp, rq, pst, pac = lists
+            cand: list[int] = []
+            for y in level.tolist():
+                for j in range(rp[y], rp[y + 1]):
+                    q = rq[j]
+                    cnt[q] -= 1
+                    if cnt[q] == 0:
+                        cand.append(q)
+            cand.sort()
+            new: list[int] = []
+            for q in cand:
+                x = pst[q]
+                if label[x] == _INF:
+                    label[x] = t + 1
+                    action[x] = pac[q]
+                    new.append(x)
+            level = np.array(new, dtype=np.int64)
+            t += 1
+            continue
         _, e = _ranges(r_ptr[level], r_ptr[level + 1])
         u, c = np.unique(r_pair[e], return_counts=True)
         cnt[u] -= c

@@ -174,6 +174,11 @@ class GuessingInfo:
     guaranteed_label : int
         Multi-guess only: ``L_g``, the largest label of a guaranteed entry the table takes at a
         decision point (0 when none, and for plain guessing).
+    decisions : tuple of dict
+        Multi-guess only: the augmented table at the decision points met (first 1000 distinct
+        true knowledge states): ``{"knowledge", "entry": "guarantee"|"guess",
+        "guaranteed_label", "guess_bound"}`` (the guess bound is ``M(T) k(T)``, or the global
+        threshold when that table was kept).
     """
 
     M: int
@@ -181,6 +186,7 @@ class GuessingInfo:
     bound: float
     n_modes: int
     guaranteed_label: int = 0
+    decisions: tuple[dict[str, Any], ...] = field(default=(), repr=False)
 
 
 @dataclass(frozen=True, eq=False)
@@ -236,6 +242,8 @@ class Plan:
             out["guessing"] = {"M": self.guessing.M, "k": self.guessing.k,
                                "bound_Mk": self.guessing.bound, "n_modes": self.guessing.n_modes,
                                "guaranteed_label": self.guessing.guaranteed_label}
+            if self.kind == "multiguess":
+                out["augmented_table"] = list(self.guessing.decisions)
         if self.blocking:
             out["blocking"] = [list(b) for b in self.blocking]
         return out
@@ -290,7 +298,10 @@ def plan_guessing(task: Task, *, max_states: int | None = None, tol: float = 1e-
         a guaranteed entry taken at a decision point ends within L_g steps: by the recursion
         ``W <= max(L_g, k + (1 - 1/M) W)`` the expected time is at most ``max(L_g, M k)``
         (M, k over the guess entries, L_g the largest guaranteed decision label), the
-        ``planner_bound``.  Knowledge states reachable from K0 are explored too.
+        ``planner_bound``.  Since per-state bounds ignore the states a failed trial leads to,
+        the table is also built with one global threshold (a guarantee wherever ℓ⁺(T) is at
+        most the plain guessing bound M k), and the table with the smaller bound is kept.
+        Knowledge states reachable from K0 are explored too.
 
     Returns
     -------
@@ -312,6 +323,28 @@ def plan_guessing(task: Task, *, max_states: int | None = None, tol: float = 1e-
     >>> p.guessing.M, p.guessing.k, round(p.figures.expected_steps_worst, 9)
     (2, 1, 2.0)
     """
+    kind = "multiguess" if multi else "guess"
+    if not multi:
+        strat, info, tab = _build_guessing(task, max_states, False, None)
+    else:
+        # the table with per-state bounds, and the table with one global threshold (the plain
+        # guessing bound M k): the one with the smaller proven bound is kept (ours)
+        cands = [_build_guessing(task, max_states, True, None)]
+        try:
+            plain = _build_guessing(task, max_states, False, None)
+        except ParameterError:
+            plain = None
+        if plain is not None:
+            cands.append(_build_guessing(task, max_states, True, plain[1].bound))
+        strat, info, tab = min(cands, key=lambda c: c[1].bound)
+    ind = induce_product(task, strat, max_states=max_states)
+    return Plan(task, kind, True, strat, info.bound, evaluate(ind, tol=tol),
+                tab, guessing=info, induced=ind)
+
+
+def _build_guessing(task: Task, max_states: int | None, multi: bool, threshold: float | None
+                    ) -> tuple[FiniteMemoryStrategy, GuessingInfo, list[dict[str, Any]]]:
+    """The guessing / multi-guess table of :func:`plan_guessing` (``threshold``: see there)."""
     ks = KnowledgeSpace(task)
     n, nr, na = ks.n_states, ks.n_readings, ks.n_actions
     goal = np.asarray(task.goal, bool)
@@ -336,6 +369,9 @@ def plan_guessing(task: Task, *, max_states: int | None = None, tol: float = 1e-
     x_label = np.zeros(n, dtype=np.int64)  # ℓ⁺({x}) where finite, 0 elsewhere
     x_label[x_ok] = po[x_post[x_ok]]
     L_g = 0  # largest label of a guaranteed entry taken at a decision point (multi only)
+    dec_bits: list[np.ndarray] = []
+    dec_keys: list[np.ndarray] = []
+    dec_info: list[np.ndarray] = []
     sense_src = np.repeat(np.arange(g.n_priors), np.diff(g.sense_ptr))
     sense_key = sense_src * nr + g.sense_reading  # sorted (CSR by prior, then reading)
     act_src = np.repeat(np.arange(g.n_posts), np.diff(g.act_ptr))
@@ -391,9 +427,17 @@ def plan_guessing(task: Task, *, max_states: int | None = None, tol: float = 1e-
             k_t = np.where(allm, x_label[None, :], 0).max(axis=1, initial=0)
             b_guess = np.where(m_t > 0, m_t * k_t, _INF)
             rem = np.where(valid, po[np.maximum(qpost, 0)], _INF)
+            if threshold is not None:  # one global threshold where a guess is possible
+                b_guess = np.where(m_t > 0, threshold, _INF)
             sure = known & np.where(valid, lab_t <= rem, lab_t <= b_guess)
             qpost = np.where(sure, tp, qpost)
             decide_sure = sure & ~valid
+            if len(dec_keys) < 1000:  # the readable augmented table (decision points)
+                dec = ~valid
+                dec_bits.append(Tp[dec])
+                dec_keys.append(keys_of(Tp[dec]))
+                dec_info.append(np.stack([decide_sure[dec].astype(np.int64), lab_t[dec],
+                                          b_guess[dec]], axis=1))
             valid = valid | sure
             if decide_sure.any():
                 L_g = max(L_g, int(lab_t[decide_sure].max()))
@@ -480,15 +524,26 @@ def plan_guessing(task: Task, *, max_states: int | None = None, tol: float = 1e-
                        for t, q in zip(mT, mQ))
     kind = "multiguess" if multi else "guess"
     strat = FiniteMemoryStrategy(kind, "reading", nm, nr, na, table, 0, labels)
-    ind = induce_product(task, strat, max_states=max_states)
     bound = float(max(L_g, M * k)) if multi else (float(M * k) if M else float(k))
-    info = GuessingInfo(M, k, bound, nm, L_g)
+    decisions: list[dict[str, Any]] = []
+    if dec_keys:
+        dk = np.concatenate(dec_keys)
+        _, first = np.unique(dk, return_index=True)
+        first = np.sort(first)[:1000]
+        db = np.concatenate(dec_bits)[first]
+        di = np.concatenate(dec_info)[first]
+        inf_ = float("inf")
+        for nm_, (sure_, lg, lq) in zip(ks.names(db), di):
+            decisions.append({
+                "knowledge": list(nm_), "entry": "guarantee" if sure_ else "guess",
+                "guaranteed_label": inf_ if lg == _INF else float(lg),
+                "guess_bound": inf_ if lq == _INF else float(lq)})
+    info = GuessingInfo(M, k, bound, nm, L_g, tuple(decisions))
     names = task.state_names
     tab = [{"guess": names[int(x)], "plan_steps": float(po[x_post[x]]),
             "first_action": task.action_names[int(pa[x_post[x]])]}
            for x in np.flatnonzero(x_ok)]
-    return Plan(task, kind, True, strat, bound, evaluate(ind, tol=tol),
-                tab, guessing=info, induced=ind)
+    return strat, info, tab
 
 
 def _table_of(task: Task, strat: StationaryStrategy) -> list[dict[str, Any]]:

@@ -16,14 +16,21 @@ import numpy as np
 from jostle.analysis import expected_steps
 from jostle.induced import induce
 from jostle.model.task import Task
-from jostle.planning.families import PRIMES, combination_lock, near_sensorless, prime_clocks
+from jostle.planning.families import (
+    PRIMES,
+    combination_lock,
+    near_sensorless,
+    odometer,
+    prime_clocks,
+    subset_elimination,
+)
 from jostle.planning.guaranteed import plan_guaranteed
 from jostle.planning.progress import progress_check
 from jostle.planning.randomized import make_plan
 from jostle.report.framework import Check, Claim, ReportContext, Section
 from jostle.sim import simulate
 from jostle.strategy import uniform
-from jostle.tasks import random_walk, three_state
+from jostle.tasks import keys_in_the_dark, random_walk, three_state
 
 __all__ = ["CLAIMS", "build"]
 
@@ -182,7 +189,7 @@ def _families(ctx: ReportContext) -> Section:
         checks.append(Check(f"combination lock n={n}: guaranteed = n", lock_g[-1], float(n), 0.0,
                             lock_g[-1] == n, CLAIMS["lock"].where))
     ns_rows = []
-    ns_g, ns_k, ns_u, ns_q, ns_mk = [], [], [], [], []
+    ns_g, ns_k, ns_u, ns_q, ns_mk, ns_mg = [], [], [], [], [], []
     for n in ns_n:
         t = near_sensorless(n)
         gp0 = plan_guaranteed(t)
@@ -206,21 +213,30 @@ def _families(ctx: ReportContext) -> Section:
                                 qp.figures.expected_steps_worst, qp.guessing.bound, 0.0,
                                 qp.figures.expected_steps_worst <= qp.guessing.bound + 1e-9,
                                 "thesis-notes.md §3.9"))
-            row += [qp.figures.expected_steps_worst, qp.guessing.bound]
+            mg = make_plan(t, "multiguess")
+            assert mg.figures is not None
+            ns_mg.append(mg.figures.expected_steps_worst)
+            checks.extend(_multi_checks(f"near-sensorless n={n}", gp, qp, mg))
+            row += [qp.figures.expected_steps_worst, qp.guessing.bound,
+                    mg.figures.expected_steps_worst, mg.planner_bound]
         else:
-            row += ["", ""]
+            row += ["", "", "", ""]
         ns_rows.append(row)
     clock_m = list(range(1, 5 if ctx.quick else 6))
     clock_rows = []
-    ck_g, ck_q, ck_mk, ck_u = [], [], [], []
+    ck_g, ck_q, ck_mk, ck_u, ck_mg, ck_mgb = [], [], [], [], [], []
     for mm in clock_m:
         t = prime_clocks(mm)
         gp = make_plan(t, "guaranteed")
         qp = make_plan(t, "guess")
         up = make_plan(t, "uniform")
+        mg = make_plan(t, "multiguess")
         assert gp.figures is not None and qp.figures is not None and qp.guessing is not None
-        assert up.figures is not None
+        assert up.figures is not None and mg.figures is not None
         prim = float(math.prod(PRIMES[:mm]))
+        ck_mg.append(mg.figures.expected_steps_worst)
+        ck_mgb.append(mg.planner_bound)
+        checks.extend(_multi_checks(f"prime clocks m={mm}", gp, qp, mg))
         ck_g.append(gp.figures.worst_case_steps)
         ck_q.append(qp.figures.expected_steps_worst)
         ck_mk.append(qp.guessing.bound)
@@ -231,12 +247,64 @@ def _families(ctx: ReportContext) -> Section:
         checks.append(Check(f"prime clocks m={mm}: guessing E <= M k", ck_q[-1], ck_mk[-1], 0.0,
                             ck_q[-1] <= ck_mk[-1] + 1e-9, "thesis-notes.md §3.9"))
         clock_rows.append([f"prime clocks m={mm} ({t.n_states} states)", ck_g[-1], "", ck_u[-1],
-                           ck_q[-1], ck_mk[-1]])
-    fig, ax = new_axes(figsize=(14.0, 4.0))
+                           ck_q[-1], ck_mk[-1], ck_mg[-1], ck_mgb[-1]])
+    se_n = list(range(1, 9 if ctx.quick else 13))
+    se_k, se_g, se_u = [], [], []
+    extra_rows: list[list[Any]] = []
+    for n in se_n:
+        t = subset_elimination(n)
+        gp0 = plan_guaranteed(t)
+        gp = make_plan(t, "guaranteed")
+        up = make_plan(t, "uniform")
+        assert gp.figures is not None and up.figures is not None
+        se_k.append(int((~gp0.graph.post_goal).sum()))
+        se_g.append(gp.figures.worst_case_steps)
+        se_u.append(up.figures.expected_steps_worst)
+        checks.append(Check(f"subset elimination n={n}: backchaining labels 2^n - 1 non-goal "
+                            "knowledge states", float(se_k[-1]), float(2 ** n - 1), 0.0,
+                            se_k[-1] == 2 ** n - 1, "families.subset_elimination (ours, derived)"))
+        checks.append(Check(f"subset elimination n={n}: guaranteed = n (induced model)",
+                            se_g[-1], float(n), 0.0, se_g[-1] == n == gp.planner_bound,
+                            "families.subset_elimination (ours, derived)"))
+        extra_rows.append([f"subset elimination n={n}", se_g[-1], se_k[-1], se_u[-1], "", "",
+                           "", ""])
+    od_d = list(range(1, 4 if ctx.quick else 5))
+    od_g, od_q, od_mg, od_k = [], [], [], []
+    for d in od_d:
+        t = odometer(d)
+        gp0 = plan_guaranteed(t)
+        gp = make_plan(t, "guaranteed")
+        qp = make_plan(t, "guess")
+        mg = make_plan(t, "multiguess")
+        assert gp.figures is not None and qp.figures is not None and mg.figures is not None
+        assert qp.guessing is not None
+        closed = float(2 + (2 ** (d - 1) - 1) * 3)
+        od_g.append(gp.figures.worst_case_steps)
+        od_q.append(qp.figures.expected_steps_worst)
+        od_mg.append(mg.figures.expected_steps_worst)
+        od_k.append(int((~gp0.graph.post_goal).sum()))
+        checks.append(Check(f"odometer d={d} (base 2): guaranteed = 2 + 3 (2^(d-1) - 1) on the "
+                            "induced model", od_g[-1], closed, 0.0,
+                            od_g[-1] == closed == gp.planner_bound,
+                            "families.odometer (ours, derived)"))
+        checks.extend(_multi_checks(f"odometer d={d}", gp, qp, mg))
+        extra_rows.append([f"odometer d={d} ({t.n_states} states)", od_g[-1], od_k[-1], "",
+                           od_q[-1], qp.guessing.bound, od_mg[-1], mg.planner_bound])
+    fig, ax = new_axes(figsize=(19.0, 4.0))
     ax.remove()
-    a1 = fig.add_subplot(1, 3, 1)
-    a2 = fig.add_subplot(1, 3, 2)
-    a3 = fig.add_subplot(1, 3, 3)
+    a1 = fig.add_subplot(1, 4, 1)
+    a2 = fig.add_subplot(1, 4, 2)
+    a3 = fig.add_subplot(1, 4, 3)
+    a4 = fig.add_subplot(1, 4, 4)
+    a4.semilogy(se_n, se_k, "k:", label="subset elim.: knowledge states labelled")
+    a4.semilogy(se_n, se_g, "s-", label="subset elim.: guaranteed worst case")
+    a4.semilogy(od_d, od_g, "D-", label="odometer: guaranteed worst case")
+    a4.semilogy(od_d, od_mg, "x-", label="odometer: multi-guess E[T] worst")
+    a4.semilogy(od_d, od_k, "k--", label="odometer: knowledge states labelled")
+    a4.set_xlabel("n (doors) / d (odometer digits)")
+    a4.set_title("backchaining size and counting (ours)")
+    a4.legend(fontsize=7)
+    a3.semilogy(clock_m, ck_mg, "x-", label="multi-guess table, E[T] worst")
     a3.semilogy(clock_m, ck_g, "s-", label="guaranteed worst case")
     a3.semilogy(clock_m, ck_u, "o-", label="uniform random, E[T] worst")
     a3.semilogy(clock_m, ck_q, "^-", label="guess-and-commit, E[T] worst")
@@ -254,6 +322,7 @@ def _families(ctx: ReportContext) -> Section:
     a2.semilogy(ns_n, ns_u, "o-", label="uniform random, E[T] worst")
     a2.semilogy(guess_n[:len(ns_q)], ns_q, "^-", label="guess-and-commit, E[T] worst")
     a2.semilogy(guess_n[:len(ns_mk)], ns_mk, "v--", label="guessing bound M k")
+    a2.semilogy(guess_n[:len(ns_mg)], ns_mg, "x-", label="multi-guess table, E[T] worst")
     a2.semilogy(ns_n, ns_k, "k:", label="knowledge states explored")
     a2.set_xlabel("n (states)")
     a2.set_title("near-sensorless family (ours)")
@@ -261,8 +330,9 @@ def _families(ctx: ReportContext) -> Section:
     path = ctx.figure_path("planning-families")
     save_figure(fig, path)
     table: list[list[Any]] = [["task", "guaranteed worst case", "knowledge states", "uniform E[T]",
-              "guess E[T]", "M k"], *([r[0], r[1], "", r[2], "", ""] for r in lock_rows),
-             *ns_rows, *clock_rows]
+              "guess E[T]", "M k", "multi-guess E[T]", "multi-guess bound"],
+             *([r[0], r[1], "", r[2], "", "", "", ""] for r in lock_rows),
+             *ns_rows, *clock_rows, *extra_rows]
     return Section(
         id="planning-families", title="Complexity families (§3.13; constructions ours)",
         claim="In some near-sensorless tasks randomizing turns exponential completion time into "
@@ -276,17 +346,98 @@ def _families(ctx: ReportContext) -> Section:
                                   "uniform": ns_u, "guess_n": guess_n[:len(ns_q)], "guess": ns_q,
                                   "guess_bound_Mk": ns_mk},
               "prime_clocks": {"m": clock_m, "guaranteed": ck_g, "uniform": ck_u, "guess": ck_q,
-                               "guess_bound_Mk": ck_mk}},
+                               "guess_bound_Mk": ck_mk, "multiguess": ck_mg,
+                               "multiguess_bound": ck_mgb},
+              "subset_elimination": {"n": se_n, "knowledge_states": se_k, "guaranteed": se_g,
+                                     "uniform": se_u},
+              "odometer_base2": {"d": od_d, "guaranteed": od_g, "guess": od_q,
+                                 "multiguess": od_mg, "knowledge_states": od_k}},
         model="jostle.planning.families.combination_lock(n), near_sensorless(n), "
-              "prime_clocks(m) (all ours)",
+              "prime_clocks(m), subset_elimination(n), odometer(d) (all ours); multi-guess: "
+              "the augmented table of §3.11 as we reconstruct it (guarantee or guess, whichever "
+              "has the smaller bound)",
         command="jostle plan combination-lock-8 --strategy uniform --json; "
                 "jostle plan near-sensorless-8 --strategy guaranteed --json; "
                 "jostle compare prime-clocks-4 --strategies guaranteed,guess,uniform",
         checks=checks, figures=[ctx.rel(path)], table=table, seconds=time.perf_counter() - t0,
-        notes="The thesis's own constructions for §3.13.3-§3.13.6 were not found; both families "
-              "are ours.")
+        notes="The thesis's own constructions for §3.13.3-§3.13.6 were not found; all families "
+              "are ours.  The multi-guess table decides by bounds, so its exact mean can exceed "
+              "plain guessing's (near-sensorless: it follows the guarantee); it is never above "
+              "both plans' exact figures and its bound never above the better bound.")
+
+
+def _multi_checks(name: str, gp: Any, qp: Any, mg: Any) -> list[Check]:
+    """Multi-guess vs guaranteed and guess: its bound holds and it is never worse than both."""
+    g_val = gp.figures.worst_case_steps if gp.figures is not None else math.inf
+    e = mg.figures.expected_steps_worst
+    both = max(g_val, qp.figures.expected_steps_worst)
+    better = min(gp.planner_bound, qp.planner_bound)
+    return [
+        Check(f"{name}: multi-guess E[T] <= its bound max(L_g, M k)", e, mg.planner_bound, 0.0,
+              e <= mg.planner_bound + 1e-9, "plan_guessing (§3.11, ours, derived)"),
+        Check(f"{name}: multi-guess E[T] <= max(guaranteed, guess E[T])", e, both, 0.0,
+              e <= both + 1e-9, "issue 3 (§3.11)"),
+        Check(f"{name}: multi-guess bound <= min(guaranteed bound, M k)", mg.planner_bound,
+              better, 0.0, mg.planner_bound <= better + 1e-9, "plan_guessing (§3.11, ours)"),
+    ]
+
+
+def _select(ctx: ReportContext) -> Section:
+    from jostle.planning.select import select_cover
+
+    t0 = time.perf_counter()
+    tasks = [three_state(), *(prime_clocks(m) for m in range(2, 5 if ctx.quick else 6)),
+             *(near_sensorless(n) for n in (4, 6)),
+             keys_in_the_dark(4, 2, variant="arrangements")]
+    checks: list[Check] = []
+    rows: list[list[Any]] = []
+    ours: dict[str, Any] = {}
+    for t in tasks:
+        sc = select_cover(t)
+        q = make_plan(t, "guess")
+        assert q.figures is not None
+        u, mu, ml, bb = (sc.uniform_singletons, sc.maximal_uniform, sc.maximal_lp,
+                         sc.best_budget)
+        checks.append(Check(f"{t.name}: SELECT LP coverage >= uniform coverage (maximal sets)",
+                            ml.coverage, mu.coverage, 0.0, ml.coverage >= mu.coverage - 1e-9,
+                            "thesis-notes.md §4.2.1 (LP optimality)"))
+        checks.append(Check(f"{t.name}: uniform singleton cover bound = the guessing planner's "
+                            "M k at K0 or below", u.bound, q.planner_bound, 0.0,
+                            u.bound <= q.planner_bound + 1e-9, "thesis-notes.md §3.9"))
+        rows.append([t.name, sc.n_guaranteed_sets, u.bound, len(ml.sets), 1.0 / ml.coverage,
+                     ml.bound, sc.budget, 1.0 / bb.coverage, bb.bound,
+                     q.figures.expected_steps_worst])
+        ours[t.name] = {**sc.to_dict(), "guess_exact_worst": q.figures.expected_steps_worst}
+    fig = select_cover(three_state())
+    checks.insert(0, CLAIMS["guess"].check(fig.maximal_lp.bound,
+                                           name="figure 1.17: SELECT cover {s1},{s2}: k tau* "
+                                                "(LP value 1/2)"))
+    table: list[list[Any]] = [["task", "guaranteed subsets", "M k (uniform singletons)",
+                               "maximal sets", "tau*", "k tau* (maximal, LP)", "budget h",
+                               "tau*_h", "h tau*_h (best budget)", "guess E[T] exact"], *rows]
+    return Section(
+        id="planning-select", title="Guessing covers by maximal guaranteed sets: the SELECT LP "
+                                    "(§4.2.1; construction ours)",
+        claim="SELECT guesses among sets with guaranteed plans with probabilities maximising the "
+              "least chance of a right guess; the LP value is 1/tau*, the fractional covering "
+              "number, and the expected time is at most k tau*.",
+        thesis="figure 1.17: cover {s1}, {s2}, M = 2, k = 1, bound 2 (thesis-notes.md §3.9)",
+        ours=ours,
+        model="jostle.planning.select.select_cover: every subset of K0 planned at once; the "
+              "maximal guaranteed sets with scipy.optimize.linprog weights; the plan-length "
+              "budget sweep (maximal sets with label <= h, bound h tau*_h) is ours.",
+        command="python -c \"import jostle.planning.families as F; from "
+                "jostle.planning.select import select_cover; "
+                "print(select_cover(F.prime_clocks(4)).to_dict())\"",
+        checks=checks, table=table, seconds=time.perf_counter() - t0,
+        notes="Where K0 itself has a guaranteed plan it is the only maximal set (tau* = 1) and "
+              "SELECT degenerates to the guaranteed plan (prime clocks: the exponential one); "
+              "the budget sweep recovers covers that beat uniform singletons (prime clocks m=4: "
+              "21 against 28).  The bounds are for one guessing round at K0 under repeated "
+              "reachability; the exact figure is the analysis engine's for the singleton "
+              "guessing strategy.")
 
 
 def build(ctx: ReportContext) -> list[Section]:
     """The planning sections of ``jostle reproduce``."""
-    return [_fig117(ctx), _progress(ctx), _families(ctx)]
+    return [_fig117(ctx), _progress(ctx), _families(ctx), _select(ctx)]
