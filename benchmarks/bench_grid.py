@@ -96,8 +96,11 @@ def _jostle(task: Any) -> dict[str, Any]:
     from jostle.strategy import uniform
 
     # Load the optional MKL PARDISO library before timing, as stormpy's library is loaded before
-    # Storm is timed: a one-off per-process cost, not part of solving (about 0.2 s).
+    # Storm is timed: a one-off per-process cost, not part of solving (pypardiso locates the MKL
+    # runtime by a recursive glob of site-packages, about 0.2 s; jostle pools the solver object).
     backend = "pardiso (MKL)" if _pardiso.available() else "superlu"
+    if _pardiso.available():
+        _pardiso._release(_pardiso._acquire())
     t0 = time.perf_counter()
     res = expected_steps(induce(task, uniform(task)), adversary="worst")
     dt = time.perf_counter() - t0

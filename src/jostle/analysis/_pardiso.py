@@ -23,6 +23,22 @@ import scipy.sparse as sp
 
 __all__ = ["PatternSolver", "available"]
 
+# pypardiso's constructor searches site-packages for the MKL runtime with a recursive glob (about
+# 0.2 s each time); solver objects are therefore pooled and reused (their PARDISO memory is freed
+# between uses).
+_POOL: list[Any] = []
+
+
+def _acquire() -> Any:
+    import pypardiso
+
+    return _POOL.pop() if _POOL else pypardiso.PyPardisoSolver(mtype=11)
+
+
+def _release(solver: Any) -> None:
+    solver.free_memory(everything=True)
+    _POOL.append(solver)
+
 
 def available() -> bool:
     """True when pypardiso imports (and so MKL PARDISO can be used)."""
@@ -43,8 +59,6 @@ class PatternSolver:
     """
 
     def __init__(self, pattern: Any) -> None:
-        import pypardiso
-
         P = sp.csr_matrix(pattern, dtype=np.float64)
         P.sum_duplicates()
         P.sort_indices()
@@ -53,7 +67,7 @@ class PatternSolver:
         self.indices = P.indices.astype(np.int32)
         self.keys = np.repeat(np.arange(self.n, dtype=np.int64), np.diff(P.indptr)) * self.n \
             + P.indices.astype(np.int64)
-        self.solver = pypardiso.PyPardisoSolver(mtype=11)
+        self.solver = _acquire()
         base = sp.csr_matrix((P.data.copy(), self.indices, self.indptr), shape=P.shape)
         self.solver._check_A(base)
         self.solver.set_phase(11)
@@ -82,15 +96,19 @@ class PatternSolver:
         self.solver.set_phase(23)  # numerical factorisation + solve, reusing the analysis
         x = np.asarray(self.solver._call_pardiso(B, rhs.astype(np.float64)), dtype=np.float64)
         self.n_factor += 1
-        self.solver.set_phase(33)  # one step of iterative refinement with the same factors
-        x = x + np.asarray(self.solver._call_pardiso(B, rhs - B @ x), dtype=np.float64)
+        r = rhs - B @ x
+        if float(np.abs(r).max()) > 1e-14 * (1.0 + float(np.abs(x).max())):
+            self.solver.set_phase(33)  # one step of iterative refinement with the same factors
+            x = x + np.asarray(self.solver._call_pardiso(B, r), dtype=np.float64)
         if not np.isfinite(x).all():
             return None
         return x
 
     def close(self) -> None:
-        """Release PARDISO's memory."""
-        try:
-            self.solver.free_memory(everything=True)
-        except Exception:  # pragma: no cover - best effort
-            pass
+        """Release PARDISO's memory and return the solver object to the pool."""
+        solver, self.solver = self.solver, None
+        if solver is not None:
+            try:
+                _release(solver)
+            except Exception:  # pragma: no cover - best effort
+                pass

@@ -295,7 +295,14 @@ def _sweep(ind: InducedModel, v: np.ndarray, *, maximize: bool,
     q = m.rows @ v
     if allowed_rows is not None:
         q = np.where(allowed_rows, q, bad)
-    pv = red.reduceat(q, m.pair_ptr[:-1])
+    pad = _pair_padding(ind)
+    if pad is not None:  # few rows per pair: column gathers and elementwise max beat reduceat
+        qq = np.append(q, bad)
+        pv = qq[pad[0]]
+        for col in pad[1:]:
+            red(pv, qq[col], out=pv)
+    else:
+        pv = red.reduceat(q, m.pair_ptr[:-1])
     W = ind.W
     if _deterministic_w(ind):  # each sensor choice executes one pair with weight 1: a gather
         z = pv[W.indices]
@@ -306,6 +313,22 @@ def _sweep(ind: InducedModel, v: np.ndarray, *, maximize: bool,
     if len(z) == ind.n_states:  # one sensor choice per state: nothing left to choose
         return z
     return red.reduceat(z, ind.sc_ptr[:-1])
+
+
+def _pair_padding(ind: InducedModel) -> np.ndarray | None:
+    """(k, n_pairs) row indices per pair padded with n_rows (a sentinel), when k <= 4; cached."""
+    cache = ind.__dict__
+    if "_pad" not in cache:
+        m = ind.model
+        sizes = np.diff(m.pair_ptr)
+        k = int(sizes.max()) if len(sizes) else 0
+        pad = None
+        if 1 < k <= 4 and k * m.n_pairs <= 2 * m.n_rows:
+            offs = np.arange(k)
+            idx = m.pair_ptr[:-1, None] + offs[None, :]
+            pad = np.ascontiguousarray(np.where(offs[None, :] < sizes[:, None], idx, m.n_rows).T)
+        cache["_pad"] = pad
+    return cache["_pad"]
 
 
 def _deterministic_w(ind: InducedModel) -> bool:
@@ -360,7 +383,7 @@ def _policy_iteration(
     max_iter: int,
     allowed_rows: np.ndarray | None = None,
     allowed_sc: np.ndarray | None = None,
-    sweeps: int = 50,
+    sweeps: int = 60,
     certify: Any = None,
     linear_solver: str = "auto",
     pardiso_min: int = 20_000,

@@ -93,8 +93,10 @@ def uniform(task: Task) -> StationaryStrategy:
     counts = np.bincount(ps, minlength=m.n_states)
     w = 1.0 / counts[ps]
     table = sp.csr_array((w, (ps, pa)), shape=(m.n_states, m.n_actions))
+    # exact weights only for models small enough for exact (rational) analysis; elsewhere the
+    # float weights 1/k are recovered exactly by Fraction.limit_denominator when ever needed
     exact = {(int(s), int(a)): Fraction(1, int(counts[s])) for s, a in zip(ps, pa)} \
-        if m.n_pairs <= 100_000 else None
+        if m.n_pairs <= 10_000 else None
     return StationaryStrategy("uniform", "state", table, exact)
 
 
