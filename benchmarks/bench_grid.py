@@ -89,7 +89,7 @@ def _run_child(fn: Callable[[], dict[str, Any]], timeout: float) -> dict[str, An
     return out
 
 
-def _jostle(task: Any) -> dict[str, Any]:
+def _jostle(task: Any, repeat: int = 1) -> dict[str, Any]:
     from jostle.analysis import _pardiso
     from jostle.analysis.expected import expected_steps
     from jostle.induced import induce
@@ -101,16 +101,20 @@ def _jostle(task: Any) -> dict[str, Any]:
     backend = "pardiso (MKL)" if _pardiso.available() else "superlu"
     if _pardiso.available():
         _pardiso._release(_pardiso._acquire())
-    t0 = time.perf_counter()
-    res = expected_steps(induce(task, uniform(task)), adversary="worst")
-    dt = time.perf_counter() - t0
+    times = []
+    for _ in range(repeat):  # best of `repeat` runs in one process, as for each Storm method
+        t0 = time.perf_counter()
+        res = expected_steps(induce(task, uniform(task)), adversary="worst")
+        times.append(time.perf_counter() - t0)
+    dt = min(times)
     s = task.n_states - 1  # (N-1, N-1) is index x*N + y = N*N - 1
     return {"value": float(res.values[s]), "lower": float(res.lower[s]),
             "upper": float(res.upper[s]), "time": dt, "n_iter": res.n_iter,
             "method": f"{res.method}, linear solver {backend}"}
 
 
-def _storm(model: Any, method: str, env_kind: str, precision: float) -> dict[str, Any]:
+def _storm(model: Any, method: str, env_kind: str, precision: float,
+           repeat: int = 1) -> dict[str, Any]:
     import stormpy
     import stormpy.environments as E
 
@@ -120,9 +124,12 @@ def _storm(model: Any, method: str, env_kind: str, precision: float) -> dict[str
     mm.precision = stormpy.Rational(precision)
     prop = stormpy.parse_properties(PROPERTY)[0]
     init = model.initial_states[0]
-    t0 = time.perf_counter()
-    res = stormpy.model_checking(model, prop, only_initial_states=True, environment=env)
-    dt = time.perf_counter() - t0
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        res = stormpy.model_checking(model, prop, only_initial_states=True, environment=env)
+        times.append(time.perf_counter() - t0)
+    dt = min(times)
     out: dict[str, Any] = {"value": float(res.get_value(init)), "time": dt}
     if res.has_lower_bounds() and res.has_upper_bounds():
         out["lower"] = float(res.get_lower_bound(init))
@@ -135,7 +142,7 @@ def _fmt(x: float) -> str:
 
 
 def bench(N: int, *, timeout: float, precision: float, methods: Sequence[tuple[str, str]],
-          workdir: Path) -> dict[str, Any]:
+          workdir: Path, repeat: int = 1) -> dict[str, Any]:
     """Run the benchmark for one N; print and return the figures."""
     import stormpy
 
@@ -150,7 +157,9 @@ def bench(N: int, *, timeout: float, precision: float, methods: Sequence[tuple[s
     t_build = time.perf_counter() - t0
     print(f"build grid({N}) (not timed on either side): {t_build:.2f} s", flush=True)
 
-    jo = _run_child(lambda: _jostle(task), timeout)
+    print(f"timing: best of {repeat} run(s) per side, each side in its own child process",
+          flush=True)
+    jo = _run_child(lambda: _jostle(task, repeat), timeout * repeat)
     if "error" in jo:
         print(f"jostle expected_steps: {jo['error']}", flush=True)
     else:
@@ -173,7 +182,8 @@ def bench(N: int, *, timeout: float, precision: float, methods: Sequence[tuple[s
 
     rows: list[dict[str, Any]] = []
     for method, env_kind in methods:
-        r = _run_child(lambda m=method, e=env_kind: _storm(model, m, e, precision), timeout)
+        r = _run_child(lambda m=method, e=env_kind: _storm(model, m, e, precision, repeat),
+                       timeout * repeat)
         r.update(method=method, env=env_kind)
         rows.append(r)
         if "error" in r:
@@ -221,6 +231,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Command-line entry point; returns an exit status."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
     ap.add_argument("--sizes", type=int, nargs="+", default=[300, 1000], metavar="N")
+    ap.add_argument("--repeat", type=int, default=None,
+                    help="best of R runs for jostle and for each Storm method (default 3 for "
+                    "N <= 300, 1 above)")
     ap.add_argument("--timeout", type=float, default=900.0,
                     help="seconds per method (and for jostle) before the child is stopped")
     ap.add_argument("--precision", type=float, default=1e-6,
@@ -251,6 +264,7 @@ def main(argv: Sequence[str] | None = None) -> int:
               flush=True)
         for N in args.sizes:
             bench(N, timeout=args.timeout, precision=args.precision, methods=methods,
+                  repeat=args.repeat if args.repeat is not None else (3 if N <= 300 else 1),
                   workdir=work)
     return 0
 

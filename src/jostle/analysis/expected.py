@@ -734,16 +734,20 @@ def expected_steps(
         allowed_sc = (wpos @ (pair_safe < 0.5).astype(np.float64)) == 0
         sc0 = np.where(F & (scw >= 0), scw, sc0)
         row0 = np.where(pw >= 0, pw, first_safe)
+    last: dict[str, Any] = {}
+
     def certify(vv: np.ndarray, pp: AdversaryPolicy) -> bool:
         res = _residual(ind, vv, F, 1.0, maximize=maximize, policy=pp)
+        last.update(v=vv, res=res)
         return _bracket(vv, F, res, maximize=maximize)[2] <= tol
 
     v, pol, it = _policy_iteration(ind, F, 1.0, outside, maximize=maximize, sc0=sc0, row0=row0,
                                    max_iter=max_iter, allowed_rows=allowed_rows,
                                    allowed_sc=allowed_sc, certify=certify,
                                    linear_solver=linear_solver)
-    lower, upper, gap = _bracket(v, F, _residual(ind, v, F, 1.0, maximize=maximize, policy=pol),
-                                 maximize=maximize)
+    res = last["res"] if last.get("v") is v else _residual(ind, v, F, 1.0, maximize=maximize,
+                                                          policy=pol)
+    lower, upper, gap = _bracket(v, F, res, maximize=maximize)
     method = "policy-iteration+residual-certificate"
     if gap > tol and F.any():
         v2, lo2, up2, gap2 = _bracket_extended(ind, v, F, pol, 1.0, maximize=maximize)
