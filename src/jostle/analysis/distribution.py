@@ -18,8 +18,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from jostle._validate import check_nonnegative_int
-from jostle.analysis._linalg import segment_argbest, solve_transient
-from jostle.analysis.expected import AdversaryPolicy, expected_steps, worst_adversary
+from jostle.analysis._linalg import solve_transient
+from jostle.analysis.expected import AdversaryPolicy, _sweep, expected_steps, worst_adversary
 from jostle.analysis.qualitative import Qualitative, attractor, qualitative
 from jostle.errors import ParameterError
 from jostle.induced import InducedModel
@@ -90,14 +90,6 @@ class TimeToSuccess:
         return plot_time_to_success(self, **kw)
 
 
-def _min_bellman(ind: InducedModel, v: np.ndarray) -> np.ndarray:
-    m = ind.model
-    q = m.rows @ v
-    pv, _ = segment_argbest(q, m.pair_ptr, maximize=False)
-    sv, _ = segment_argbest(ind.W @ pv, ind.sc_ptr, maximize=False)
-    return sv
-
-
 def time_to_success(
     ind: InducedModel,
     *,
@@ -154,7 +146,7 @@ def time_to_success(
         out = [f[s0]]
         kmax = horizon if horizon is not None else max_horizon
         for _ in range(kmax):
-            f = np.where(ind.goal, 1.0, _min_bellman(ind, f))
+            f = np.where(ind.goal, 1.0, _sweep(ind, f, maximize=False))
             out.append(f[s0])
             if horizon is None and 1.0 - out[-1] <= tail_tol:
                 break

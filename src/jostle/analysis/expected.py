@@ -150,23 +150,6 @@ class ReachProbability(_PerState):
 
 
 # ------------------------------------------------------------------------------------------------
-def _bellman(ind: InducedModel, v: np.ndarray, *, maximize: bool,
-             allowed_rows: np.ndarray | None = None, allowed_sc: np.ndarray | None = None
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """One Bellman step without cost: (state value, best sc, pair value, best row)."""
-    m = ind.model
-    bad = -np.inf if maximize else np.inf
-    q = m.rows @ v
-    if allowed_rows is not None:
-        q = np.where(allowed_rows, q, bad)
-    pv, prow = segment_argbest(q, m.pair_ptr, maximize=maximize)
-    z = ind.W @ pv
-    if allowed_sc is not None:
-        z = np.where(allowed_sc, z, bad)
-    sv, ssc = segment_argbest(z, ind.sc_ptr, maximize=maximize)
-    return sv, ssc, pv, prow
-
-
 def _mixture_chain(ind: InducedModel, allowed_rows: np.ndarray | None,
                    allowed_sc: np.ndarray | None) -> Any:
     """Chain under the adversary that mixes uniformly over its (allowed) choices at each level."""
@@ -457,7 +440,7 @@ def _residual(ind: InducedModel, v: np.ndarray, F: np.ndarray, cost: float, *,
         return 0.0, 0.0, 0.0, 0.0
     scale = float(np.abs(v[F]).max()) + 1.0
     slack = 16.0 * _EPS * scale  # rounding of the sparse products (rows have few entries)
-    sv, _, _, _ = _bellman(ind, v, maximize=maximize)
+    sv = _sweep(ind, v, maximize=maximize)
     d = (cost + sv)[F] - v[F]  # finite on F: every choice there stays among finite values
     dp, dm = float(max(d.max(), 0.0)) + slack, float(max((-d).max(), 0.0)) + slack
     pp = pm = 0.0

@@ -531,8 +531,22 @@ def _sidecar(ind: InducedModel, ex: _Explicit, k: int, fmt: str) -> dict[str, An
 
 
 # ------------------------------------------------------------------------------------------------
+class _ExportSummary:
+    """``to_dict`` shared by the PRISM and DRN export records."""
+
+    sidecar: dict[str, Any]
+    steps_per_robot_step: int
+    bound: int
+    paths: tuple[Path, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (the sidecar and the paths)."""
+        return {"steps_per_robot_step": self.steps_per_robot_step, "bound": self.bound,
+                "paths": [str(p) for p in self.paths], "sidecar": self.sidecar}
+
+
 @dataclass(frozen=True, eq=False)
-class PrismExport:
+class PrismExport(_ExportSummary):
     """A PRISM-language MDP of an induced model, its properties and the index sidecar.
 
     Attributes
@@ -559,10 +573,6 @@ class PrismExport:
     bound: int
     paths: tuple[Path, ...] = field(default=())
 
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary (the sidecar and the paths)."""
-        return {"steps_per_robot_step": self.steps_per_robot_step, "bound": self.bound,
-                "paths": [str(p) for p in self.paths], "sidecar": self.sidecar}
 
     def __repr__(self) -> str:
         return (f"PrismExport(n_nodes={self.sidecar.get('n_nodes')}, "
@@ -570,7 +580,7 @@ class PrismExport:
 
 
 @dataclass(frozen=True, eq=False)
-class DrnExport:
+class DrnExport(_ExportSummary):
     """A DRN (Storm's explicit format) MDP of an induced model, with its sidecar.
 
     ``text`` is empty when written by :func:`write_drn` (streamed to the file).
@@ -582,10 +592,6 @@ class DrnExport:
     bound: int
     paths: tuple[Path, ...] = field(default=())
 
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary."""
-        return {"steps_per_robot_step": self.steps_per_robot_step, "bound": self.bound,
-                "paths": [str(p) for p in self.paths], "sidecar": self.sidecar}
 
     def __repr__(self) -> str:
         return f"DrnExport(n_nodes={self.sidecar.get('n_nodes')}, p={self.steps_per_robot_step})"
