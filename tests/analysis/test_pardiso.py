@@ -45,3 +45,24 @@ def test_superlu_is_the_fallback_everywhere() -> None:
     ind = induce(t, uniform(t))
     assert expected_steps(ind, linear_solver="superlu").start == pytest.approx(819175 / 1024)
     assert reach_probability(ind).start == 1.0
+
+
+@needs_pardiso
+def test_pooled_solvers_keep_working_after_any_release_sequence() -> None:
+    # A solver object released without ever running a phase, then reused, and a used one
+    # released and reused: every solve must go through PARDISO (not None, i.e. no fallback).
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(3)
+    n = 400
+    P = sp.random_array((n, n), density=0.01, random_state=rng, format="csr")
+    P = sp.csr_array(P.multiply(0.5 / (P.sum(axis=1)[:, None] + 1e-300)))
+    A = sp.csr_array(sp.eye_array(n) - P)
+    b = rng.random(n)
+    _pardiso._release(_pardiso._acquire())
+    for _ in range(3):
+        solver = _pardiso.PatternSolver(abs(A) + sp.eye_array(n))
+        x = solver.solve(A, b)
+        solver.close()
+        assert x is not None
+        np.testing.assert_allclose(A @ x, b, rtol=0, atol=1e-12)

@@ -7,11 +7,24 @@ hand from the task's picture.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
 
-from catalogue import induced
-from jostle.analysis.qualitative import Qualitative, qualitative
+from catalogue import cases, induced, task_dicts
+from jostle.analysis.qualitative import (
+    Qualitative,
+    _attractor_guess,
+    _attractor_layered,
+    qualitative,
+)
+from jostle.induced import induce
+from jostle.io.convert import task_from_dict
+from jostle.io.files import load_strategy
+from jostle.strategy import uniform
+from jostle.tasks import grid
 
 
 def sets(entry: str, strategy: str = "uniform") -> tuple[Qualitative, tuple[str, ...]]:
@@ -87,3 +100,43 @@ def test_sets_are_nested() -> None:
         assert not (q.almost_sure & ~q.almost_sure_some).any()
         assert not (q.almost_sure_some & ~q.possible).any()
         assert np.array_equal(q.trap, ~q.possible)
+
+
+# -- the guess-and-verify fast path against the layered attractor ----------------------------------
+_CONDITIONS = [(p, c, s) for p in ("any", "all") for c in ("any", "all") for s in ("any", "all")]
+
+
+def _check_fast_path(ind: Any) -> int:
+    """Every verified guess equals the layered fixpoint; returns how many guesses verified."""
+    n = ind.n_states
+    rng = np.random.default_rng(0)
+    verified = 0
+    for pair, sc, state in _CONDITIONS:
+        for within in (None, rng.random(n) < 0.8):
+            kw = {"pair": pair, "sc": sc, "state": state, "within": within}
+            ref = _attractor_layered(ind, ind.goal, row="any", **kw)
+            fast = _attractor_guess(ind, ind.goal, allowed_rows=None, allowed_sc=None, **kw)
+            if fast is not None:
+                verified += 1
+                assert np.array_equal(fast.inside, ref.inside), (pair, sc, state)
+                assert (fast.rank[ref.inside] >= 0).all() and (fast.rank[~ref.inside] == -1).all()
+    return verified
+
+
+@pytest.mark.parametrize(("entry", "strategy"), cases())
+def test_fast_attractor_matches_layered_on_catalogue(entry: str, strategy: str) -> None:
+    _check_fast_path(induced(entry, strategy))
+
+
+def test_fast_attractor_verifies_on_the_grid() -> None:
+    # G(8): the positive attractor has 2(N-1) layers; the fast path must verify and agree.
+    task = grid(8)
+    assert _check_fast_path(induce(task, uniform(task))) > 0
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(task_dicts(max_non_goal=4))
+def test_fast_attractor_matches_layered_on_random_tasks(doc: dict[str, Any]) -> None:
+    task = task_from_dict(doc, source="hypothesis")
+    for name in ["uniform", *sorted(task.strategies)]:
+        _check_fast_path(induce(task, load_strategy(task, name)))

@@ -29,21 +29,78 @@ __all__ = ["PatternSolver", "available"]
 _POOL: list[Any] = []
 
 
-def _acquire() -> Any:
-    import pypardiso
+# PARDISO controls (iparm, 1-based as in MKL's manual), set instead of MKL's defaults (which turn on
+# weighted matching and scaling for unsymmetric matrices).  Our matrices I - P_pi are weakly
+# diagonally dominant M-matrices, which need no matching or scaling; measured on G(300) (9·10^4
+# unknowns), analysis + 3 factorisations take 0.26-0.27 s with these against 0.36-0.38 s.
+_IPARM = {
+    1: 1,    # use the values below, not the defaults
+    2: 3,    # fill-reducing ordering: parallel (OpenMP) nested dissection
+    8: 0,    # iterative refinement only when pivots were perturbed (we refine ourselves)
+    10: 13,  # pivot perturbation 1e-13
+    11: 0,   # no scaling
+    13: 0,   # no weighted matching
+    24: 1,   # two-level parallel factorisation
+}
 
-    return _POOL.pop() if _POOL else pypardiso.PyPardisoSolver(mtype=11)
+
+def _with_mkl_path(make: Any) -> Any:
+    """Call ``make()`` with PYPARDISO_MKL_RT pointing at pip's MKL runtime when it is in lib/.
+
+    pypardiso otherwise finds the runtime by a recursive search of the environment (0.15-0.2 s per
+    solver object, and once more when pypardiso is first imported: it builds a default solver).
+    """
+    import os
+
+    path = None if "PYPARDISO_MKL_RT" in os.environ else _mkl_rt()
+    if path is None:
+        return make()
+    os.environ["PYPARDISO_MKL_RT"] = path
+    try:
+        return make()
+    finally:
+        del os.environ["PYPARDISO_MKL_RT"]
+
+
+def _import() -> Any:
+    import importlib
+
+    return _with_mkl_path(lambda: importlib.import_module("pypardiso"))
+
+
+def _acquire() -> Any:
+    if _POOL:
+        return _POOL.pop()
+    pypardiso = _import()
+    solver = _with_mkl_path(lambda: pypardiso.PyPardisoSolver(mtype=11))
+    for i, v in _IPARM.items():
+        solver.iparm[i - 1] = v
+    return solver
+
+
+def _mkl_rt() -> str | None:
+    """The MKL runtime that pip's ``mkl`` wheel installs directly in ``<prefix>/lib``, if any."""
+    import glob
+    import sys
+
+    found = sorted(glob.glob(f"{sys.prefix}/lib/libmkl_rt.so*")
+                   + glob.glob(f"{sys.prefix}/lib/libmkl_rt*.dylib"), key=len)
+    return found[0] if found else None
 
 
 def _release(solver: Any) -> None:
-    solver.free_memory(everything=True)
+    # Only a solver that ran a phase frees its memory: phase -1 on a fresh handle makes later
+    # two-level factorisations (iparm 24) fail with error -2 (measured, MKL 2025).
+    if getattr(solver, "_jostle_used", False):
+        solver.free_memory(everything=True)
+        solver._jostle_used = False
     _POOL.append(solver)
 
 
 def available() -> bool:
     """True when pypardiso imports (and so MKL PARDISO can be used)."""
     try:
-        import pypardiso  # noqa: F401
+        _import()
     except Exception:
         return False
     return True
@@ -70,6 +127,7 @@ class PatternSolver:
         self.solver = _acquire()
         base = sp.csr_matrix((P.data.copy(), self.indices, self.indptr), shape=P.shape)
         self.solver._check_A(base)
+        self.solver._jostle_used = True
         self.solver.set_phase(11)
         self.solver._call_pardiso(base, np.zeros(self.n))
         self.n_factor = 0
@@ -93,13 +151,16 @@ class PatternSolver:
         B = self.embed(A)
         if B is None:
             return None
-        self.solver.set_phase(23)  # numerical factorisation + solve, reusing the analysis
-        x = np.asarray(self.solver._call_pardiso(B, rhs.astype(np.float64)), dtype=np.float64)
-        self.n_factor += 1
-        r = rhs - B @ x
-        if float(np.abs(r).max()) > 1e-14 * (1.0 + float(np.abs(x).max())):
-            self.solver.set_phase(33)  # one step of iterative refinement with the same factors
-            x = x + np.asarray(self.solver._call_pardiso(B, r), dtype=np.float64)
+        try:
+            self.solver.set_phase(23)  # numerical factorisation + solve, reusing the analysis
+            x = np.asarray(self.solver._call_pardiso(B, rhs.astype(np.float64)), dtype=np.float64)
+            self.n_factor += 1
+            r = rhs - B @ x
+            if float(np.abs(r).max()) > 1e-14 * (1.0 + float(np.abs(x).max())):
+                self.solver.set_phase(33)  # one step of iterative refinement with the same factors
+                x = x + np.asarray(self.solver._call_pardiso(B, r), dtype=np.float64)
+        except Exception:  # a PARDISO error: the caller falls back to SuperLU
+            return None
         if not np.isfinite(x).all():
             return None
         return x

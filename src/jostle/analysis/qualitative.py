@@ -13,7 +13,14 @@ The Prob0/Prob1 precomputations of PRISM and Storm, adapted to jostle's levels (
 * ``trap``: never (Pmax = 0).
 
 All sets are computed by one vectorised layered attractor (counters per level, frontier by
-frontier), linear in the model size.
+frontier), linear in the model size.  Where rows need only *some* successor in the set, a fast
+path (ours) first guesses the answer: the states that reach the target in the support graph, ranked
+by breadth-first distance (``scipy.sparse.csgraph``, compiled), and then verifies in one vectorised
+pass that every guessed state meets the level conditions through successors of strictly smaller
+rank.  Verification makes the guess a subset of the least fixpoint (induction on the rank) and the
+guess is a superset of it (support-graph reachability is necessary), so a verified guess *is* the
+fixpoint; an unverified one falls back to the layered attractor.  Models with long distances to
+the goal (the grid family: 2N layers) thus avoid one Python round per layer.
 """
 
 from __future__ import annotations
@@ -76,8 +83,94 @@ def attractor(
     A row holds when any/all of its successors are in X (and it is allowed); a pair when any/all
     of its rows hold; a sensor choice when any/all of the pairs it executes with positive weight
     hold (and it is allowed); a state joins X (if ``within``) when any/all of its sensor choices
-    hold.  ``rank`` is the layer at which a state joined (0 for the target, -1 outside).
+    hold.  ``rank`` ranks X (0 for the target, -1 outside): every state of X meets the conditions
+    through states of smaller rank (the layer at which it joined, or, on the fast path, its
+    support-graph distance).
     """
+    if row == "any" and not witness:
+        fast = _attractor_guess(ind, target, pair=pair, sc=sc, state=state, within=within,
+                                allowed_rows=allowed_rows, allowed_sc=allowed_sc)
+        if fast is not None:
+            return fast
+    return _attractor_layered(ind, target, row=row, pair=pair, sc=sc, state=state, within=within,
+                              allowed_rows=allowed_rows, allowed_sc=allowed_sc, witness=witness)
+
+
+def _attractor_guess(ind: InducedModel, target: np.ndarray, *, pair: str, sc: str, state: str,
+                     within: np.ndarray | None, allowed_rows: np.ndarray | None,
+                     allowed_sc: np.ndarray | None) -> _Attractor | None:
+    """Guess-and-verify attractor for ``row="any"`` (module docstring); None when unverified."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import shortest_path
+
+    m = ind.model
+    n = m.n_states
+    tgt = np.asarray(target, dtype=bool)
+    ok = np.ones(n, dtype=bool) if within is None else np.asarray(within, dtype=bool)
+    W = ind.W
+    wpos = sp.csr_array(((W.data > 0).astype(np.float64), W.indices, W.indptr), shape=W.shape)
+    sc_allowed = np.ones(W.shape[0], dtype=bool) if allowed_sc is None else np.asarray(allowed_sc, bool)
+    pair_used = (wpos.T @ sc_allowed.astype(np.float64)) > 0
+    R = m.rows
+    row_live = pair_used[m.row_pair]
+    if allowed_rows is not None:
+        row_live &= np.asarray(allowed_rows, dtype=bool)
+    row_state = m.pair_state[m.row_pair]
+    live_state = ok & ~tgt
+    row_live &= live_state[row_state]
+    # reversed support graph y -> x (x may join through a live row with successor y), plus a
+    # super-source n -> every target state
+    lens = np.diff(R.indptr)
+    src = np.repeat(row_state, lens)
+    keep = np.repeat(row_live, lens) & (R.data > 0)
+    dst = R.indices.astype(np.int64)
+    ts = np.flatnonzero(tgt)
+    G = sp.csr_array((np.ones(int(keep.sum()) + len(ts)),
+                      (np.concatenate([dst[keep], np.full(len(ts), n)]),
+                       np.concatenate([src[keep], ts]))), shape=(n + 1, n + 1))
+    d = shortest_path(G, method="D", directed=True, unweighted=True, indices=n)[:n] - 1.0
+    d[tgt] = 0.0
+    guess = np.isfinite(d)
+    # verify: each guessed non-target state meets the conditions with lower-ranked successors
+    succ_rank = np.append(d, np.inf)[dst]
+    has = np.flatnonzero(lens)
+    row_min = np.full(m.n_rows, np.inf)
+    if len(has):
+        row_min[has] = np.minimum.reduceat(succ_rank, R.indptr[has])
+    row_ok = (row_min < d[row_state]) & (np.ones(m.n_rows, bool) if allowed_rows is None
+                                         else np.asarray(allowed_rows, bool))
+    red = np.logical_and if pair == "all" else np.logical_or
+    pair_ok = red.reduceat(row_ok, m.pair_ptr[:-1]) if m.n_pairs else np.zeros(0, bool)
+    bad_pair = (~pair_ok).astype(np.float64)
+    if sc == "all":
+        sc_ok = (wpos @ bad_pair) == 0
+    else:
+        sc_ok = (wpos @ pair_ok.astype(np.float64)) > 0
+    sc_ok &= sc_allowed
+    st_red = np.logical_and if state == "all" else np.logical_or
+    st_ok = st_red.reduceat(sc_ok, ind.sc_ptr[:-1]) if len(sc_ok) else np.zeros(n, bool)
+    st_ok &= np.diff(ind.sc_ptr) > 0
+    need = guess & ~tgt
+    if not (st_ok[need] & ok[need]).all():
+        return None
+    rank = np.where(guess, d, -1).astype(np.int64)
+    return _Attractor(guess, rank, None, None)
+
+
+def _attractor_layered(
+    ind: InducedModel,
+    target: np.ndarray,
+    *,
+    row: str,
+    pair: str,
+    sc: str,
+    state: str,
+    within: np.ndarray | None = None,
+    allowed_rows: np.ndarray | None = None,
+    allowed_sc: np.ndarray | None = None,
+    witness: bool = False,
+) -> _Attractor:
+    """The layered attractor (counters per level, one frontier per layer)."""
     m = ind.model
     n = m.n_states
     row_size = np.diff(m.row_ptr).astype(np.int64)
