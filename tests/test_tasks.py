@@ -120,3 +120,19 @@ def test_grid_small_against_reference() -> None:
 def test_grid_parameter_errors(kw: dict[str, Any], message: str) -> None:
     with pytest.raises(ParameterError, match=re.escape(message)):
         jostle.tasks.grid(**kw)
+
+
+def test_noisy_three_state_matches_its_example_file() -> None:
+    from pathlib import Path
+
+    from jostle.io.files import load_task
+
+    t = jostle.tasks.noisy_three_state()
+    f = load_task(Path(__file__).resolve().parents[1] / "examples/tasks/three-state-noisy-sensor.toml")
+    assert t.name == f.name == "three-state-noisy-sensor"
+    assert t.model.equals(f.model) and t.prob_exact == f.prob_exact
+    assert np.array_equal(t.goal, f.goal) and np.array_equal(t.start, f.start)
+    # goal recognition alone (uniform random action) takes 2 expected steps from either state:
+    # the sensor is what the Bayes-optimal plan of tests/planning/test_belief.py exploits
+    w = expected_steps(induce(t, uniform(t))).values
+    np.testing.assert_allclose(w[:2], 2.0, rtol=1e-12)

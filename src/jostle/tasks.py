@@ -19,7 +19,7 @@ from jostle.io.convert import task_from_dict
 from jostle.model.builders import from_coo
 from jostle.model.task import Task
 
-__all__ = ["grid", "keys_in_the_dark", "random_walk", "three_state"]
+__all__ = ["grid", "keys_in_the_dark", "noisy_three_state", "random_walk", "three_state"]
 
 
 def three_state(*, probabilistic: bool = False) -> Task:
@@ -47,6 +47,31 @@ def three_state(*, probabilistic: bool = False) -> Task:
         "sensor": {"type": "goal"},
         "strategies": {"always-A1": {"information": "state", "s1": "A1", "s2": "A1"}},
     }, source="jostle.tasks.three_state")
+
+
+def noisy_three_state() -> Task:
+    """Figure 1.17 with probabilistic branches and a noisy position sensor (ours, not the thesis's).
+
+    As ``three_state(probabilistic=True)``, but the sensor reads ``x`` with probability 2/3 at s1
+    and 1/3 at s2 (``y`` otherwise), and ``g`` at the goal: a partially observable task with
+    finitely many reachable beliefs, where Bayes-optimal planning over beliefs
+    (:func:`jostle.planning.belief.plan_belief`) can be compared with goal recognition alone.
+    From the uniform prior, acting on the likelier state takes 3/2 expected steps (V = 1 + V/3:
+    the first action succeeds with probability 2/3, and a failure leaves the posterior at 1/2
+    again), against 2 for the same task without the sensor.
+    """
+    return task_from_dict({
+        "format": "jostle-task/1",
+        "name": "three-state-noisy-sensor",
+        "states": ["s1", "s2", "G"],
+        "goal": ["G"],
+        "start": ["s1", "s2"],
+        "actions": {"A1": {"s1": "G", "s2": {"s1": "1/2", "s2": "1/2"}},
+                    "A2": {"s1": {"s1": "1/2", "s2": "1/2"}, "s2": "G"}},
+        "sensor": {"type": "probabilistic",
+                   "readings": {"s1": {"x": "2/3", "y": "1/3"}, "s2": {"x": "1/3", "y": "2/3"},
+                                "G": {"g": 1}}},
+    }, source="jostle.tasks.noisy_three_state")
 
 
 def random_walk(n: int, p: float | str | Fraction = "1/2") -> Task:

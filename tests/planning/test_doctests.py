@@ -10,7 +10,7 @@ import pytest
 MODULES = ["jostle.strategy.knowledge", "jostle.strategy.finite", "jostle.induced_product",
            "jostle.planning.guaranteed", "jostle.planning.randomized", "jostle.planning.progress",
            "jostle.planning.optimal", "jostle.planning.connectivity", "jostle.planning.families",
-           "jostle.planning.select"]
+           "jostle.planning.select", "jostle.planning.belief"]
 
 
 @pytest.mark.parametrize("name", MODULES)

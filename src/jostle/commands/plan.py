@@ -18,7 +18,8 @@ from jostle.errors import ParameterError
 __all__ = ["BUILTIN_TASKS", "compare_plans", "register", "resolve_task", "strategy_dot"]
 
 #: Built-in task names accepted in place of a task file (N: the family size).
-BUILTIN_TASKS = ("three-state", "three-state-probabilistic", "near-sensorless-N",
+BUILTIN_TASKS = ("three-state", "three-state-probabilistic", "three-state-noisy-sensor",
+                 "keys-N-K", "near-sensorless-N",
                  "combination-lock-N", "prime-clocks-M", "subset-elimination-N", "odometer-D")
 
 
@@ -31,6 +32,11 @@ def resolve_task(spec: str) -> Any:
         return jostle.tasks.three_state()
     if spec == "three-state-probabilistic":
         return jostle.tasks.three_state(probabilistic=True)
+    if spec == "three-state-noisy-sensor":
+        return jostle.tasks.noisy_three_state()
+    mk = re.fullmatch(r"keys-(\d+)-(\d+)", spec)
+    if mk:  # keys in the dark, every arrangement of the k good keys possible (K0 = all of them)
+        return jostle.tasks.keys_in_the_dark(int(mk.group(1)), int(mk.group(2)), variant="arrangements")
     m = re.fullmatch(
         r"(near-sensorless|combination-lock|prime-clocks|subset-elimination|odometer)-(\d+)", spec)
     if m:
