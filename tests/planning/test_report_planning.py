@@ -15,7 +15,7 @@ def test_sections_quick(tmp_path: Path) -> None:
 
     secs = build(ReportContext(tmp_path, quick=True, seed=1))
     assert [s.id for s in secs] == ["planning-fig1.17", "planning-progress", "planning-families",
-                                    "planning-select"]
+                                    "planning-select", "planning-belief"]
     for s in secs:
         assert s.passed, [c.name for c in s.checks if not c.passed]
         assert s.checks and s.command
@@ -31,3 +31,6 @@ def test_sections_quick(tmp_path: Path) -> None:
     assert fam.ours["prime_clocks"]["multiguess"][-1] < fam.ours["prime_clocks"]["guaranteed"][-1]
     sel = secs[3]
     assert sel.ours["three-state"]["maximal_lp"]["bound"] == 2.0
+    bel = secs[4]
+    assert bel.ours["keys"]["value"] == pytest.approx(11 / 4, abs=1e-9)  # (n+1)/(k+1), n=10, k=3
+    assert bel.ours["noisy_uniform_worst"] == pytest.approx(2.0, abs=1e-9)

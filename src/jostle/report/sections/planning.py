@@ -52,6 +52,12 @@ CLAIMS = {
                         rel_tol=1e-9),
     "walk_exact": Claim("3.4.2/walk-exact", "thesis-notes.md §3.4.2 (derived)",
                         "biased walk n = 10, p = 0.6: E_10 = 40.17", 40.17, abs_tol=0.005),
+    "belief_keys": Claim("keys/bayes-optimal", "thesis-notes.md (keys in the dark, derived)",
+                         "keys in the dark, n = 10, k = 3, uniform prior: the Bayes-optimal plan "
+                         "needs (n+1)/(k+1) = 11/4 expected tries", 11 / 4, abs_tol=1e-9),
+    "belief_noisy": Claim("fig1.17-noisy/bayes-optimal", "ours (derived: V = 1 + V/3)",
+                          "figure 1.17 with branches 1/2 and a 2/3-reliable position sensor: the "
+                          "Bayes-optimal plan takes 3/2 expected steps", 1.5, abs_tol=1e-9),
     "lock": Claim("3.10/combination-lock", "thesis-notes.md §3.10 (d) (ours)",
                   "combination lock: random play needs 2^(n+1) - 2 expected steps against n for "
                   "the known plan"),
@@ -438,6 +444,85 @@ def _select(ctx: ReportContext) -> Section:
               "guessing strategy.")
 
 
+def _belief(ctx: ReportContext) -> Section:
+    from jostle.analysis.distribution import time_to_success
+    from jostle.planning.belief import plan_belief
+    from jostle.tasks import noisy_three_state
+
+    t0 = time.perf_counter()
+    n, k = 10, 3
+    keys = plan_belief(keys_in_the_dark(n, k, variant="arrangements"))
+    noisy = plan_belief(noisy_three_state())
+    nt = noisy_three_state()
+    u_noisy = float(expected_steps(induce(nt, uniform(nt))).values[nt.start].max())
+    assert keys.figures is not None and noisy.figures is not None and noisy.induced is not None
+    checks = [
+        CLAIMS["belief_keys"].check(keys.value, name=f"keys n={n}, k={k}: belief-MDP optimum "
+                                    "(uniform prior)"),
+        Check("keys: prior-weighted expectation of the strategy (analysis engine) = belief value",
+              keys.prior_expected, keys.value, 1e-9, abs(keys.prior_expected - keys.value) <= 1e-9,
+              "consistency"),
+        Check(f"keys: worst start of the Bayes plan = n - k + 1 = {n - k + 1} (thesis: fixed order)",
+              keys.figures.expected_steps_worst, n - k + 1, 1e-9,
+              abs(keys.figures.expected_steps_worst - (n - k + 1)) <= 1e-9,
+              "thesis-ch1.txt (keys in the dark)"),
+        CLAIMS["belief_noisy"].check(noisy.value, name="noisy-sensor figure 1.17: belief-MDP optimum"),
+        Check("noisy-sensor figure 1.17: the same task without using the sensor (uniform) takes 2",
+              u_noisy, 2.0, 1e-9, abs(u_noisy - 2.0) <= 1e-9, "figure 1.17 (analysis engine)"),
+    ]
+    # Monte Carlo of the Bayes plan on its product model, start drawn from the prior; the
+    # tolerance is 4.5 standard errors from the analysis engine's own variance per start
+    ind = noisy.induced
+    n_ep = 20_000 if ctx.quick else 100_000
+    rng = np.random.default_rng(ctx.seed)
+    st = np.flatnonzero(ind.start)
+    w = noisy.graph.prior[ind.product_state[st]]
+    counts = rng.multinomial(n_ep, w / w.sum())
+    total, var = 0.0, 0.0
+    for s_idx, c in zip(st, counts, strict=True):
+        if c == 0:
+            continue
+        name = ind.state_names[s_idx]
+        r = simulate(ind, n_episodes=int(c), horizon=10_000, start=name, rng=rng)
+        total += float(r.steps.sum())
+        var += c * time_to_success(ind, start=name).variance
+    mean = total / n_ep
+    tol = 4.5 * float(np.sqrt(var)) / n_ep
+    checks.append(Check("noisy-sensor figure 1.17: Monte Carlo mean of the Bayes plan (start ~ prior)",
+                        mean, noisy.value, tol, abs(mean - noisy.value) <= tol, "simulation",
+                        f"{n_ep} episodes, seed {ctx.seed}, 4.5 s.e. from the exact variances"))
+    kt = keys_in_the_dark(n, k, variant="arrangements")
+    u_keys = float(expected_steps(induce(kt, uniform(kt))).values[kt.start].max())
+    table: list[list[Any]] = [
+        ["task", "beliefs", "Bayes optimum (prior)", "prior-weighted E (engine)",
+         "E worst start", "worst case", "uniform E worst"],
+        [f"keys n={n} k={k}", keys.n_beliefs, keys.value, keys.prior_expected,
+         keys.figures.expected_steps_worst, keys.figures.worst_case_steps, u_keys],
+        ["figure 1.17, noisy sensor", noisy.n_beliefs, noisy.value, noisy.prior_expected,
+         noisy.figures.expected_steps_worst, noisy.figures.worst_case_steps, u_noisy]]
+    return Section(
+        id="planning-belief", title="Bayes-optimal plans over beliefs (probabilistic knowledge states)",
+        claim="With probabilistic actions and sensing, the least expected time from a prior is a "
+              "dynamic programme over beliefs (a POMDP); on keys in the dark under the uniform "
+              "prior it tries keys without replacement, (n+1)/(k+1) tries, while its worst start "
+              "needs n-k+1.",
+        thesis="keys: (n+1)/(k+1) without replacement (derived in the notes), n-k+1 in the worst "
+               "case; the noisy-sensor task is ours",
+        ours={"keys": keys.to_dict(limit=50), "noisy_three_state": noisy.to_dict(),
+              "noisy_uniform_worst": u_noisy, "noisy_monte_carlo_mean": mean},
+        model="jostle.planning.belief.plan_belief: the beliefs reachable from the uniform prior on "
+              "K0, the belief MDP solved by the SSP planner, the optimal policy run as a "
+              "finite-memory strategy over beliefs and evaluated by the analysis engine (ours).",
+        command="jostle plan keys-10-3 --strategy belief --json; "
+                "jostle plan three-state-noisy-sensor --strategy belief",
+        checks=checks, table=table, seconds=time.perf_counter() - t0,
+        notes="Uniform random action on keys (arrangements) is with replacement among the untried "
+              "and tried keys alike.  The prior is ours (the thesis's start is a set); the "
+              "engine's worst-start figure is reported beside the prior-weighted one.  Belief "
+              "sets are infinite for many tasks (repeated noisy readings); plan_belief then "
+              "raises StateLimitError.")
+
+
 def build(ctx: ReportContext) -> list[Section]:
     """The planning sections of ``jostle reproduce``."""
-    return [_fig117(ctx), _progress(ctx), _families(ctx), _select(ctx)]
+    return [_fig117(ctx), _progress(ctx), _families(ctx), _select(ctx), _belief(ctx)]
