@@ -10,7 +10,11 @@
   ends within ``ℓ({x})`` steps.  A guessed action that does not apply at every state of ``T`` is not
   used (a guess needing it is dropped; ours).  The thesis's bound is ``E[T] ≤ M·k`` with
   ``M`` the largest cover and ``k`` the longest guessed plan; the plan carries ``M``, ``k`` and the
-  analysis engine's exact worst-case expected time side by side.
+  analysis engine's exact worst-case expected time side by side.  The code is generalised to
+  guesses from any weighted cover by guaranteed sets (:class:`GuessCover`, run by
+  :func:`jostle.planning.select.plan_cover_guessing`); the singleton cover is the special case.
+* ``plan_guessing(multi=True, improve=True)``: the multi-guess table with its entries chosen by
+  exact evaluation (a local search over the decision points; the rule is ours).
 * :func:`evaluate`: the analysis engine's figures for any strategy (reach probability and expected
   steps against the worst and best adversary, the 95th percentile of the time to success, and
   the worst case over every adversary and every coin, :func:`worst_case_steps`).  A planner's own
@@ -19,7 +23,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -29,16 +33,23 @@ from jostle._validate import check_choice
 from jostle.analysis.distribution import time_to_success
 from jostle.analysis.expected import expected_steps, reach_probability
 from jostle.analysis.qualitative import qualitative
-from jostle.errors import ConvergenceError, ParameterError
+from jostle.errors import ConvergenceError, ParameterError, StateLimitError
 from jostle.induced import InducedModel, induce
 from jostle.induced_product import induce_product
 from jostle.model.task import Task
-from jostle.planning.guaranteed import _INF, _label, _ranges, explore_knowledge, plan_guaranteed
+from jostle.planning.guaranteed import (
+    _INF,
+    KnowledgeGraph,
+    _label,
+    _ranges,
+    explore_knowledge,
+    plan_guaranteed,
+)
 from jostle.strategy.finite import FiniteMemoryStrategy
 from jostle.strategy.knowledge import KeyInterner, KnowledgeSpace, keys_of
 from jostle.strategy.tabular import StationaryStrategy, uniform
 
-__all__ = ["PLAN_KINDS", "GuessingInfo", "Plan", "PlanFigures", "evaluate", "make_plan",
+__all__ = ["PLAN_KINDS", "GuessCover", "GuessingInfo", "Plan", "PlanFigures", "evaluate", "make_plan",
            "plan_feedback_loop", "plan_guessing", "plan_optimal", "plan_uniform",
            "worst_case_steps"]
 
@@ -179,6 +190,21 @@ class GuessingInfo:
         true knowledge states): ``{"knowledge", "entry": "guarantee"|"guess",
         "guaranteed_label", "guess_bound"}`` (the guess bound is ``M(T) k(T)``, or the global
         threshold when that table was kept).
+    cover : str
+        The cover the guesses are drawn from (``"singletons"`` unless built by
+        :func:`jostle.planning.select.plan_cover_guessing`).
+    tau : float
+        Largest ``1 / c(T)`` over the true knowledge states where a guess is made, ``c(T)`` the
+        least probability, over the non-goal states of T, that the guess contains the true state
+        (after any inapplicable guess is dropped; ``inf`` when some state can never be guessed).
+        Uniform singletons: ``tau = M``.  The bound of a cover strategy is ``k * tau``.
+    n_fallback : int
+        Guesses ``S ∩ T`` whose plan would be longer than ``ℓ(S)`` (none when applicability is
+        monotone, as in this package), replaced by ``S``'s own posterior (ours).
+    selection : dict or None
+        Multi-guess with ``improve=True``: how the table was chosen (by exact evaluation: the
+        candidates and their figures, the number of evaluations, the flipped decision points,
+        why the search stopped).
     """
 
     M: int
@@ -187,6 +213,10 @@ class GuessingInfo:
     n_modes: int
     guaranteed_label: int = 0
     decisions: tuple[dict[str, Any], ...] = field(default=(), repr=False)
+    cover: str = "singletons"
+    tau: float = 0.0
+    n_fallback: int = 0
+    selection: dict[str, Any] | None = field(default=None, repr=False)
 
 
 @dataclass(frozen=True, eq=False)
@@ -242,6 +272,11 @@ class Plan:
             out["guessing"] = {"M": self.guessing.M, "k": self.guessing.k,
                                "bound_Mk": self.guessing.bound, "n_modes": self.guessing.n_modes,
                                "guaranteed_label": self.guessing.guaranteed_label}
+            if self.guessing.cover != "singletons":
+                out["guessing"].update(cover=self.guessing.cover, tau=self.guessing.tau,
+                                       n_fallback=self.guessing.n_fallback)
+            if self.guessing.selection is not None:
+                out["guessing"]["selection"] = self.guessing.selection
             if self.kind == "multiguess":
                 out["augmented_table"] = list(self.guessing.decisions)
         if self.blocking:
@@ -276,7 +311,8 @@ def _guaranteed_plan_record(task: Task, *, max_states: int | None, tol: float) -
 
 
 def plan_guessing(task: Task, *, max_states: int | None = None, tol: float = 1e-9,
-                  multi: bool = False) -> Plan:
+                  multi: bool = False, improve: bool = False,
+                  max_evaluations: int = 200) -> Plan:
     """Guess-and-commit with singleton covers (thesis §3.9, §3.11; construction details ours).
 
     Parameters
@@ -302,6 +338,24 @@ def plan_guessing(task: Task, *, max_states: int | None = None, tol: float = 1e-
         the table is also built with one global threshold (a guarantee wherever ℓ⁺(T) is at
         most the plain guessing bound M k), and the table with the smaller bound is kept.
         Knowledge states reachable from K0 are explored too.
+    improve : bool
+        With ``multi``: choose the table by *exact* expected times instead of bounds (the rule is
+        ours).  The candidates are the two tables above, the all-guarantee table (a guarantee at
+        every decision point that has one: the guaranteed plan when K0 has one) and the all-guess
+        table (no guarantee entry, no abandoned guess: plain guessing).  Each is evaluated by the
+        analysis engine (certified worst-case expected steps at the start, on its induced
+        product); from the best, a local search flips the entry (guarantee <-> guess) at one
+        decision point at a time, in the order the decision points are met, and accepts a flip
+        only when the certified upper end of the new figure lies below the certified lower end
+        of the current one (a strict improvement beyond the certified tolerance).  It stops at
+        a local optimum (no flip of a decision point of the current table improves) or after
+        ``max_evaluations`` evaluations.  The table found is never worse than the best
+        candidate, so never worse than plain guessing nor than the guaranteed plan when they
+        exist; its bound ``max(L_g, M k)`` still holds (the derivation above does not depend on
+        how the entries were chosen) and is reported next to the exact figure.  How it was
+        chosen is recorded in ``GuessingInfo.selection``.
+    max_evaluations : int
+        Budget of exact evaluations of the improvement stage (candidates included).
 
     Returns
     -------
@@ -314,7 +368,8 @@ def plan_guessing(task: Task, *, max_states: int | None = None, tol: float = 1e-
     ------
     ParameterError
         When some reachable true knowledge state has no state with a guaranteed plan (the task is
-        not non-deterministically connected there, thesis §3.2.7).
+        not non-deterministically connected there, thesis §3.2.7); ``improve`` without
+        ``multi``; ``max_evaluations`` not a positive integer.
 
     Examples
     --------
@@ -324,226 +379,535 @@ def plan_guessing(task: Task, *, max_states: int | None = None, tol: float = 1e-
     (2, 1, 2.0)
     """
     kind = "multiguess" if multi else "guess"
+    if improve and not multi:
+        raise ParameterError("plan_guessing: improve=True applies to the multi-guess table; "
+                             "expected multi=True")
+    if not isinstance(max_evaluations, int) or isinstance(max_evaluations, bool) \
+            or max_evaluations < 1:
+        raise ParameterError(f"max_evaluations={max_evaluations!r}; expected an integer >= 1")
+    ind: InducedModel | None = None
     if not multi:
-        strat, info, tab = _build_guessing(task, max_states, False, None)
+        built = _Guesser(task, max_states, multi=False).build()
     else:
         # the table with per-state bounds, and the table with one global threshold (the plain
         # guessing bound M k): the one with the smaller proven bound is kept (ours)
-        cands = [_build_guessing(task, max_states, True, None)]
+        gs = _Guesser(task, max_states, multi=True)
+        cands = [("bounds", gs.build(rule="bounds"))]
         try:
-            plain = _build_guessing(task, max_states, False, None)
+            plain: _Built | None = _Guesser(task, max_states, multi=False).build()
         except ParameterError:
             plain = None
         if plain is not None:
-            cands.append(_build_guessing(task, max_states, True, plain[1].bound))
-        strat, info, tab = min(cands, key=lambda c: c[1].bound)
-    ind = induce_product(task, strat, max_states=max_states)
-    return Plan(task, kind, True, strat, info.bound, evaluate(ind, tol=tol),
-                tab, guessing=info, induced=ind)
+            cands.append(("threshold", gs.build(rule="threshold", threshold=plain.info.bound)))
+        if improve:
+            built, ind = _improve_table(task, gs, cands, plain, max_states=max_states, tol=tol,
+                                        budget=max_evaluations)
+        else:
+            built = min(cands, key=lambda c: c[1].info.bound)[1]
+    if ind is None:
+        ind = induce_product(task, built.strategy, max_states=max_states)
+    return Plan(task, kind, True, built.strategy, built.info.bound, evaluate(ind, tol=tol),
+                built.table, guessing=built.info, induced=ind)
 
 
-def _build_guessing(task: Task, max_states: int | None, multi: bool, threshold: float | None
-                    ) -> tuple[FiniteMemoryStrategy, GuessingInfo, list[dict[str, Any]]]:
-    """The guessing / multi-guess table of :func:`plan_guessing` (``threshold``: see there)."""
-    ks = KnowledgeSpace(task)
-    n, nr, na = ks.n_states, ks.n_readings, ks.n_actions
-    goal = np.asarray(task.goal, bool)
-    cand_states = np.flatnonzero(~goal)
-    eye = np.zeros((len(cand_states), n), dtype=bool)
-    eye[np.arange(len(cand_states)), cand_states] = True
-    starts = ks.pack(eye)
-    if multi:
-        k0 = ks.start_bits[None, :]
-        if not (keys_of(starts) == keys_of(k0)[0]).any():
-            starts = np.concatenate([starts, k0])
-    g = explore_knowledge(task, space=ks, starts=starts, max_states=max_states)
-    _, po, pa = _label(g)
-    post_keys = keys_of(g.posts)
-    post_sort = np.argsort(post_keys)
-    single_post = post_sort[np.searchsorted(post_keys[post_sort], keys_of(ks.pack(eye)))]
-    single_label = po[single_post]  # ℓ⁺({x}) for each candidate state
-    x_ok = np.zeros(n, dtype=bool)
-    x_ok[cand_states[single_label != _INF]] = True
-    x_post = np.full(n, -1, dtype=np.int64)
-    x_post[cand_states] = single_post
-    x_label = np.zeros(n, dtype=np.int64)  # ℓ⁺({x}) where finite, 0 elsewhere
-    x_label[x_ok] = po[x_post[x_ok]]
-    L_g = 0  # largest label of a guaranteed entry taken at a decision point (multi only)
-    dec_bits: list[np.ndarray] = []
-    dec_keys: list[np.ndarray] = []
-    dec_info: list[np.ndarray] = []
-    sense_src = np.repeat(np.arange(g.n_priors), np.diff(g.sense_ptr))
-    sense_key = sense_src * nr + g.sense_reading  # sorted (CSR by prior, then reading)
-    act_src = np.repeat(np.arange(g.n_posts), np.diff(g.act_ptr))
-    act_key = act_src * na + g.act_action
+@dataclass(frozen=True, eq=False)
+class GuessCover:
+    """A weighted family of guaranteed prior knowledge states used as guesses (ours).
 
-    def lookup(keys: np.ndarray, q: np.ndarray, vals: np.ndarray) -> np.ndarray:
-        pos = np.minimum(np.searchsorted(keys, q), max(len(keys) - 1, 0))
-        hit = (keys[pos] == q) if len(keys) else np.zeros(len(q), bool)
-        return np.where(hit, vals[pos] if len(keys) else -1, -1)
+    Attributes
+    ----------
+    name : str
+        Which cover (``"singletons"``, ``"uniform-maximal"``, ``"lp-maximal"``, ``"lp-budget"``).
+    bits : ndarray of uint64, shape (n_sets, n_words)
+        The sets ``S_i`` (non-goal states).
+    weights : ndarray of float64, shape (n_sets,)
+        Positive guess weights ``q_i`` (need not sum to one: they are renormalised over the sets
+        meeting the true knowledge state).
+    labels : ndarray of int64, shape (n_sets,)
+        ``ℓ(S_i)``, finite.
+    graph : KnowledgeGraph
+        An explored graph holding every non-empty subset of every ``S_i`` as a prior (so every
+        ``S_i ∩ T`` the strategy may guess is labelled).
+    """
 
-    t_in = KeyInterner()
-    mode_in = KeyInterner()
-    T_rows = [ks.start_bits[None, :].copy()]
-    t_in.intern(keys_of(T_rows[0]))
-    big = g.n_priors + 1
-    mode_in.intern(np.array([0 * big + 0], dtype=np.int64))  # (T0, no guess)
-    fm_T = np.array([0], dtype=np.int64)
-    fm_Q = np.array([-1], dtype=np.int64)
-    fm_id = np.array([0], dtype=np.int64)
-    ent_mode: list[np.ndarray] = []
-    ent_read: list[np.ndarray] = []
-    ent_act: list[np.ndarray] = []
-    ent_next: list[np.ndarray] = []
-    ent_w: list[np.ndarray] = []
-    M = 0
-    k = 0
-    T_all = T_rows[0]
-    mode_T = [fm_T]
-    mode_Q = [fm_Q]
-    while len(fm_id):
-        Tb = T_all[fm_T]
-        poss = ks.possible_readings(Tb)
-        bi, r = np.nonzero(poss)
-        Tp = Tb[bi] & ks.reading_bits[r]
-        live = ~ks.in_goal(Tp)
-        bi, r, Tp = bi[live], r[live], Tp[live]
-        Q = fm_Q[bi]
-        qpost = np.where(Q >= 0, lookup(sense_key, np.maximum(Q, 0) * nr + r, g.sense_post), -1)
-        valid = (qpost >= 0)
-        valid[valid] = (~g.post_goal[qpost[valid]]) & (pa[qpost[valid]] >= 0)
-        if multi:
-            # the augmented table (§3.11, ours): T⁺ is an explored posterior (the exploration
-            # from K0 takes every action); its entry is the guaranteed action when
-            # ℓ⁺(T⁺) <= the guess bound M(T⁺) k(T⁺) of T⁺, else a guess.  A pending guess is
-            # abandoned for the certain plan only when ℓ⁺(T⁺) <= the guessed plan's remaining
-            # label, so a trial still lasts at most k steps (see the bound in the docstring).
-            tp = post_sort[np.minimum(np.searchsorted(post_keys[post_sort], keys_of(Tp)),
-                                      len(post_sort) - 1)]
-            known = (keys_of(g.posts[tp]) == keys_of(Tp)) & (pa[tp] >= 0)
-            lab_t = np.where(known, po[tp], _INF)
-            allm = ks.unpack(Tp) & x_ok[None, :]
-            m_t = allm.sum(axis=1)
-            k_t = np.where(allm, x_label[None, :], 0).max(axis=1, initial=0)
-            b_guess = np.where(m_t > 0, m_t * k_t, _INF)
-            rem = np.where(valid, po[np.maximum(qpost, 0)], _INF)
-            if threshold is not None:  # one global threshold where a guess is possible
-                b_guess = np.where(m_t > 0, threshold, _INF)
-            sure = known & np.where(valid, lab_t <= rem, lab_t <= b_guess)
-            qpost = np.where(sure, tp, qpost)
-            decide_sure = sure & ~valid
-            if len(dec_keys) < 1000:  # the readable augmented table (decision points)
+    name: str
+    bits: np.ndarray = field(repr=False)
+    weights: np.ndarray = field(repr=False)
+    labels: np.ndarray = field(repr=False)
+    graph: KnowledgeGraph = field(repr=False)
+
+    def __post_init__(self) -> None:
+        c = len(self.bits)
+        if c < 1 or len(self.weights) != c or len(self.labels) != c:
+            raise ParameterError(
+                f"GuessCover {self.name!r}: {c} sets, {len(self.weights)} weights, "
+                f"{len(self.labels)} labels; expected equal positive lengths")
+        if not (np.asarray(self.weights) > 0).all():
+            raise ParameterError(f"GuessCover {self.name!r}: weights must be positive")
+
+
+@dataclass(frozen=True, eq=False)
+class _Built:
+    strategy: FiniteMemoryStrategy
+    info: GuessingInfo
+    table: list[dict[str, Any]]
+    flippable: np.ndarray  # decision points where both entries exist (multi), order met
+
+
+def _lookup(keys: np.ndarray, q: np.ndarray, vals: np.ndarray) -> np.ndarray:
+    """``vals`` at the positions of ``q`` in the sorted ``keys`` (-1 where absent)."""
+    if not len(keys):
+        return np.full(len(q), -1, dtype=np.int64)
+    pos = np.minimum(np.searchsorted(keys, q), len(keys) - 1)
+    return np.where(keys[pos] == q, vals[pos], -1)
+
+
+class _Guesser:
+    """Guess-and-commit over a cover, and the multi-guess tables (one knowledge graph, many tables).
+
+    The knowledge graph and its labels are computed once; :meth:`build` then makes the strategy
+    of one table (plain guessing, or a multi-guess rule with flipped decision points), so the
+    improvement stage of :func:`plan_guessing` reuses them across its evaluations.
+    """
+
+    def __init__(self, task: Task, max_states: int | None, *, multi: bool,
+                 cover: GuessCover | None = None) -> None:
+        if cover is not None and multi:
+            raise ParameterError("the multi-guess table guesses from singleton covers; expected "
+                                 "cover=None with multi=True")
+        self.task, self.max_states, self.multi = task, max_states, multi
+        if cover is None:
+            ks = KnowledgeSpace(task)
+            n = ks.n_states
+            goal = np.asarray(task.goal, bool)
+            cand_states = np.flatnonzero(~goal)
+            eye = np.zeros((len(cand_states), n), dtype=bool)
+            eye[np.arange(len(cand_states)), cand_states] = True
+            starts = ks.pack(eye)
+            if multi:
+                k0 = ks.start_bits[None, :]
+                if not (keys_of(starts) == keys_of(k0)[0]).any():
+                    starts = np.concatenate([starts, k0])
+            g = explore_knowledge(task, space=ks, starts=starts, max_states=max_states)
+        else:
+            g = cover.graph
+            ks = g.space
+            n = ks.n_states
+        _, po, pa = _label(g)
+        post_keys = keys_of(g.posts)
+        post_sort = np.argsort(post_keys)
+        self.post_keys_s, self.post_sort = post_keys[post_sort], post_sort
+        prior_keys = keys_of(g.priors)
+        prior_sort = np.argsort(prior_keys)
+        if cover is None:
+            single_post = _lookup(self.post_keys_s, keys_of(ks.pack(eye)), post_sort)
+            single_label = po[single_post]  # ℓ⁺({x}) for each candidate state
+            fin = single_label != _INF
+            x_ok = np.zeros(n, dtype=bool)
+            x_ok[cand_states[fin]] = True
+            self.x_post = np.full(n, -1, dtype=np.int64)
+            self.x_post[cand_states] = single_post
+            self.x_label = np.zeros(n, dtype=np.int64)  # ℓ⁺({x}) where finite, 0 elsewhere
+            self.x_label[x_ok] = po[self.x_post[x_ok]]
+            self.x_ok = x_ok
+            self.cover_name = "singletons"
+            self.set_bits = ks.pack(eye[fin])
+            self.set_w = np.ones(int(fin.sum()))  # uniform, renormalised to 1/M(T) exactly
+            self.set_lab = single_label[fin]
+            self.set_states = cand_states[fin]
+            self.set_maskT = np.zeros((0, 0))
+        else:
+            self.cover_name = cover.name
+            self.set_bits = np.ascontiguousarray(cover.bits, dtype=ks.goal_bits.dtype)
+            self.set_w = np.asarray(cover.weights, dtype=np.float64)
+            self.set_lab = np.asarray(cover.labels, dtype=np.int64)
+            self.set_states = np.zeros(0, dtype=np.int64)
+            self.set_maskT = ks.unpack(self.set_bits).T.astype(np.float64)
+        self.single = cover is None
+        self.set_prior = _lookup(prior_keys[prior_sort], keys_of(self.set_bits), prior_sort)
+        self.ks, self.g, self.po, self.pa = ks, g, po, pa
+        nr, na = ks.n_readings, ks.n_actions
+        self.sense_key = np.repeat(np.arange(g.n_priors), np.diff(g.sense_ptr)) * nr + g.sense_reading
+        self.act_key = np.repeat(np.arange(g.n_posts), np.diff(g.act_ptr)) * na + g.act_action
+
+    def build(self, *, rule: str | None = None, threshold: float | None = None,
+              flips: frozenset[bytes] = frozenset()) -> _Built:
+        """The strategy of one table.
+
+        ``rule=None``: plain guessing (no guaranteed entry).  With the multi-guess graph, ``rule``
+        is the entry at a decision point: ``"bounds"`` (the guarantee when ℓ⁺(T) <= M(T) k(T)),
+        ``"threshold"`` (when ℓ⁺(T) <= ``threshold`` where a guess exists; ``inf`` gives the
+        all-guarantee table), ``"guess"`` (never, unless no guess exists; pending guesses are then
+        never abandoned, so this is plain guessing).  ``flips``: decision points (``tobytes()``
+        of the knowledge state) whose entry is the other one.
+        """
+        task, ks, g, po, pa = self.task, self.ks, self.g, self.po, self.pa
+        multi = rule is not None
+        if rule is not None:
+            check_choice("rule", rule, ("bounds", "threshold", "guess"))
+            if not self.multi:
+                raise ParameterError("a multi-guess rule needs the graph explored from K0; "
+                                     "expected a _Guesser built with multi=True")
+        n, nr, na = ks.n_states, ks.n_readings, ks.n_actions
+        goal = np.asarray(task.goal, bool)
+        sense_key, act_key = self.sense_key, self.act_key
+        post_keys_s, post_sort = self.post_keys_s, self.post_sort
+        flip_keys = np.zeros(0, dtype=keys_of(ks.start_bits[None, :]).dtype)
+        if flips:
+            fb = np.frombuffer(b"".join(sorted(flips)), dtype=ks.goal_bits.dtype)
+            flip_keys = np.sort(keys_of(fb.reshape(len(flips), ks.n_words)))
+        L_g = 0  # largest label of a guaranteed entry taken at a decision point (multi only)
+        dec_bits: list[np.ndarray] = []
+        dec_keys: list[np.ndarray] = []
+        dec_info: list[np.ndarray] = []
+        flip_bits: list[np.ndarray] = []
+        t_in = KeyInterner()
+        mode_in = KeyInterner()
+        T_rows = [ks.start_bits[None, :].copy()]
+        t_in.intern(keys_of(T_rows[0]))
+        big = g.n_priors + 1
+        mode_in.intern(np.array([0 * big + 0], dtype=np.int64))  # (T0, no guess)
+        fm_T = np.array([0], dtype=np.int64)
+        fm_Q = np.array([-1], dtype=np.int64)
+        fm_id = np.array([0], dtype=np.int64)
+        ent_mode: list[np.ndarray] = []
+        ent_read: list[np.ndarray] = []
+        ent_act: list[np.ndarray] = []
+        ent_next: list[np.ndarray] = []
+        ent_w: list[np.ndarray] = []
+        M = 0
+        k = 0
+        tau = 0.0  # largest 1 / c(T) over the guesses made (c: least chance of a right guess)
+        n_fallback = 0
+        T_all = T_rows[0]
+        mode_T = [fm_T]
+        mode_Q = [fm_Q]
+        while len(fm_id):
+            Tb = T_all[fm_T]
+            poss = ks.possible_readings(Tb)
+            bi, r = np.nonzero(poss)
+            Tp = Tb[bi] & ks.reading_bits[r]
+            live = ~ks.in_goal(Tp)
+            bi, r, Tp = bi[live], r[live], Tp[live]
+            Q = fm_Q[bi]
+            qpost = np.where(Q >= 0, _lookup(sense_key, np.maximum(Q, 0) * nr + r, g.sense_post),
+                             -1)
+            valid = (qpost >= 0)
+            valid[valid] = (~g.post_goal[qpost[valid]]) & (pa[qpost[valid]] >= 0)
+            if multi:
+                # the augmented table (§3.11, ours): T⁺ is an explored posterior (the exploration
+                # from K0 takes every action); its entry at a decision point is the guaranteed
+                # action or a guess (by `rule`, then `flips`).  A pending guess is abandoned for
+                # the certain plan only when ℓ⁺(T⁺) <= the guessed plan's remaining label (not
+                # under rule "guess"), so a trial still lasts at most k steps (see the bound in
+                # plan_guessing).
+                tp = _lookup(post_keys_s, keys_of(Tp), post_sort)
+                known = (tp >= 0)
+                known[known] = pa[tp[known]] >= 0
+                tp = np.maximum(tp, 0)
+                lab_t = np.where(known, po[tp], _INF)
+                allm = ks.unpack(Tp) & self.x_ok[None, :]
+                m_t = allm.sum(axis=1)
+                k_t = np.where(allm, self.x_label[None, :], 0).max(axis=1, initial=0)
+                b_guess = np.where(m_t > 0, m_t * k_t, _INF).astype(np.float64)
+                b_guess[b_guess >= _INF] = np.inf
+                rem = np.where(valid, po[np.maximum(qpost, 0)], _INF)
+                if rule == "threshold":  # one global threshold where a guess is possible
+                    b_guess = np.where(m_t > 0, float(threshold if threshold is not None
+                                                      else np.inf), np.inf)
                 dec = ~valid
-                dec_bits.append(Tp[dec])
-                dec_keys.append(keys_of(Tp[dec]))
-                dec_info.append(np.stack([decide_sure[dec].astype(np.int64), lab_t[dec],
-                                          b_guess[dec]], axis=1))
-            valid = valid | sure
-            if decide_sure.any():
-                L_g = max(L_g, int(lab_t[decide_sure].max()))
-        # continuing options (one each)
-        opt_b = [np.flatnonzero(valid)]
-        opt_post = [qpost[valid]]
-        opt_w = [np.ones(int(valid.sum()))]
-        # guesses: candidates x in T⁺ with a guaranteed plan
-        gi = np.flatnonzero(~valid)
-        masks = ks.unpack(Tp[gi]) & x_ok[None, :]
-        cnt = masks.sum(axis=1)
-        if (cnt == 0).any():
-            j = int(gi[np.flatnonzero(cnt == 0)[0]])
-            raise ParameterError(
-                f"task {task.name!r}: no state of the knowledge state "
-                f"{{{','.join(ks.names(Tp[j:j + 1])[0])}}} has a guaranteed plan, so no guess can "
-                "succeed (the task is not non-deterministically connected there, thesis §3.2.7)")
-        if len(cnt):
-            M = max(M, int(cnt.max()))
-            gb, gx = np.nonzero(masks)
-            opt_b.append(gi[gb])
-            opt_post.append(x_post[gx])
-            opt_w.append(1.0 / cnt[gb])
-            k = max(k, int(po[x_post[gx]].max()))
-        ob = np.concatenate(opt_b)
-        opost = np.concatenate(opt_post)
-        ow = np.concatenate(opt_w)
-        oa = pa[opost]
-        nextQ = lookup(act_key, opost * na + oa, g.act_prior)
-        # the guessed action must apply at every state of the true knowledge state
-        app = np.ones(len(ob), dtype=bool)
-        for a in range(na):
-            sel = oa == a
-            if sel.any():
-                app[sel] = ks.applicable(Tp[ob[sel]], a)
-        if not app.all():
-            # drop inapplicable options; renormalise per (mode, reading)
-            ob, opost, ow, oa, nextQ = ob[app], opost[app], ow[app], oa[app], nextQ[app]
-            tot = np.bincount(ob, weights=ow, minlength=len(bi))
-            if (tot[np.unique(np.concatenate([gi, np.flatnonzero(valid)]))] <= 0).any():
+                if rule == "guess":
+                    dec_sure = m_t == 0
+                    abandon = np.zeros(len(Tp), dtype=bool)
+                else:
+                    dec_sure = np.where(known, lab_t, np.inf) <= b_guess
+                    abandon = lab_t <= rem
+                can_flip = known & dec & (m_t > 0)
+                if len(flip_keys) and can_flip.any():
+                    hit = np.zeros(len(Tp), dtype=bool)
+                    hit[can_flip] = _lookup(flip_keys, keys_of(Tp[can_flip]),
+                                            np.arange(len(flip_keys))) >= 0
+                    dec_sure = dec_sure ^ hit
+                sure = known & np.where(valid, abandon, dec_sure)
+                qpost = np.where(sure, tp, qpost)
+                decide_sure = sure & ~valid
+                if can_flip.any():
+                    flip_bits.append(Tp[can_flip])
+                if len(dec_keys) < 1000:  # the readable augmented table (decision points)
+                    dec_bits.append(Tp[dec])
+                    dec_keys.append(keys_of(Tp[dec]))
+                    lab_f = np.where(lab_t == _INF, np.inf, lab_t.astype(np.float64))
+                    dec_info.append(np.stack([decide_sure[dec].astype(np.float64), lab_f[dec],
+                                              b_guess[dec]], axis=1))
+                valid = valid | sure
+                if decide_sure.any():
+                    L_g = max(L_g, int(lab_t[decide_sure].max()))
+            # continuing options (one each)
+            opt_b = [np.flatnonzero(valid)]
+            opt_post = [qpost[valid]]
+            opt_w = [np.ones(int(valid.sum()))]
+            # guesses: the cover's sets S meeting T⁺, the guessed knowledge state S ∩ T⁺
+            gi = np.flatnonzero(~valid)
+            n_cont = len(opt_b[0])
+            g_b = np.zeros(0, dtype=np.int64)
+            g_q = np.zeros(0)
+            g_bits = np.zeros((0, ks.n_words), dtype=Tp.dtype)
+            if len(gi):
+                Tg = Tp[gi]
+                Tm = ks.unpack(Tg)
+                if self.single:  # singleton {x} meets T⁺ iff x ∈ T⁺
+                    inter = Tm[:, self.set_states]
+                else:
+                    inter = (Tm.astype(np.float64) @ self.set_maskT) > 0
+                cnt = inter.sum(axis=1)
+                if (cnt == 0).any():
+                    j = int(gi[np.flatnonzero(cnt == 0)[0]])
+                    what = ("no state of the knowledge state" if self.single else
+                            f"no set of the {self.cover_name!r} cover meets the knowledge state")
+                    raise ParameterError(
+                        f"task {task.name!r}: {what} "
+                        f"{{{','.join(ks.names(Tp[j:j + 1])[0])}}}"
+                        + (" has a guaranteed plan" if self.single else "")
+                        + ", so no guess can succeed (the task is not non-deterministically "
+                        "connected there, thesis §3.2.7)")
+                M = max(M, int(cnt.max()))
+                gb, gs = np.nonzero(inter)
+                g_bits = self.set_bits[gs] & Tg[gb]
+                ipost = _lookup(post_keys_s, keys_of(g_bits), post_sort)
+                ok = ipost >= 0
+                ok[ok] = po[ipost[ok]] <= self.set_lab[gs[ok]]
+                if not ok.all():
+                    # a subset of a guaranteed set has a plan no longer than the set's
+                    # (applicability and projections are monotone), so this is a safety net:
+                    # guess S's own posterior S ∩ Ξ⁻¹(σ) ⊇ S ∩ T⁺ instead (ours)
+                    bad = ~ok
+                    fpost = _lookup(sense_key, self.set_prior[gs[bad]] * nr + r[gi[gb[bad]]],
+                                    g.sense_post)
+                    fpost[self.set_prior[gs[bad]] < 0] = -1
+                    ipost[bad] = fpost
+                    g_bits[bad] = np.where((fpost >= 0)[:, None], g.posts[np.maximum(fpost, 0)],
+                                           g_bits[bad])
+                    n_fallback += int(bad.sum())
+                tot = np.bincount(gb, weights=self.set_w[gs], minlength=len(gi))
+                opt_b.append(gi[gb])
+                opt_post.append(ipost)
+                opt_w.append(self.set_w[gs] / tot[gb])
+                got = ipost >= 0
+                if got.any():
+                    k = max(k, int(po[ipost[got]].max()))
+                g_b, g_q = gb, self.set_w[gs]
+            ob = np.concatenate(opt_b)
+            opost = np.concatenate(opt_post)
+            ow = np.concatenate(opt_w)
+            have = opost >= 0
+            opost_c = np.maximum(opost, 0)
+            oa = np.where(have, pa[opost_c], 0)
+            have &= oa >= 0
+            oa = np.maximum(oa, 0)
+            nextQ = _lookup(act_key, opost_c * na + oa, g.act_prior)
+            # the guessed action must apply at every state of the true knowledge state
+            app = have.copy()
+            for a in range(na):
+                sel = app & (oa == a)
+                if sel.any():
+                    app[sel] = ks.applicable(Tp[ob[sel]], a)
+            if len(gi):  # least chance of a right guess at each re-guess row, after any drop
+                kept = app[n_cont:]
+                need = ks.unpack(Tp[gi]) & ~goal[None, :]
+                tot_k = np.bincount(g_b[kept], weights=g_q[kept], minlength=len(gi))
+                if self.single:
+                    # distinct singletons of weight 1: every non-goal state is guessed with
+                    # chance 1 / (kept guesses) when each has a kept guess, else never
+                    inv = np.where(tot_k == need.sum(axis=1), tot_k, np.inf)
+                else:
+                    om = ks.unpack(g_bits[kept]) & ~goal[None, :]
+                    cov = np.zeros((len(gi), n))
+                    np.add.at(cov, g_b[kept], om * g_q[kept][:, None])
+                    least = np.where(need, cov, np.inf).min(axis=1)
+                    inv = np.where(least > 0, tot_k / np.where(least > 0, least, 1.0), np.inf)
+                tau = max(tau, float(inv.max()))
+            if not app.all():
+                # drop inapplicable options; renormalise per (mode, reading)
+                ob, opost, ow, oa, nextQ = ob[app], opost[app], ow[app], oa[app], nextQ[app]
+                tot = np.bincount(ob, weights=ow, minlength=len(bi))
+                if (tot[np.unique(np.concatenate([gi, np.flatnonzero(valid)]))] <= 0).any():
+                    raise ParameterError(
+                        f"task {task.name!r}: at some knowledge state no guessed plan's action "
+                        "applies at every state the robot may be in")
+                ow = ow / tot[ob]
+            Tn = np.empty((len(ob), ks.n_words), dtype=Tp.dtype)
+            for a in range(na):
+                sel = oa == a
+                if sel.any():
+                    Tn[sel] = ks.forward(Tp[ob[sel]], a)
+            before = len(t_in)
+            tid = t_in.intern(keys_of(Tn))
+            fresh = tid >= before
+            if fresh.any():
+                _, first = np.unique(tid[fresh], return_index=True)
+                T_all = np.concatenate([T_all, Tn[fresh][first]])
+            before = len(mode_in)
+            mid = mode_in.intern(tid * big + (nextQ + 1))
+            ent_mode.append(fm_id[bi[ob]])
+            ent_read.append(r[ob].astype(np.int64))
+            ent_act.append(oa)
+            ent_next.append(mid)
+            ent_w.append(ow)
+            fresh = mid >= before
+            fm_id, first = np.unique(mid[fresh], return_index=True)
+            fm_T = tid[fresh][first]
+            fm_Q = nextQ[fresh][first]
+            mode_T.append(fm_T)
+            mode_Q.append(fm_Q)
+            if self.max_states is not None and len(mode_in) > self.max_states:
                 raise ParameterError(
-                    f"task {task.name!r}: at some knowledge state no guessed plan's action "
-                    "applies at every state the robot may be in")
-            ow = ow / tot[ob]
-        Tn = np.empty((len(ob), ks.n_words), dtype=Tp.dtype)
-        for a in range(na):
-            sel = oa == a
-            if sel.any():
-                Tn[sel] = ks.forward(Tp[ob[sel]], a)
-        before = len(t_in)
-        tid = t_in.intern(keys_of(Tn))
-        fresh = tid >= before
-        if fresh.any():
-            _, first = np.unique(tid[fresh], return_index=True)
-            T_all = np.concatenate([T_all, Tn[fresh][first]])
-        before = len(mode_in)
-        mid = mode_in.intern(tid * big + (nextQ + 1))
-        ent_mode.append(fm_id[bi[ob]])
-        ent_read.append(r[ob].astype(np.int64))
-        ent_act.append(oa)
-        ent_next.append(mid)
-        ent_w.append(ow)
-        fresh = mid >= before
-        fm_id, first = np.unique(mid[fresh], return_index=True)
-        fm_T = tid[fresh][first]
-        fm_Q = nextQ[fresh][first]
-        mode_T.append(fm_T)
-        mode_Q.append(fm_Q)
-        if max_states is not None and len(mode_in) > max_states:
-            raise ParameterError(
-                f"guessing strategy of task {task.name!r}: more than max_states={max_states} modes")
-    nm = len(mode_in)
-    rows = np.concatenate(ent_mode) * nr + np.concatenate(ent_read)
-    cols = np.concatenate(ent_act) * nm + np.concatenate(ent_next)
-    table = sp.csr_array((np.concatenate(ent_w), (rows, cols)), shape=(nm * nr, na * nm))
-    mT = np.concatenate(mode_T)
-    mQ = np.concatenate(mode_Q)
-    labels = None
-    if nm <= 20_000:
-        tn = ks.names(T_all)
-        qn = g.space.names(g.priors)
-        labels = tuple("T={" + ",".join(tn[int(t)]) + "};guess="
-                       + ("-" if q < 0 else "{" + ",".join(qn[int(q)]) + "}")
-                       for t, q in zip(mT, mQ))
-    kind = "multiguess" if multi else "guess"
-    strat = FiniteMemoryStrategy(kind, "reading", nm, nr, na, table, 0, labels)
-    bound = float(max(L_g, M * k)) if multi else (float(M * k) if M else float(k))
-    decisions: list[dict[str, Any]] = []
-    if dec_keys:
-        dk = np.concatenate(dec_keys)
-        _, first = np.unique(dk, return_index=True)
-        first = np.sort(first)[:1000]
-        db = np.concatenate(dec_bits)[first]
-        di = np.concatenate(dec_info)[first]
-        inf_ = float("inf")
-        for nm_, (sure_, lg, lq) in zip(ks.names(db), di):
-            decisions.append({
-                "knowledge": list(nm_), "entry": "guarantee" if sure_ else "guess",
-                "guaranteed_label": inf_ if lg == _INF else float(lg),
-                "guess_bound": inf_ if lq == _INF else float(lq)})
-    info = GuessingInfo(M, k, bound, nm, L_g, tuple(decisions))
-    names = task.state_names
-    tab = [{"guess": names[int(x)], "plan_steps": float(po[x_post[x]]),
-            "first_action": task.action_names[int(pa[x_post[x]])]}
-           for x in np.flatnonzero(x_ok)]
-    return strat, info, tab
+                    f"guessing strategy of task {task.name!r}: more than "
+                    f"max_states={self.max_states} modes")
+        nm = len(mode_in)
+        rows = np.concatenate(ent_mode) * nr + np.concatenate(ent_read)
+        cols = np.concatenate(ent_act) * nm + np.concatenate(ent_next)
+        table = sp.csr_array((np.concatenate(ent_w), (rows, cols)), shape=(nm * nr, na * nm))
+        mT = np.concatenate(mode_T)
+        mQ = np.concatenate(mode_Q)
+        labels = None
+        if nm <= 20_000:
+            tn = ks.names(T_all)
+            uq = np.unique(mQ[mQ >= 0])  # name only the guessed priors the modes use
+            qn = dict(zip(uq.tolist(), g.space.names(g.priors[uq]))) if len(uq) else {}
+            labels = tuple("T={" + ",".join(tn[int(t)]) + "};guess="
+                           + ("-" if q < 0 else "{" + ",".join(qn[int(q)]) + "}")
+                           for t, q in zip(mT, mQ))
+        kind = "multiguess" if multi else "guess"
+        strat = FiniteMemoryStrategy(kind, "reading", nm, nr, na, table, 0, labels)
+        if multi:
+            bound = float(max(L_g, M * k))
+        elif self.single:
+            bound = float(M * k) if M else float(k)
+        else:
+            bound = float(k) * tau if M else float(k)
+        decisions: list[dict[str, Any]] = []
+        if dec_keys:
+            dk = np.concatenate(dec_keys)
+            _, first = np.unique(dk, return_index=True)
+            first = np.sort(first)[:1000]
+            db = np.concatenate(dec_bits)[first]
+            di = np.concatenate(dec_info)[first]
+            for nm_, (sure_, lg, lq) in zip(ks.names(db), di):
+                decisions.append({
+                    "knowledge": list(nm_), "entry": "guarantee" if sure_ else "guess",
+                    "guaranteed_label": float(lg), "guess_bound": float(lq)})
+        flippable = np.zeros((0, ks.n_words), dtype=ks.goal_bits.dtype)
+        if flip_bits:
+            fb_all = np.concatenate(flip_bits)
+            _, first = np.unique(keys_of(fb_all), return_index=True)
+            flippable = fb_all[np.sort(first)]
+        info = GuessingInfo(M, k, bound, nm, L_g, tuple(decisions), cover=self.cover_name,
+                            tau=tau if M else 0.0, n_fallback=n_fallback)
+        names = task.state_names
+        if self.single:
+            tab = [{"guess": names[int(x)], "plan_steps": float(po[self.x_post[x]]),
+                    "first_action": task.action_names[int(pa[self.x_post[x]])]}
+                   for x in np.flatnonzero(self.x_ok)]
+        else:
+            wsum = float(self.set_w.sum())
+            tab = [{"guess": list(nm_), "weight": float(w) / wsum, "plan_steps": float(lab)}
+                   for nm_, w, lab in zip(ks.names(self.set_bits), self.set_w, self.set_lab)]
+        return _Built(strat, info, tab, flippable)
+
+
+@dataclass(frozen=True)
+class _Score:
+    value: float
+    lower: float
+    upper: float
+
+
+def _improve_table(task: Task, gs: _Guesser, cands: list[tuple[str, _Built]],
+                   plain: _Built | None, *, max_states: int | None, tol: float,
+                   budget: int) -> tuple[_Built, InducedModel]:
+    """The exact improvement stage of the multi-guess table (ours; see :func:`plan_guessing`)."""
+    memo: dict[tuple[str, float | None, frozenset[bytes]],
+               tuple[_Built, InducedModel, _Score] | None] = {}
+    n_eval = 0
+
+    def run(rule: str, thr: float | None, flips: frozenset[bytes],
+            built: _Built | None = None) -> tuple[_Built, InducedModel, _Score] | None:
+        nonlocal n_eval
+        key = (rule, thr, flips)
+        if key in memo:
+            return memo[key]
+        n_eval += 1
+        try:
+            b = built if built is not None else gs.build(rule=rule, threshold=thr, flips=flips)
+            ind = induce_product(task, b.strategy, max_states=max_states)
+            es = expected_steps(ind, adversary="worst", tol=tol)
+        except (ParameterError, ConvergenceError, StateLimitError):
+            memo[key] = None
+            return None
+        start = np.asarray(ind.start, bool)
+        out = (b, ind, _Score(float(es.start), float(es.lower[start].max()),
+                              float(es.upper[start].max())))
+        memo[key] = out
+        return out
+
+    specs: list[tuple[str, str, float | None, _Built | None]] = []
+    for name, cb in cands:
+        specs.append((name, "bounds" if name == "bounds" else "threshold",
+                      None if name == "bounds" else (plain.info.bound if plain else None), cb))
+    specs.append(("all-guarantee", "threshold", float("inf"), None))
+    if plain is not None:
+        specs.append(("all-guess", "guess", None, None))
+    scored: list[tuple[str, str, float | None, tuple[_Built, InducedModel, _Score]]] = []
+    cand_rec: list[dict[str, Any]] = []
+    for name, rule, thr, sb in specs:
+        res = run(rule, thr, frozenset(), sb)
+        if res is None:
+            continue
+        scored.append((name, rule, thr, res))
+        cand_rec.append({"table": name, "bound": res[0].info.bound,
+                         "expected_steps_worst": res[2].value})
+    if not scored:  # pragma: no cover - the bounds table always builds when multi succeeded
+        raise ParameterError(f"task {task.name!r}: no multi-guess table could be evaluated")
+    name0, rule, thr, cur = min(scored, key=lambda s: (s[3][2].value, s[3][0].info.bound))
+    flips: frozenset[bytes] = frozenset()
+    stopped = "local optimum"
+    while True:
+        improved = False
+        for row in cur[0].flippable:
+            trial = flips ^ {row.tobytes()}
+            if (rule, thr, trial) in memo:
+                continue
+            if n_eval >= budget:
+                stopped = "evaluation budget"
+                break
+            res = run(rule, thr, trial)
+            if res is None:
+                continue
+            s_new, s_cur = res[2], cur[2]
+            if s_new.upper < s_cur.lower or (not np.isfinite(s_cur.value)
+                                             and np.isfinite(s_new.value)):
+                cur, flips, improved = res, trial, True
+                break
+        if not improved:
+            break
+    built, ind, sc = cur
+    ks = gs.ks
+    flipped = [list(nm) for nm in ks.names(np.frombuffer(b"".join(sorted(flips)),
+                                                         dtype=ks.goal_bits.dtype)
+                                           .reshape(len(flips), ks.n_words))] if flips else []
+    selection = {
+        "chosen_by": "exact evaluation",
+        "rule": "ours: from the best candidate table by exact worst-case expected steps, flip "
+                "guarantee <-> guess at one decision point at a time; accept a flip only when "
+                "the certified upper end of the new figure is below the certified lower end of "
+                "the current one",
+        "start_table": name0, "start_rule": rule, "threshold": thr,
+        "candidates": cand_rec, "n_evaluations": n_eval,
+        "max_evaluations": budget, "flipped": flipped, "stopped": stopped,
+        "expected_steps_worst": sc.value, "certified": [sc.lower, sc.upper],
+    }
+    return _Built(built.strategy, replace(built.info, selection=selection), built.table,
+                  built.flippable), ind
 
 
 def _table_of(task: Task, strat: StationaryStrategy) -> list[dict[str, Any]]:
