@@ -130,3 +130,41 @@ def test_new_family_names(capsys: pytest.CaptureFixture[str]) -> None:
     assert d["task"] == "odometer-d3-b2" and d["worst_case_bound"] == 11.0  # 2 + 3 (2^2 - 1)
     assert _run(["plan", "subset-elimination-5", "--strategy", "guaranteed", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["worst_case_bound"] == 5.0
+
+
+def test_belief_plan_json_and_text(capsys: pytest.CaptureFixture[str]) -> None:
+    # keys in the dark, n = 4, k = 2, uniform prior on the 6 arrangements: the Bayes plan tries
+    # keys without replacement, (n+1)/(k+1) = 5/3 expected tries; its worst start n-k+1 = 3
+    assert _run(["plan", "keys-4-2", "--strategy", "belief", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["strategy"] == "belief" and d["exists"] is True
+    assert d["belief"]["value"] == pytest.approx(5 / 3, abs=1e-9)
+    assert d["belief"]["prior_expected"] == pytest.approx(5 / 3, abs=1e-9)
+    assert d["start"]["expected_steps_worst"] == pytest.approx(3.0, abs=1e-9)
+    assert d["table"][0]["action"] == "key1"
+    assert _run(["plan", str(EXAMPLES / "three-state-noisy-sensor.toml"), "--strategy",
+                 "belief"]) == 0
+    out = capsys.readouterr().out
+    assert "Bayes optimum over 2 beliefs" in out and "belief (posterior)" in out
+
+
+def test_belief_plan_refuses_adversary_choices(capsys: pytest.CaptureFixture[str]) -> None:
+    assert _run(["plan", "three-state", "--strategy", "belief"]) != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "adversary choices" in err[0] and "Traceback" not in err[0]
+
+
+def test_cover_plan_and_exact_multiguess(capsys: pytest.CaptureFixture[str]) -> None:
+    assert _run(["plan", "prime-clocks-3", "--strategy", "cover", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    e = d["start"]["expected_steps_worst"]
+    assert d["strategy"] == "cover" and e <= d["planner_bound"] and e < 19.3  # beats singletons
+    assert d["guessing"]["cover"] == "lp-budget"
+    # odometer d = 3: the exact improvement beats both the guaranteed plan (11) and plain
+    # guessing (12.5), see tests/planning/test_multiguess_exact.py
+    assert _run(["plan", "odometer-3", "--strategy", "multiguess"]) == 0
+    out = capsys.readouterr().out
+    assert "chosen by exact evaluation" in out
+    assert _run(["plan", "odometer-3", "--strategy", "multiguess", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["start"]["expected_steps_worst"] < 11.0 - 1e-9

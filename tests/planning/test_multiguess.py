@@ -6,7 +6,7 @@ import pytest
 
 import jostle.tasks
 from jostle.planning.families import near_sensorless, odometer, prime_clocks, subset_elimination
-from jostle.planning.randomized import make_plan
+from jostle.planning.randomized import make_plan, plan_guessing
 
 TASKS = [jostle.tasks.three_state(), near_sensorless(4), near_sensorless(6), prime_clocks(2),
          prime_clocks(3), prime_clocks(4), subset_elimination(4), odometer(3)]
@@ -24,10 +24,16 @@ def test_multiguess_bound_and_never_worse_than_both(task) -> None:  # type: igno
     # the table's own bound max(L_g, M k) (derivation in plan_guessing) holds on the induced model
     assert e <= mg.planner_bound + 1e-9
     g_val = g.figures.worst_case_steps if g.figures is not None else float("inf")
-    # the table chooses by bounds: its bound is never above the better of the two plans' bounds
-    assert mg.planner_bound <= min(g.planner_bound, q.planner_bound) + 1e-9
-    # and its exact expected time never exceeds both plans' exact figures
-    assert e <= max(g_val, q.figures.expected_steps_worst) + 1e-9
+    # make_plan's table is improved by exact evaluation from the best of the candidate tables
+    # (all-guess = plain guessing, all-guarantee = the guaranteed plan among them): it is never
+    # worse than either plan
+    assert e <= min(g_val, q.figures.expected_steps_worst) + 1e-9
+    # the table chosen by bounds alone: its bound is never above the better of the two plans'
+    # bounds, and its exact expected time never exceeds both plans' exact figures
+    by_bounds = plan_guessing(task, multi=True)
+    assert by_bounds.figures is not None
+    assert by_bounds.planner_bound <= min(g.planner_bound, q.planner_bound) + 1e-9
+    assert by_bounds.figures.expected_steps_worst <= max(g_val, q.figures.expected_steps_worst) + 1e-9
 
 
 def test_prime_clocks_multiguess_takes_the_guess_where_it_pays() -> None:

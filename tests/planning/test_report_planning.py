@@ -34,3 +34,7 @@ def test_sections_quick(tmp_path: Path) -> None:
     bel = secs[4]
     assert bel.ours["keys"]["value"] == pytest.approx(11 / 4, abs=1e-9)  # (n+1)/(k+1), n=10, k=3
     assert bel.ours["noisy_uniform_worst"] == pytest.approx(2.0, abs=1e-9)
+    # the budgeted SELECT cover run as a strategy: exact E = 57/4 on prime clocks m = 3 (derived by
+    # the analysis engine; tests/planning/test_cover_guessing.py holds the bound), below M k = 15
+    ex = sel.ours["prime-clocks-m3"]["executed"]["lp-budget"]
+    assert ex["expected_steps_worst"] <= ex["bound"] and ex["expected_steps_worst"] < 15

@@ -234,7 +234,8 @@ def _compare(args: argparse.Namespace) -> int:
             info("optimal: reads the true state, a relaxation of this task's sensing (a lower "
                  "bound for every strategy, not a strategy the robot can run)")
     g = next((r for r in rows if r["strategy"] == "guaranteed"), None)
-    finite = [r for r in rows if r["strategy"] in ("guess", "feedback", "uniform")
+    finite = [r for r in rows if r["strategy"] in ("guess", "multiguess", "cover", "feedback",
+                                                   "uniform")
               and r["expected_steps_worst"] < float("inf")]
     if g is not None and finite:
         best = min(finite, key=lambda r: r["expected_steps_worst"])
@@ -303,6 +304,12 @@ def _plan(args: argparse.Namespace) -> int:
     for r in plan.table[: args.limit]:
         if "knowledge" in r:
             rows.append(["{" + ",".join(r["knowledge"]) + "}", r["action"], _num(r["label"])])
+        elif "belief" in r:
+            rows.append([", ".join(f"{x}:{p:.4g}" for x, p in r["belief"].items()), r["action"],
+                         _num(r["expected_steps"])])
+        elif "guess" in r and "weight" in r:
+            rows.append(["{" + ",".join(r["guess"]) + "}", f"{r['weight']:.4g}",
+                         _num(r["plan_steps"])])
         elif "guess" in r:
             rows.append([r["guess"], r["first_action"], _num(r["plan_steps"])])
         else:
@@ -311,6 +318,8 @@ def _plan(args: argparse.Namespace) -> int:
     header = {"guaranteed": ["knowledge state", "action", "label"],
               "guess": ["guess", "first action", "plan steps"],
               "multiguess": ["guess", "first action", "plan steps"],
+              "cover": ["cover set", "weight", "plan steps"],
+              "belief": ["belief (posterior)", "action", "expected steps (belief MDP)"],
               "feedback": ["reading", "action distribution"]}.get(
                   args.strategy, ["state", "action distribution"])
     print(format_table(rows, header=header))
@@ -333,6 +342,23 @@ def _plan(args: argparse.Namespace) -> int:
         print(f"  multi-guess bound max(L_g, M*k) = max({g.guaranteed_label}, {g.M}*{g.k}) = "
               f"{_num(g.bound)}, against the exact worst-case expectation "
               f"{_num(f.expected_steps_worst)}")
+        sel = g.selection
+        if sel is not None:
+            cands = ", ".join(f"{c['table']} {_num(c['expected_steps_worst'])}"
+                              for c in sel["candidates"])
+            print(f"  chosen by {sel['chosen_by']} (ours): candidates {cands}; "
+                  f"{len(sel['flipped'])} flip(s) in {sel['n_evaluations']} evaluations, "
+                  f"stopped at {sel['stopped']}")
+    elif plan.guessing is not None and args.strategy == "cover":
+        g = plan.guessing
+        print(f"  SELECT cover {g.cover!r} of the reachable states (ours): bound k*tau = "
+              f"{g.k}*{g.tau:.6g} = {_num(g.bound)}, against the exact worst-case expectation "
+              f"{_num(f.expected_steps_worst)}")
+    elif plan.belief is not None:
+        b = plan.belief
+        print(f"  Bayes optimum over {b['n_beliefs']} beliefs from the prior ({b['prior']}): "
+              f"{_num(b['value'])}; prior-weighted expectation (analysis engine) "
+              f"{_num(b['prior_expected'])}; the worst start is the figure above")
     elif plan.guessing is not None:
         g = plan.guessing
         if g.M:

@@ -23,6 +23,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -54,7 +55,8 @@ __all__ = ["PLAN_KINDS", "GuessCover", "GuessingInfo", "Plan", "PlanFigures", "e
            "worst_case_steps"]
 
 #: Strategy kinds :func:`make_plan` builds.
-PLAN_KINDS = ("guaranteed", "optimal", "guess", "multiguess", "feedback", "uniform")
+PLAN_KINDS = ("guaranteed", "optimal", "guess", "multiguess", "cover", "belief", "feedback",
+              "uniform")
 
 
 def worst_case_steps(ind: InducedModel) -> np.ndarray:
@@ -226,7 +228,7 @@ class Plan:
     Attributes
     ----------
     task : Task
-    kind : {"guaranteed", "optimal", "guess", "multiguess", "feedback", "uniform"}
+    kind : one of :data:`PLAN_KINDS`
     exists : bool
         Whether a strategy of this kind exists (always True for randomized kinds).
     strategy : StationaryStrategy or FiniteMemoryStrategy or None
@@ -238,6 +240,9 @@ class Plan:
     table : list of dict
         The strategy, readable (knowledge state or state -> action).
     guessing : GuessingInfo or None
+    belief : dict or None
+        ``kind="belief"``: the belief-MDP value at the prior, the analysis engine's prior-weighted
+        expectation, the number of beliefs and the prior.
     blocking : tuple of tuple of str
         Certificate of non-existence (guaranteed only).
     """
@@ -252,6 +257,7 @@ class Plan:
     guessing: GuessingInfo | None = None
     blocking: tuple[tuple[str, ...], ...] = ()
     induced: InducedModel | None = field(default=None, repr=False)
+    belief: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The machine-readable shape of ``jostle plan --json`` (issue 3)."""
@@ -281,6 +287,8 @@ class Plan:
                 out["augmented_table"] = list(self.guessing.decisions)
         if self.blocking:
             out["blocking"] = [list(b) for b in self.blocking]
+        if self.belief is not None:
+            out["belief"] = dict(self.belief)
         return out
 
 
@@ -952,13 +960,30 @@ def plan_feedback_loop(task: Task, *, tol: float = 1e-9) -> Plan:
                 _table_of(task, strat), induced=ind)
 
 
+def _belief_plan_record(task: Task, *, max_states: int | None, tol: float) -> Plan:
+    """:func:`jostle.planning.belief.plan_belief` as a :class:`Plan` (planner bound: its value)."""
+    from jostle.planning.belief import plan_belief
+
+    bp = plan_belief(task, max_beliefs=max_states if max_states is not None else 100_000, tol=tol)
+    if not bp.exists or bp.strategy is None:
+        return Plan(task, "belief", False, None, float("inf"), None, [])
+    return Plan(task, "belief", True, bp.strategy, bp.value, bp.figures, bp.table(limit=1000),
+                induced=bp.induced, belief={"value": bp.value, "prior_expected": bp.prior_expected,
+                                            "n_beliefs": bp.n_beliefs, "prior": "uniform on K0"})
+
+
 def make_plan(task: Task, kind: str, *, max_states: int | None = None, tol: float = 1e-9) -> Plan:
     """Build the plan of the given kind and its figures (the ``jostle plan`` entry point).
 
     Parameters
     ----------
     task : Task
-    kind : {"guaranteed", "optimal", "guess", "multiguess", "feedback", "uniform"}
+    kind : one of :data:`PLAN_KINDS`
+        ``multiguess`` is the augmented table improved by exact evaluation
+        (``plan_guessing(multi=True, improve=True)``); ``cover`` runs the best budgeted SELECT
+        cover (:func:`jostle.planning.select.plan_cover_guessing`, ``"lp-budget"``); ``belief``
+        is the Bayes-optimal plan over beliefs from the uniform prior on K0
+        (:func:`jostle.planning.belief.plan_belief`; tasks without adversary choices only).
     max_states : int, optional
         Limit on knowledge states / product states.
     tol : float
@@ -973,8 +998,17 @@ def make_plan(task: Task, kind: str, *, max_states: int | None = None, tol: floa
     check_choice("strategy", kind, PLAN_KINDS)
     if kind == "uniform":
         return plan_uniform(task, tol=tol)
-    if kind in ("guess", "multiguess"):
-        return plan_guessing(task, max_states=max_states, tol=tol, multi=kind == "multiguess")
+    if kind == "guess":
+        return plan_guessing(task, max_states=max_states, tol=tol)
+    if kind == "multiguess":
+        return plan_guessing(task, max_states=max_states, tol=tol, multi=True, improve=True)
+    if kind == "cover":
+        from jostle.planning.select import plan_cover_guessing
+
+        p = plan_cover_guessing(task, "lp-budget", max_states=max_states, tol=tol)
+        return dataclasses.replace(p, kind="cover")
+    if kind == "belief":
+        return _belief_plan_record(task, max_states=max_states, tol=tol)
     if kind == "optimal":
         return plan_optimal(task, tol=tol)
     if kind == "feedback":

@@ -367,24 +367,26 @@ def _families(ctx: ReportContext) -> Section:
                 "jostle compare prime-clocks-4 --strategies guaranteed,guess,uniform",
         checks=checks, figures=[ctx.rel(path)], table=table, seconds=time.perf_counter() - t0,
         notes="The thesis's own constructions for §3.13.3-§3.13.6 were not found; all families "
-              "are ours.  The multi-guess table decides by bounds, so its exact mean can exceed "
-              "plain guessing's (near-sensorless: it follows the guarantee); it is never above "
-              "both plans' exact figures and its bound never above the better bound.")
+              "are ours.  The multi-guess table starts from the best of four candidate tables "
+              "(two chosen by bounds, all-guarantee, all-guess) by certified exact evaluation and "
+              "flips guarantee/guess at single decision points while the exact figure improves "
+              "(ours), so it is never worse than the guaranteed plan or plain guessing; its "
+              "reported bound is the table's own max(L_g, M k).")
 
 
 def _multi_checks(name: str, gp: Any, qp: Any, mg: Any) -> list[Check]:
-    """Multi-guess vs guaranteed and guess: its bound holds and it is never worse than both."""
+    """Multi-guess vs guaranteed and guess: its bound holds and it is never worse than either."""
     g_val = gp.figures.worst_case_steps if gp.figures is not None else math.inf
     e = mg.figures.expected_steps_worst
-    both = max(g_val, qp.figures.expected_steps_worst)
-    better = min(gp.planner_bound, qp.planner_bound)
+    either = min(g_val, qp.figures.expected_steps_worst)
+    sel = mg.guessing.selection if mg.guessing is not None else None
     return [
         Check(f"{name}: multi-guess E[T] <= its bound max(L_g, M k)", e, mg.planner_bound, 0.0,
               e <= mg.planner_bound + 1e-9, "plan_guessing (§3.11, ours, derived)"),
-        Check(f"{name}: multi-guess E[T] <= max(guaranteed, guess E[T])", e, both, 0.0,
-              e <= both + 1e-9, "issue 3 (§3.11)"),
-        Check(f"{name}: multi-guess bound <= min(guaranteed bound, M k)", mg.planner_bound,
-              better, 0.0, mg.planner_bound <= better + 1e-9, "plan_guessing (§3.11, ours)"),
+        Check(f"{name}: multi-guess E[T] <= min(guaranteed, guess E[T])", e, either, 0.0,
+              e <= either + 1e-9, "issue 3 (§3.11); table chosen by exact evaluation (ours)",
+              "" if sel is None else f"{sel['n_evaluations']} exact evaluations, "
+              f"{len(sel['flipped'])} flip(s), stopped at {sel['stopped']}"),
     ]
 
 
@@ -410,9 +412,17 @@ def _select(ctx: ReportContext) -> Section:
         checks.append(Check(f"{t.name}: uniform singleton cover bound = the guessing planner's "
                             "M k at K0 or below", u.bound, q.planner_bound, 0.0,
                             u.bound <= q.planner_bound + 1e-9, "thesis-notes.md §3.9"))
+        for kind, ex in sc.executed.items():
+            checks.append(Check(f"{t.name}: cover {kind!r} run as a strategy: exact E[T] <= its "
+                                "bound k tau", ex.expected_steps_worst, ex.bound, 0.0,
+                                ex.expected_steps_worst <= ex.bound + 1e-9,
+                                "plan_cover_guessing (ours, derived)"))
+        lb = sc.executed.get("lp-budget")
         rows.append([t.name, sc.n_guaranteed_sets, u.bound, len(ml.sets), 1.0 / ml.coverage,
                      ml.bound, sc.budget, 1.0 / bb.coverage, bb.bound,
-                     q.figures.expected_steps_worst])
+                     q.figures.expected_steps_worst,
+                     "" if lb is None else lb.expected_steps_worst,
+                     "" if lb is None else lb.bound])
         ours[t.name] = {**sc.to_dict(), "guess_exact_worst": q.figures.expected_steps_worst}
     fig = select_cover(three_state())
     checks.insert(0, CLAIMS["guess"].check(fig.maximal_lp.bound,
@@ -420,7 +430,8 @@ def _select(ctx: ReportContext) -> Section:
                                                 "(LP value 1/2)"))
     table: list[list[Any]] = [["task", "guaranteed subsets", "M k (uniform singletons)",
                                "maximal sets", "tau*", "k tau* (maximal, LP)", "budget h",
-                               "tau*_h", "h tau*_h (best budget)", "guess E[T] exact"], *rows]
+                               "tau*_h", "h tau*_h (best budget)", "guess E[T] exact",
+                               "budget cover run: E[T] exact", "its bound k tau"], *rows]
     return Section(
         id="planning-select", title="Guessing covers by maximal guaranteed sets: the SELECT LP "
                                     "(§4.2.1; construction ours)",
@@ -440,8 +451,11 @@ def _select(ctx: ReportContext) -> Section:
               "SELECT degenerates to the guaranteed plan (prime clocks: the exponential one); "
               "the budget sweep recovers covers that beat uniform singletons (prime clocks m=4: "
               "21 against 28).  The bounds are for one guessing round at K0 under repeated "
-              "reachability; the exact figure is the analysis engine's for the singleton "
-              "guessing strategy.")
+              "reachability.  Run as strategies (ours: covers of every reachable non-goal state, "
+              "since a failed trial can leave K0, e.g. the whole clock set), each cover's exact "
+              "figure is the analysis engine's and its bound is k tau over the decision points; "
+              "covers are run where at most 20 states are reachable (prime clocks m = 5 runs "
+              "singletons only).")
 
 
 def _belief(ctx: ReportContext) -> Section:
