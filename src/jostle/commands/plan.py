@@ -355,10 +355,10 @@ def _plan(args: argparse.Namespace) -> int:
               f"{g.k}*{g.tau:.6g} = {_num(g.bound)}, against the exact worst-case expectation "
               f"{_num(f.expected_steps_worst)}")
     elif plan.belief is not None:
-        b = plan.belief
-        print(f"  Bayes optimum over {b['n_beliefs']} beliefs from the prior ({b['prior']}): "
-              f"{_num(b['value'])}; prior-weighted expectation (analysis engine) "
-              f"{_num(b['prior_expected'])}; the worst start is the figure above")
+        bel = plan.belief
+        print(f"  Bayes optimum over {bel['n_beliefs']} beliefs from the prior ({bel['prior']}): "
+              f"{_num(bel['value'])}; prior-weighted expectation (analysis engine) "
+              f"{_num(bel['prior_expected'])}; the worst start is the figure above")
     elif plan.guessing is not None:
         g = plan.guessing
         if g.M:
