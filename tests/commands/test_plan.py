@@ -168,3 +168,14 @@ def test_cover_plan_and_exact_multiguess(capsys: pytest.CaptureFixture[str]) -> 
     assert _run(["plan", "odometer-3", "--strategy", "multiguess", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["start"]["expected_steps_worst"] < 11.0 - 1e-9
+
+
+def test_weighted_random_action(capsys: pytest.CaptureFixture[str]) -> None:
+    # A1 : A2 = 3 : 1 on figure 1.17: worst case 4 from s2, best 2 (tests/strategy/test_tabular.py)
+    assert _run(["plan", "three-state", "--strategy", "uniform", "--weights", "A1=3,A2=1",
+                 "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["start"]["expected_steps_worst"] == pytest.approx(4.0, abs=1e-9)
+    assert d["start"]["expected_steps_best"] == pytest.approx(2.0, abs=1e-9)
+    assert _run(["plan", "three-state", "--strategy", "uniform", "--weights", "A1"]) != 0
+    assert "ACTION=WEIGHT" in capsys.readouterr().err

@@ -91,3 +91,40 @@ def test_stationary_strategy_validates_its_table() -> None:
         StationaryStrategy("s", "mode", sp.csr_array(np.array([[1.0]])))
     ok = StationaryStrategy("s", "state", sp.csr_array(np.array([[0.25, 0.75], [0.0, 0.0]])))
     assert ok.n_info == 2  # an empty row (no action) is allowed where nothing is needed
+
+
+def test_weighted_random_action_on_figure_1_17() -> None:
+    # A1 with probability 3/4, A2 with 1/4 at both states.  Worst adversary: from s2 only A2
+    # succeeds and a failed A1 can leave the robot at s2, so E(s2) = 1/(1/4) = 4; from s1,
+    # E(s1) = 1 + (1/4) E(s2) = 2.  Best adversary: failures go to s1, E(s1) = 1/(3/4) = 4/3 and
+    # E(s2) = 1 + (3/4)(4/3) = 2 (derivations ours).
+    from fractions import Fraction
+
+    import jostle.tasks
+    from jostle.analysis import expected_steps
+    from jostle.induced import induce
+    from jostle.strategy import uniform, weighted
+
+    t = jostle.tasks.three_state()
+    s = weighted(t, {"A1": 3, "A2": "1"})
+    assert s.table_exact is not None and s.table_exact[(0, 0)] == Fraction(3, 4)
+    w = expected_steps(induce(t, s), exact=True)
+    b = expected_steps(induce(t, s), adversary="best", exact=True)
+    assert w.exact is not None and b.exact is not None
+    assert list(w.exact[:2]) == [Fraction(2), Fraction(4)]
+    assert list(b.exact[:2]) == [Fraction(4, 3), Fraction(2)]
+    # equal weights are uniform
+    assert (weighted(t, {"A1": "1/3", "A2": "1/3"}).table != uniform(t).table).nnz == 0
+
+
+@pytest.mark.parametrize(("weights", "message"), [
+    ({"A9": 1}, "unknown action 'A9'"), ({"A1": -1}, "non-negative"),
+    ({"A1": 0, "A2": 0}, "positive weight"), ({"A1": "x"}, "A1"),
+])
+def test_weighted_rejects_bad_weights(weights: dict[str, object], message: str) -> None:
+    import jostle.tasks
+    from jostle.errors import ParameterError
+    from jostle.strategy import weighted
+
+    with pytest.raises(ParameterError, match=message):
+        weighted(jostle.tasks.three_state(), weights)

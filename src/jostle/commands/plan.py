@@ -66,7 +66,8 @@ def register(sub: Any) -> None:
                        "exists), the optimal perfect-information strategy (least worst-case "
                        "expected steps), guess-and-commit (§3.9), multi-guess (§3.11), the "
                        "sense-and-progress feedback "
-                       "loop (§3.12.3), or uniform random action.  Every figure "
+                       "loop (§3.12.3), SELECT covers (§4.2.1), the Bayes-optimal plan over "
+                       "beliefs, or random action (uniform or --weights).  Every figure "
                        "printed is the analysis engine's, computed on the induced model.")
     p.add_argument("task", metavar="TASK",
                    help="task file (.toml/.json) or " + ", ".join(BUILTIN_TASKS))
@@ -75,6 +76,9 @@ def register(sub: Any) -> None:
     p.add_argument("--max-states", type=int, default=2_000_000,
                    help="limit on knowledge / product states (default 2e6)")
     p.add_argument("--limit", type=int, default=50, help="table rows printed (text output)")
+    p.add_argument("--weights", metavar="A=W,...", default=None,
+                   help="--strategy uniform: weighted random action selection, e.g. A1=3,A2=1 "
+                        "(weights may be fractions such as 1/3)")
     p.add_argument("--dot", metavar="FILE", default=None,
                    help="draw the strategy as a Graphviz DOT graph (FILE.svg too when graphviz's "
                         "dot is installed)")
@@ -273,6 +277,20 @@ def _compare_figure(name: str, rows: list[dict[str, Any]], path: str) -> None:
     info(f"wrote {path}")
 
 
+def _parse_weights(text: str | None) -> dict[str, object] | None:
+    """``"A1=3,A2=1/2"`` -> {"A1": "3", "A2": "1/2"} (values checked by the strategy)."""
+    if text is None:
+        return None
+    out: dict[str, object] = {}
+    for part in text.split(","):
+        name, eq, val = part.partition("=")
+        if not eq or not name.strip() or not val.strip():
+            raise ParameterError(f"--weights: {part!r}; expected ACTION=WEIGHT pairs separated by "
+                                 "commas, e.g. A1=3,A2=1")
+        out[name.strip()] = val.strip()
+    return out
+
+
 def _num(x: float) -> str:
     return "inf" if x == float("inf") else f"{x:.10g}"
 
@@ -281,7 +299,8 @@ def _plan(args: argparse.Namespace) -> int:
     from jostle.planning.randomized import make_plan
 
     task = resolve_task(args.task)
-    plan = make_plan(task, args.strategy, max_states=args.max_states)
+    plan = make_plan(task, args.strategy, max_states=args.max_states,
+                     weights=_parse_weights(args.weights))
     if args.dot:
         _write_dot(plan, args.dot)
     d = plan.to_dict()

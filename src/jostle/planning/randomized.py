@@ -48,7 +48,7 @@ from jostle.planning.guaranteed import (
 )
 from jostle.strategy.finite import FiniteMemoryStrategy
 from jostle.strategy.knowledge import KeyInterner, KnowledgeSpace, keys_of
-from jostle.strategy.tabular import StationaryStrategy, uniform
+from jostle.strategy.tabular import StationaryStrategy, uniform, weighted
 
 __all__ = ["PLAN_KINDS", "GuessCover", "GuessingInfo", "Plan", "PlanFigures", "evaluate", "make_plan",
            "plan_feedback_loop", "plan_guessing", "plan_optimal", "plan_uniform",
@@ -292,8 +292,12 @@ class Plan:
         return out
 
 
-def plan_uniform(task: Task, *, tol: float = 1e-9) -> Plan:
-    """Uniform random action selection among the applicable actions (thesis §1.3).
+def plan_uniform(task: Task, *, tol: float = 1e-9, weights: dict[str, object] | None = None
+                 ) -> Plan:
+    """Random action selection among the applicable actions, uniform or weighted (thesis §1.3).
+
+    ``weights`` (action name -> weight) draws each applicable action with probability
+    proportional to its weight (:func:`jostle.strategy.weighted`); default uniform.
 
     Examples
     --------
@@ -302,7 +306,7 @@ def plan_uniform(task: Task, *, tol: float = 1e-9) -> Plan:
     >>> round(p.figures.expected_steps_worst, 9), p.figures.worst_case_steps
     (2.0, inf)
     """
-    strat = uniform(task)
+    strat = uniform(task) if weights is None else weighted(task, weights)
     ind = induce(task, strat)
     return Plan(task, "uniform", True, strat, float("inf"), evaluate(ind, tol=tol),
                 _table_of(task, strat), induced=ind)
@@ -964,7 +968,8 @@ def _belief_plan_record(task: Task, *, max_states: int | None, tol: float) -> Pl
     """:func:`jostle.planning.belief.plan_belief` as a :class:`Plan` (planner bound: its value)."""
     from jostle.planning.belief import plan_belief
 
-    bp = plan_belief(task, max_beliefs=max_states if max_states is not None else 100_000, tol=tol)
+    # dense belief rows: the exploration is capped at 10^5 beliefs whatever the product limit
+    bp = plan_belief(task, max_beliefs=min(max_states or 100_000, 100_000), tol=tol)
     if not bp.exists or bp.strategy is None:
         return Plan(task, "belief", False, None, float("inf"), None, [])
     return Plan(task, "belief", True, bp.strategy, bp.value, bp.figures, bp.table(limit=1000),
@@ -972,7 +977,8 @@ def _belief_plan_record(task: Task, *, max_states: int | None, tol: float) -> Pl
                                             "n_beliefs": bp.n_beliefs, "prior": "uniform on K0"})
 
 
-def make_plan(task: Task, kind: str, *, max_states: int | None = None, tol: float = 1e-9) -> Plan:
+def make_plan(task: Task, kind: str, *, max_states: int | None = None, tol: float = 1e-9,
+              weights: dict[str, object] | None = None) -> Plan:
     """Build the plan of the given kind and its figures (the ``jostle plan`` entry point).
 
     Parameters
@@ -988,6 +994,8 @@ def make_plan(task: Task, kind: str, *, max_states: int | None = None, tol: floa
         Limit on knowledge states / product states.
     tol : float
         Certified relative tolerance of the expected steps.
+    weights : dict, optional
+        ``kind="uniform"`` only: action weights for weighted random action selection.
 
     Returns
     -------
@@ -996,8 +1004,11 @@ def make_plan(task: Task, kind: str, *, max_states: int | None = None, tol: floa
         knowledge states.
     """
     check_choice("strategy", kind, PLAN_KINDS)
+    if weights is not None and kind != "uniform":
+        raise ParameterError(f"weights apply to strategy 'uniform' (random action selection), "
+                             f"not to {kind!r}")
     if kind == "uniform":
-        return plan_uniform(task, tol=tol)
+        return plan_uniform(task, tol=tol, weights=weights)
     if kind == "guess":
         return plan_guessing(task, max_states=max_states, tol=tol)
     if kind == "multiguess":

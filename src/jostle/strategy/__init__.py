@@ -5,6 +5,7 @@ from jostle.strategy.tabular import (
     StationaryStrategy,
     strategy_from_table,
     uniform,
+    weighted,
 )
 
-__all__ = ["INFORMATION_KINDS", "StationaryStrategy", "strategy_from_table", "uniform"]
+__all__ = ["INFORMATION_KINDS", "StationaryStrategy", "strategy_from_table", "uniform", "weighted"]

@@ -20,7 +20,7 @@ from jostle.errors import ModelValidationError
 from jostle.model.sparse import STAY_ACTION
 from jostle.model.task import Task
 
-__all__ = ["INFORMATION_KINDS", "StationaryStrategy", "strategy_from_table", "uniform"]
+__all__ = ["INFORMATION_KINDS", "StationaryStrategy", "strategy_from_table", "uniform", "weighted"]
 
 INFORMATION_KINDS = ("state", "reading")
 
@@ -98,6 +98,63 @@ def uniform(task: Task) -> StationaryStrategy:
     exact = {(int(s), int(a)): Fraction(1, int(counts[s])) for s, a in zip(ps, pa)} \
         if m.n_pairs <= 10_000 else None
     return StationaryStrategy("uniform", "state", table, exact)
+
+
+def weighted(task: Task, weights: dict[str, object]) -> StationaryStrategy:
+    """Every step, an action drawn among those that apply with probability proportional to its weight.
+
+    ``weights`` maps action names to non-negative weights (numbers or exact fraction strings
+    ``"1/3"``); actions not named get weight 0.  At each state the weights of the applicable
+    actions are renormalised; a non-goal state where every applicable action has weight 0 falls
+    back to uniform choice among them (ours: the strategy stays total).  With equal weights this
+    is :func:`uniform` (thesis §1.3: "random action selection, uniform or weighted").
+
+    Raises
+    ------
+    ParameterError
+        For an unknown action name, a negative weight, or weights that are all zero.
+
+    Examples
+    --------
+    >>> import jostle.tasks
+    >>> s = weighted(jostle.tasks.three_state(), {"A1": 3, "A2": 1})
+    >>> s.table.toarray().round(3).tolist()[:2]
+    [[0.75, 0.25], [0.75, 0.25]]
+    """
+    from jostle.errors import ParameterError
+
+    names = list(task.action_names)
+    wa = [Fraction(0)] * len(names)
+    for a, x in weights.items():
+        if a not in names:
+            raise ParameterError(f"weights: unknown action {a!r}; expected one of {names}")
+        try:
+            w = _parse_weight(x, f"weights[{a!r}]")
+        except ModelValidationError as e:
+            raise ParameterError(str(e)) from None
+        if w < 0:
+            raise ParameterError(f"weights[{a!r}] = {x!r}: expected a non-negative weight")
+        wa[names.index(a)] = w
+    if not any(wa):
+        raise ParameterError(f"weights {weights!r}: at least one action needs a positive weight")
+    m = task.model
+    real = m.pair_action != STAY_ACTION
+    ps = m.pair_state[real]
+    pa = m.pair_action[real].astype(np.int64)
+    wp = np.array([wa[a] for a in pa], dtype=object)
+    tot = [Fraction(0)] * m.n_states
+    cnt = np.bincount(ps, minlength=m.n_states)
+    for s_, w in zip(ps, wp):
+        tot[s_] += w
+    exact = {}
+    for s_, a, w in zip(ps, pa, wp):
+        exact[(int(s_), int(a))] = w / tot[s_] if tot[s_] > 0 else Fraction(1, int(cnt[s_]))
+    vals = np.array([float(exact[(int(s_), int(a))]) for s_, a in zip(ps, pa)], dtype=np.float64)
+    keep = vals > 0
+    table = sp.csr_array((vals[keep], (ps[keep], pa[keep])), shape=(m.n_states, m.n_actions))
+    label = ",".join(f"{names[i]}={wa[i]}" for i in range(len(names)) if wa[i])
+    return StationaryStrategy(f"weighted({label})", "state", table,
+                              {k: v for k, v in exact.items() if v > 0})
 
 
 _EXP = __import__("re").compile(r"[eE]\s*([+-]?\d+)")
