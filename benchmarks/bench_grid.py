@@ -19,6 +19,7 @@ Storm and stormpy are GPL: this script (outside ``src/jostle``) imports stormpy;
 Usage::
 
     python benchmarks/bench_grid.py [--sizes 300 1000] [--timeout 900] [--methods ...]
+                                    [--repeat R] [--rounds K]
 """
 
 from __future__ import annotations
@@ -142,7 +143,7 @@ def _fmt(x: float) -> str:
 
 
 def bench(N: int, *, timeout: float, precision: float, methods: Sequence[tuple[str, str]],
-          workdir: Path, repeat: int = 1) -> dict[str, Any]:
+          workdir: Path, repeat: int = 1, rounds: int = 1) -> dict[str, Any]:
     """Run the benchmark for one N; print and return the figures."""
     import stormpy
 
@@ -157,8 +158,8 @@ def bench(N: int, *, timeout: float, precision: float, methods: Sequence[tuple[s
     t_build = time.perf_counter() - t0
     print(f"build grid({N}) (not timed on either side): {t_build:.2f} s", flush=True)
 
-    print(f"timing: best of {repeat} run(s) per side, each side in its own child process",
-          flush=True)
+    print(f"timing: best of {repeat} run(s) per side and round, each side in its own child "
+          f"process; {rounds} round(s)", flush=True)
     jo = _run_child(lambda: _jostle(task, repeat), timeout * repeat)
     if "error" in jo:
         print(f"jostle expected_steps: {jo['error']}", flush=True)
@@ -207,6 +208,39 @@ def bench(N: int, *, timeout: float, precision: float, methods: Sequence[tuple[s
     ok = [r for r in rows if "error" not in r and r.get("sound") and r.get("agrees")]
     summary: dict[str, Any] = {"N": N, "jostle": jo, "storm": rows, "build_s": t_build,
                                "export_s": t_export, "load_s": t_load}
+    round_ratios: list[float] = []
+    if ok and "value" in jo and rounds > 1:
+        # Later rounds alternate jostle with each Storm contender (a sound, agreeing method within
+        # 3x of the fastest one), so that a drift in the machine's speed (a shared VM) hits both
+        # sides alike.  Each side keeps its best time over all rounds; each round's own ratio is
+        # printed too.
+        fastest = min(r["time"] for r in ok)
+        contenders = [r for r in ok if r["time"] <= 3.0 * fastest]
+        round_ratios.append(min(r["time"] for r in ok) / jo["time"])
+        for k in range(2, rounds + 1):
+            jr = _run_child(lambda: _jostle(task, repeat), timeout * repeat)
+            if "error" in jr:
+                print(f"round {k}: jostle {jr['error']}", flush=True)
+                continue
+            jo["time"] = min(jo["time"], jr["time"])
+            line = [f"jostle {jr['time']:.3f} s"]
+            best_k = float("inf")
+            for r in contenders:
+                rr = _run_child(lambda m=r["method"], e=r["env"]: _storm(model, m, e, precision,
+                                                                          repeat),
+                                timeout * repeat)
+                if "error" in rr:
+                    line.append(f"{r['method']} {rr['error']}")
+                    continue
+                r["time"] = min(r["time"], rr["time"])
+                best_k = min(best_k, rr["time"])
+                line.append(f"{r['method']} {rr['time']:.3f} s")
+            if best_k < float("inf"):
+                round_ratios.append(best_k / jr["time"])
+            print(f"round {k}: " + ", ".join(line)
+                  + (f"; ratio {round_ratios[-1]:.3f}" if best_k < float("inf") else ""),
+                  flush=True)
+        summary["round_ratios"] = round_ratios
     if ok and "value" in jo:
         best = min(ok, key=lambda r: r["time"])
         ratio = best["time"] / jo["time"]
@@ -216,7 +250,10 @@ def bench(N: int, *, timeout: float, precision: float, methods: Sequence[tuple[s
               flush=True)
         print(f"jostle {jo['time']:.3f} s; best sound Storm method {best['method']} "
               f"{best['time']:.3f} s; ratio storm_best/jostle = {ratio:.3f} "
-              f"({'jostle faster' if ratio > 1 else 'Storm faster'})", flush=True)
+              f"({'jostle faster' if ratio > 1 else 'Storm faster'})"
+              + (f"; per-round ratios {', '.join(f'{x:.2f}' for x in round_ratios)} (median "
+                 f"{sorted(round_ratios)[len(round_ratios) // 2]:.2f})" if round_ratios else ""),
+              flush=True)
     else:
         print("no sound Storm method agreeing with jostle finished; no ratio", flush=True)
     try:
@@ -234,6 +271,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=None,
                     help="best of R runs for jostle and for each Storm method (default 3 for "
                     "N <= 300, 1 above)")
+    ap.add_argument("--rounds", type=int, default=None,
+                    help="rounds alternating jostle and the fastest Storm methods (default 3 for "
+                    "N <= 300, 1 above); each side keeps its best time")
     ap.add_argument("--timeout", type=float, default=900.0,
                     help="seconds per method (and for jostle) before the child is stopped")
     ap.add_argument("--precision", type=float, default=1e-6,
@@ -265,6 +305,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for N in args.sizes:
             bench(N, timeout=args.timeout, precision=args.precision, methods=methods,
                   repeat=args.repeat if args.repeat is not None else (3 if N <= 300 else 1),
+                  rounds=args.rounds if args.rounds is not None else (3 if N <= 300 else 1),
                   workdir=work)
     return 0
 
