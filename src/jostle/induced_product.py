@@ -26,6 +26,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
+from jostle._segments import ranges as _ranges
 from jostle.errors import ModelValidationError, ParameterError, StateLimitError
 from jostle.induced import InducedModel
 from jostle.model.builders import from_coo
@@ -75,12 +76,6 @@ class ProductModel(InducedModel):
                 f"n_states={self.n_states}, n_rows={self.model.n_rows})")
 
 
-def _ranges(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    lo = np.asarray(lo, dtype=np.int64)
-    cnt = np.asarray(hi, dtype=np.int64) - lo
-    owner = np.repeat(np.arange(len(lo)), cnt)
-    start = np.cumsum(cnt) - cnt
-    return owner, np.arange(int(cnt.sum()), dtype=np.int64) - np.repeat(start - lo, cnt)
 
 
 def _pair_lookup(task: Task, s: np.ndarray, a: np.ndarray) -> np.ndarray:

@@ -21,7 +21,6 @@ from catalogue import task_dicts
 from jostle.analysis import expected_steps
 from jostle.errors import ParameterError
 from jostle.io.convert import task_from_dict
-from jostle.model.sparse import STAY_ACTION
 from jostle.model.task import Task
 from jostle.planning.families import near_sensorless, prime_clocks
 from jostle.planning.guaranteed import explore_knowledge
@@ -34,6 +33,7 @@ from jostle.planning.select import (
     select_cover,
 )
 from jostle.strategy.knowledge import KnowledgeSpace
+from knowledge_reference import brute_labels
 
 KEYS4 = jostle.tasks.keys_in_the_dark(4, 2, variant="arrangements")
 KEYS5 = jostle.tasks.keys_in_the_dark(5, 2, variant="arrangements")
@@ -44,62 +44,12 @@ AT_K = {"singletons": "uniform_singletons", "uniform-maximal": "maximal_uniform"
         "lp-maximal": "maximal_lp", "lp-budget": "best_budget"}
 
 
-def _brute_labels(task: Task) -> tuple[dict[frozenset[int], float], dict[frozenset[int], float]]:
-    """ℓ (prior) and ℓ⁺ (posterior) of *every* non-empty subset, by value iteration on frozensets.
-
-    Independent of the vectorised planner: the definitions of thesis-notes.md §3.8 with the
-    package's modelling rules (goal states absorbing and accepting every action; an action applies
-    at K when it applies at every state of K; a dead end blocks every action).
-    """
-    m = task.model
-    n = task.n_states
-    goal = {i for i in range(n) if task.goal[i]}
-    F: dict[tuple[int, int], set[int]] = {}
-    for p in range(m.n_pairs):
-        a, s = int(m.pair_action[p]), int(m.pair_state[p])
-        if a == STAY_ACTION or s in goal:
-            continue
-        for r in range(int(m.pair_ptr[p]), int(m.pair_ptr[p + 1])):
-            F.setdefault((s, a), set()).update(int(x) for x in m.row_entries(r)[0])
-    assert task.sensor is not None
-    sup = task.sensor.support.toarray() > 0
-    xi = [frozenset(np.flatnonzero(sup[:, r]).tolist()) for r in range(sup.shape[1])]
-    subsets = [frozenset(c) for k in range(1, n + 1) for c in itertools.combinations(range(n), k)]
-
-    def fp(K: frozenset[int], a: int) -> frozenset[int] | None:
-        out: set[int] = set()
-        for x in K:
-            if x in goal:
-                out.add(x)
-            elif (x, a) in F:
-                out |= F[(x, a)]
-            else:
-                return None
-        return frozenset(out)
-
-    post = {K: (0.0 if K <= goal else math.inf) for K in subsets}
-    prior: dict[frozenset[int], float] = {}
-    for _ in range(len(subsets) + 2):  # labels are < number of subsets where finite
-        prior = {P: max(post[P & x] for x in xi if P & x) for P in subsets}
-        new = {}
-        for K in subsets:
-            if K <= goal:
-                new[K] = 0.0
-                continue
-            succ = [fp(K, a) for a in range(m.n_actions)]
-            new[K] = 1.0 + min((prior[P] for P in succ if P is not None), default=math.inf)
-        if new == post:
-            break
-        post = new
-    return prior, post
-
-
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(task_dicts(max_non_goal=4, max_actions=3))
 def test_subsets_of_guaranteed_sets_have_no_longer_plans(doc: dict) -> None:
     """The claim the cover strategy relies on: K ⊆ K' ⇒ ℓ(K) <= ℓ(K') and ℓ⁺(K) <= ℓ⁺(K')."""
     task = task_from_dict(doc)
-    prior, post = _brute_labels(task)
+    prior, post = brute_labels(task)
     for P, Q in itertools.combinations(prior, 2):
         for a, b in ((P, Q), (Q, P)):
             if a < b:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import math
 import re
 
@@ -18,60 +17,16 @@ from jostle.errors import InfeasibleError, StateLimitError
 from jostle.induced import induce
 from jostle.induced_product import induce_product
 from jostle.io.convert import task_from_dict
-from jostle.model.sparse import STAY_ACTION
 from jostle.model.task import Task
 from jostle.planning import attractor_plan, plan_guaranteed
 from jostle.planning.families import combination_lock, near_sensorless
 from jostle.planning.randomized import worst_case_steps
+from knowledge_reference import brute_labels
 
 
 def _reference_label(task: Task) -> float:
     """ℓ(K0) by value iteration over *all* subsets with Python sets (exhaustive, n <= 6)."""
-    m = task.model
-    n = task.n_states
-    goal = {i for i in range(n) if task.goal[i]}
-    F: dict[tuple[int, int], set[int]] = {}
-    for p in range(m.n_pairs):
-        a, s = int(m.pair_action[p]), int(m.pair_state[p])
-        if a == STAY_ACTION or s in goal:
-            continue
-        for r in range(int(m.pair_ptr[p]), int(m.pair_ptr[p + 1])):
-            F.setdefault((s, a), set()).update(int(x) for x in m.row_entries(r)[0])
-    sens = task.sensor
-    assert sens is not None
-    sup = sens.support.toarray() > 0
-    xi_inv = [frozenset(np.flatnonzero(sup[:, r]).tolist()) for r in range(sup.shape[1])]
-    subsets = [frozenset(c) for k in range(1, n + 1) for c in itertools.combinations(range(n), k)]
-
-    def fp(K: frozenset[int], a: int) -> frozenset[int] | None:
-        out: set[int] = set()
-        for x in K:
-            if x in goal:
-                out.add(x)
-            elif (x, a) in F:
-                out |= F[(x, a)]
-            else:
-                return None
-        return frozenset(out)
-
-    post: dict[frozenset[int], float] = {K: (0.0 if K <= goal else math.inf) for K in subsets}
-    prior: dict[frozenset[int], float] = {}
-    for _ in range(4 * len(subsets) + 4):
-        prior = {P: max(post[P & x] for x in xi_inv if P & x) for P in subsets}
-        new = {}
-        for K in subsets:
-            if K <= goal:
-                new[K] = 0.0
-                continue
-            best = math.inf
-            for a in range(m.n_actions):
-                P = fp(K, a)
-                if P is not None:
-                    best = min(best, 1 + prior[P])
-            new[K] = best
-        if new == post:
-            break
-        post = new
+    prior, _ = brute_labels(task)
     return prior[frozenset(np.flatnonzero(task.start).tolist())]
 
 

@@ -30,6 +30,7 @@ from functools import cached_property
 
 import numpy as np
 
+from jostle._segments import ranges
 from jostle.induced import InducedModel
 
 __all__ = ["Qualitative", "qualitative"]
@@ -37,14 +38,8 @@ __all__ = ["Qualitative", "qualitative"]
 
 def _gather(indptr: np.ndarray, indices: np.ndarray, sel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Concatenate CSR rows ``sel``: (column indices, owning position in ``sel``)."""
-    starts = indptr[sel]
-    lens = indptr[sel + 1] - starts
-    total = int(lens.sum())
-    if total == 0:
-        return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
-    owner = np.repeat(np.arange(len(sel)), lens)
-    offs = np.arange(total) - np.repeat(np.cumsum(lens) - lens, lens)
-    return indices[np.repeat(starts, lens) + offs].astype(np.int64), owner
+    owner, pos = ranges(indptr[sel], indptr[sel + 1])
+    return indices[pos].astype(np.int64), owner
 
 
 def _bump(cnt: np.ndarray, need: np.ndarray, idx: np.ndarray) -> np.ndarray:

@@ -63,6 +63,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from jostle._atomic import json_safe
+from jostle._segments import ranges as _ranges
 from jostle.analysis.expected import expected_steps
 from jostle.errors import JostleError, ModelValidationError, ParameterError, StateLimitError
 from jostle.induced_product import ProductModel, induce_product
@@ -87,13 +88,6 @@ _MAX_LABELS = 20_000
 _MAX_LABEL_ENTRIES = 200_000
 
 
-def _ranges(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Concatenated ``arange(lo[k], hi[k])``: (owner k of each element, element)."""
-    lo = np.asarray(lo, dtype=np.int64)
-    cnt = np.asarray(hi, dtype=np.int64) - lo
-    owner = np.repeat(np.arange(len(lo)), cnt)
-    start = np.cumsum(cnt) - cnt
-    return owner, np.arange(int(cnt.sum()), dtype=np.int64) - np.repeat(start - lo, cnt)
 
 
 # -- admissibility ---------------------------------------------------------------------------------

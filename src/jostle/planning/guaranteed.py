@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from jostle._segments import ranges as _ranges
 from jostle.errors import InfeasibleError, ParameterError, StateLimitError
 from jostle.model.sparse import STAY_ACTION
 from jostle.model.task import Task
@@ -52,13 +53,6 @@ _INF = np.iinfo(np.int64).max
 _SMALL_LEVEL = 16
 
 
-def _ranges(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Concatenated ``arange(lo[k], hi[k])``: (owner k of each element, element)."""
-    lo = np.asarray(lo, dtype=np.int64)
-    cnt = np.asarray(hi, dtype=np.int64) - lo
-    owner = np.repeat(np.arange(len(lo)), cnt)
-    start = np.cumsum(cnt) - cnt
-    return owner, np.arange(int(cnt.sum()), dtype=np.int64) - np.repeat(start - lo, cnt)
 
 
 @dataclass(frozen=True, eq=False)

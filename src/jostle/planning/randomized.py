@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from jostle._segments import ranges as _ranges
 from jostle._validate import check_choice
 from jostle.analysis.distribution import time_to_success
 from jostle.analysis.expected import expected_steps, reach_probability
@@ -42,7 +43,6 @@ from jostle.planning.guaranteed import (
     _INF,
     KnowledgeGraph,
     _label,
-    _ranges,
     explore_knowledge,
     plan_guaranteed,
 )

@@ -141,20 +141,25 @@ def weighted(task: Task, weights: dict[str, object]) -> StationaryStrategy:
     real = m.pair_action != STAY_ACTION
     ps = m.pair_state[real]
     pa = m.pair_action[real].astype(np.int64)
-    wp = np.array([wa[a] for a in pa], dtype=object)
-    tot = [Fraction(0)] * m.n_states
     cnt = np.bincount(ps, minlength=m.n_states)
-    for s_, w in zip(ps, wp):
-        tot[s_] += w
-    exact = {}
-    for s_, a, w in zip(ps, pa, wp):
-        exact[(int(s_), int(a))] = w / tot[s_] if tot[s_] > 0 else Fraction(1, int(cnt[s_]))
-    vals = np.array([float(exact[(int(s_), int(a))]) for s_, a in zip(ps, pa)], dtype=np.float64)
+    wf = np.array([float(w) for w in wa])[pa]
+    tot = np.bincount(ps, weights=wf, minlength=m.n_states)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vals = np.where(tot[ps] > 0, wf / tot[ps], 1.0 / cnt[ps])
     keep = vals > 0
     table = sp.csr_array((vals[keep], (ps[keep], pa[keep])), shape=(m.n_states, m.n_actions))
+    # exact weights only for models small enough for exact analysis (as in :func:`uniform`)
+    exact = None
+    if m.n_pairs <= 10_000:
+        tot_x = [Fraction(0)] * m.n_states
+        for s_, a in zip(ps.tolist(), pa.tolist()):
+            tot_x[s_] += wa[a]
+        exact = {}
+        for s_, a, k in zip(ps.tolist(), pa.tolist(), keep.tolist()):
+            if k:
+                exact[(s_, a)] = wa[a] / tot_x[s_] if tot_x[s_] > 0 else Fraction(1, int(cnt[s_]))
     label = ",".join(f"{names[i]}={wa[i]}" for i in range(len(names)) if wa[i])
-    return StationaryStrategy(f"weighted({label})", "state", table,
-                              {k: v for k, v in exact.items() if v > 0})
+    return StationaryStrategy(f"weighted({label})", "state", table, exact)
 
 
 _EXP = __import__("re").compile(r"[eE]\s*([+-]?\d+)")
