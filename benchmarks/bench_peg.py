@@ -24,8 +24,8 @@ import time
 import numpy as np
 
 from jostle.continuous.peg import PegParams, run_trials
-from jostle.continuous.peg_geometry import visible_region_shapely
-from jostle.continuous.peg_model import camera_reading
+from jostle.continuous.peg.geometry import visible_region_shapely
+from jostle.continuous.peg.model import camera_reading
 
 TARGET_PER_MINUTE = 10_000
 

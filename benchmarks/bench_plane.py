@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from jostle.continuous.feedback2d import FeedbackLoop, PlaneEpisodes, feedback_init, feedback_step
+from jostle.continuous.plane import FeedbackLoop, PlaneEpisodes, feedback_init, feedback_step
 from jostle.mc.engine import WorkUnit, run_chunk, sweep
 
 TARGET = 10e6  # loop iterations per second per core (issue 4)

@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from jostle.continuous.preimage import VelocityCone, simulate_motion, strong_preimage
-from jostle.continuous.preimage_sieve import flat_sieve_scene
+from jostle.continuous.preimage.sieve import flat_sieve_scene
 
 
 def main() -> None:

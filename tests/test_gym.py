@@ -55,7 +55,7 @@ def test_seeded_episodes_are_identical() -> None:
 
 def _thesis_policy(env: object, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """The thesis's loop as an agent: follow a useful reading, else a random motion."""
-    from jostle.continuous.peg_model import random_motion
+    from jostle.continuous.peg.model import random_motion
 
     p = env.params  # type: ignore[attr-defined]
     aligned = np.hypot(obs[1], obs[2]) <= p.align_tol and abs(obs[3]) <= np.radians(

@@ -29,8 +29,8 @@ require("gymnasium")
 import gymnasium  # noqa: E402
 from gymnasium import spaces  # noqa: E402
 
-from jostle.continuous.peg_geometry import fits, quadrant_of  # noqa: E402
-from jostle.continuous.peg_model import (  # noqa: E402
+from jostle.continuous.peg.geometry import fits, quadrant_of  # noqa: E402
+from jostle.continuous.peg.model import (  # noqa: E402
     PegParams,
     camera_reading,
     draw_calibration,

@@ -68,7 +68,7 @@ def test_foundation_solver_matches_a_linear_solve_and_hand_values() -> None:
     import numpy as np
 
     from jostle.commands.peg import foundation_solver
-    from jostle.continuous.peg import (
+    from jostle.continuous.peg.analysis import (
         PegParams,
         _chain_task,
         _solve_chain_linear,

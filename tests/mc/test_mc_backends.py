@@ -11,7 +11,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from jostle.continuous.feedback2d import FeedbackLoop, PlaneEpisodes, feedback_init, feedback_step
+from jostle.continuous.plane import FeedbackLoop, PlaneEpisodes, feedback_init, feedback_step
 from jostle.mc.backends import DaskBackend, SerialBackend, get_backend
 from jostle.mc.engine import sweep
 
@@ -63,7 +63,7 @@ def test_attach_to_existing_scheduler(serial_digest: str) -> None:
 def test_other_process_and_hash_seed(serial_digest: str) -> None:
     code = textwrap.dedent(f"""
         import hashlib
-        from jostle.continuous.feedback2d import (FeedbackLoop, PlaneEpisodes, feedback_init,
+        from jostle.continuous.plane import (FeedbackLoop, PlaneEpisodes, feedback_init,
                                                   feedback_step)
         from jostle.mc.engine import sweep
         pts = [PlaneEpisodes(FeedbackLoop(goal_radius=g, step=1.0), 8.0) for g in (1.0, 3.0)]

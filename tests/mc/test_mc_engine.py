@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from jostle.continuous.feedback2d import FeedbackLoop, PlaneEpisodes, feedback_init, feedback_step
+from jostle.continuous.plane import FeedbackLoop, PlaneEpisodes, feedback_init, feedback_step
 from jostle.errors import ParameterError
 from jostle.mc.engine import (
     GeometricParams,

@@ -36,7 +36,7 @@ _PARAM_HELP = {
 
 
 def _add_params(p: argparse.ArgumentParser) -> None:
-    from jostle.continuous.peg_model import STRATEGIES, PegParams
+    from jostle.continuous.peg.model import STRATEGIES, PegParams
 
     g = p.add_argument_group("model parameters (defaults: PegParams; see docs/peg.md)")
     for f in fields(PegParams):
@@ -50,7 +50,7 @@ def _add_params(p: argparse.ArgumentParser) -> None:
 
 
 def _params(args: argparse.Namespace) -> Any:
-    from jostle.continuous.peg_model import PegParams
+    from jostle.continuous.peg.model import PegParams
 
     changes = {k[2:]: v for k, v in vars(args).items() if k.startswith("p_") and v is not None}
     if getattr(args, "strategy", None):

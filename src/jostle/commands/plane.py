@@ -32,7 +32,7 @@ def _floats(text: str) -> list[float]:
 
 
 def _add_errors(p: argparse.ArgumentParser) -> None:
-    from jostle.continuous.errors import THESIS_SIGMA_SENSE, THESIS_SIGMA_VEL
+    from jostle.continuous.noise import THESIS_SIGMA_SENSE, THESIS_SIGMA_VEL
 
     p.add_argument("--sigma-sense", type=float, default=THESIS_SIGMA_SENSE,
                    help="sensing standard deviation per axis (thesis: 7/3)")
@@ -43,7 +43,7 @@ def _add_errors(p: argparse.ArgumentParser) -> None:
 
 
 def _add_loop(p: argparse.ArgumentParser) -> None:
-    from jostle.continuous.feedback2d import DEFAULT_STEP, MOTIONS
+    from jostle.continuous.plane import DEFAULT_STEP, MOTIONS
 
     _add_errors(p)
     p.add_argument("--step", type=float, default=DEFAULT_STEP,
@@ -65,7 +65,7 @@ def _add_run(p: argparse.ArgumentParser, *, trials: int) -> None:
 
 
 def _loop(args: argparse.Namespace, goal_radius: float = 1.0) -> Any:
-    from jostle.continuous.feedback2d import FeedbackLoop
+    from jostle.continuous.plane import FeedbackLoop
 
     return FeedbackLoop(goal_radius=goal_radius, step=args.step, motion=args.motion,
                         sigma_sense=args.sigma_sense, sigma_vel=args.sigma_vel,
@@ -133,7 +133,7 @@ def register(sub: Any) -> None:
 
 
 def _thresholds(args: argparse.Namespace) -> int:
-    from jostle.continuous.errors import (
+    from jostle.continuous.noise import (
         GaussianSensing,
         ProportionalVelocityError,
         guaranteed_thresholds,
@@ -156,7 +156,7 @@ def _thresholds(args: argparse.Namespace) -> int:
 
 
 def _velocity(args: argparse.Namespace) -> int:
-    from jostle.continuous.feedback2d import (
+    from jostle.continuous.plane import (
         estimate_radial_moments,
         radial_moments,
         zero_velocity_radius,
@@ -187,7 +187,7 @@ def _velocity(args: argparse.Namespace) -> int:
     print(f"a0 = {a0:.6g}  (step {loop.step:g}, motion {loop.motion}, dim {loop.dim}; "
           f"thesis figure 1.9: about 3)")
     try:
-        from jostle.continuous.feedback2d import step_for_zero
+        from jostle.continuous.plane import step_for_zero
 
         print(f"step giving a0 = 3 with this motion law and these errors: "
               f"{step_for_zero(3.0, motion=loop.motion, loop=loop):.4g}")
@@ -205,8 +205,8 @@ def _velocity(args: argparse.Namespace) -> int:
 
 
 def _times(args: argparse.Namespace) -> int:
-    from jostle.continuous.diffusion import loop_diffusion, passage_time
-    from jostle.continuous.feedback2d import convergence_times
+    from jostle.continuous.plane.diffusion import loop_diffusion, passage_time
+    from jostle.continuous.plane import convergence_times
 
     loop = _loop(args, args.goal_radius)
     res = convergence_times(loop, args.start, n_episodes=args.trials, horizon=args.horizon,
@@ -230,7 +230,7 @@ def _times(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from jostle.continuous.diffusion import time_grid
+    from jostle.continuous.plane.diffusion import time_grid
 
     loop = _loop(args)
     tg = time_grid(loop, args.goal_radii, args.starts, biases=args.biases,
@@ -266,7 +266,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from jostle.continuous.feedback2d import convergence_times, sample_trajectories
+    from jostle.continuous.plane import convergence_times, sample_trajectories
 
     loop = _loop(args, args.goal_radius)
     res = convergence_times(loop, args.start, n_episodes=args.trials, horizon=args.horizon,

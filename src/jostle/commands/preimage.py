@@ -99,7 +99,7 @@ def _save(handles: Any, path: str) -> None:
 
 def _sieve(args: argparse.Namespace) -> int:
     from jostle.continuous.preimage import VelocityCone, probability_field
-    from jostle.continuous.preimage_sieve import analyse_sieve, flat_sieve_scene
+    from jostle.continuous.preimage.sieve import analyse_sieve, flat_sieve_scene
 
     height = args.period if args.height is None else args.height
     cone = VelocityCone.from_degrees(-90.0, args.cone_deg)
@@ -135,7 +135,7 @@ def _sieve(args: argparse.Namespace) -> int:
 
 
 def _nonuniform(args: argparse.Namespace) -> int:
-    from jostle.continuous.preimage_sieve import analyse_nonuniform_sieve
+    from jostle.continuous.preimage.sieve import analyse_nonuniform_sieve
 
     res = analyse_nonuniform_sieve(hole=args.hole, period=args.period, eps=args.eps,
                                    n_each=args.n_each, trials=args.trials, rng=args.seed)
@@ -156,7 +156,7 @@ def _nonuniform(args: argparse.Namespace) -> int:
 
 
 def _gears(args: argparse.Namespace) -> int:
-    from jostle.continuous.preimage_gears import GearModel, analyse_gears, simulate_twirl_loop
+    from jostle.continuous.preimage.gears import GearModel, analyse_gears, simulate_twirl_loop
 
     model = GearModel((args.teeth[0], args.teeth[1]), base=args.base, tip=args.tip,
                       depth=args.depth, friction=args.friction, cone_deg=args.cone_deg)
@@ -183,7 +183,7 @@ def _gears(args: argparse.Namespace) -> int:
 
 
 def _backchain(args: argparse.Namespace) -> int:
-    from jostle.continuous.preimage_backchain import (
+    from jostle.continuous.preimage.backchain import (
         backchain,
         demo_scene,
         simulate_guessing_loop,

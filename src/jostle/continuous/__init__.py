@@ -1,23 +1,17 @@
-"""Continuous-space models: the planar feedback loop and its diffusion analysis (thesis ch. 5).
+"""Continuous-space models, one subpackage per model, each shaped alike (design §1.8).
 
-Other continuous models (peg-in-hole, preimages) live in their own modules of this package and
-are imported from there.
+- :mod:`jostle.continuous.plane`: the planar sense-or-randomize loop and its diffusion (thesis ch. 5);
+- :mod:`jostle.continuous.peg`: the camera-guided randomized peg-in-hole (thesis ch. 1.1);
+- :mod:`jostle.continuous.preimage`: preimages, sieves, gears and backchaining (thesis §1.2.3, ch. 4);
+- :mod:`jostle.continuous.noise`: the sensing and velocity error models they share.
+
+This package re-exports the planar loop and the noise models (the names it had before the split);
+the other wings are imported from their subpackages.
 """
 
 from __future__ import annotations
 
-from jostle.continuous.diffusion import (
-    DEFAULT_OUTER,
-    RadialDiffusion,
-    TimeGrid,
-    bessel_time,
-    brownian_interval_time,
-    drift_bound,
-    loop_diffusion,
-    passage_time,
-    time_grid,
-)
-from jostle.continuous.errors import (
+from jostle.continuous.noise import (
     THESIS_SIGMA_SENSE,
     THESIS_SIGMA_VEL,
     BoundedSensing,
@@ -29,7 +23,7 @@ from jostle.continuous.errors import (
     guaranteed_thresholds,
     worst_case_thresholds,
 )
-from jostle.continuous.feedback2d import (
+from jostle.continuous.plane import (
     DEFAULT_STEP,
     HIT_RULES,
     MOTIONS,
@@ -48,6 +42,17 @@ from jostle.continuous.feedback2d import (
     sample_trajectories,
     step_for_zero,
     zero_velocity_radius,
+)
+from jostle.continuous.plane.diffusion import (
+    DEFAULT_OUTER,
+    RadialDiffusion,
+    TimeGrid,
+    bessel_time,
+    brownian_interval_time,
+    drift_bound,
+    loop_diffusion,
+    passage_time,
+    time_grid,
 )
 
 __all__ = [

@@ -43,13 +43,13 @@ def plot_scene(params: Any, pose: Any, *, ax: Any = None, rng: Any = 0) -> PlotH
     PlotHandles
     """
     from jostle._rng import as_generator
-    from jostle.continuous.peg_geometry import (
+    from jostle.continuous.peg.geometry import (
         extract_edges,
         peg_corners,
         shadow_shapely,
         visible_region_shapely,
     )
-    from jostle.continuous.peg_model import camera_reading
+    from jostle.continuous.peg.model import camera_reading
 
     fig, ax = new_axes(ax, figsize=(6.0, 4.5))
     pose = np.asarray(pose, dtype=np.float64).reshape(1, 3)

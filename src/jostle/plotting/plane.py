@@ -24,7 +24,7 @@ def plot_radial_velocity(moments: Any, *, ax: Any = None, estimate: Any = None,
     Parameters
     ----------
     moments : RadialMoments
-        Semi-analytic curve (:func:`jostle.continuous.feedback2d.radial_moments`).
+        Semi-analytic curve (:func:`jostle.continuous.plane.radial_moments`).
     ax : matplotlib Axes, optional
         Where to draw (a new Agg figure when omitted).
     estimate : MomentEstimate, optional
@@ -69,7 +69,7 @@ def plot_convergence_times(grid: Any, *, ax: Any = None, bias: float = 0.0,
     Parameters
     ----------
     grid : TimeGrid
-        From :func:`jostle.continuous.diffusion.time_grid`.
+        From :func:`jostle.continuous.plane.diffusion.time_grid`.
     ax : matplotlib Axes, optional
         Where to draw.
     bias : float
@@ -110,7 +110,7 @@ def plot_trajectories(traj: Any, *, ax: Any = None, **style: Any) -> PlotHandles
     Parameters
     ----------
     traj : Trajectories
-        From :func:`jostle.continuous.feedback2d.sample_trajectories` (first two axes drawn).
+        From :func:`jostle.continuous.plane.sample_trajectories` (first two axes drawn).
     ax : matplotlib Axes, optional
         Where to draw.
     **style

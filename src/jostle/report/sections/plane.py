@@ -55,7 +55,7 @@ def _fig(ctx: ReportContext, handles: Any, name: str) -> str:
 
 
 def _thresholds(ctx: ReportContext) -> Section:
-    from jostle.continuous.errors import guaranteed_thresholds, worst_case_thresholds
+    from jostle.continuous.noise import guaranteed_thresholds, worst_case_thresholds
 
     t0 = time.perf_counter()
     closed = guaranteed_thresholds()
@@ -87,7 +87,7 @@ def _thresholds(ctx: ReportContext) -> Section:
 
 
 def _velocity(ctx: ReportContext) -> Section:
-    from jostle.continuous.feedback2d import (
+    from jostle.continuous.plane import (
         MOTIONS,
         FeedbackLoop,
         estimate_radial_moments,
@@ -144,9 +144,9 @@ def _velocity(ctx: ReportContext) -> Section:
 
 
 def _times(ctx: ReportContext) -> Section:
-    from jostle.continuous.diffusion import RadialDiffusion as RD
-    from jostle.continuous.diffusion import bessel_time, passage_time, time_grid
-    from jostle.continuous.feedback2d import FeedbackLoop
+    from jostle.continuous.plane.diffusion import RadialDiffusion as RD
+    from jostle.continuous.plane.diffusion import bessel_time, passage_time, time_grid
+    from jostle.continuous.plane import FeedbackLoop
     from jostle.plotting.plane import plot_convergence_times, plot_time_distribution
 
     t0 = time.perf_counter()
@@ -199,8 +199,8 @@ def _times(ctx: ReportContext) -> Section:
 
 
 def _guaranteed(ctx: ReportContext) -> Section:
-    from jostle.continuous.diffusion import loop_diffusion, passage_time, time_grid
-    from jostle.continuous.feedback2d import FeedbackLoop, zero_velocity_radius
+    from jostle.continuous.plane.diffusion import loop_diffusion, passage_time, time_grid
+    from jostle.continuous.plane import FeedbackLoop, zero_velocity_radius
 
     t0 = time.perf_counter()
     loop = FeedbackLoop()
@@ -220,7 +220,7 @@ def _guaranteed(ctx: ReportContext) -> Section:
                       s["ci95"][1], passage_time(diff, g, start), s["n_censored"]])
     a0 = zero_velocity_radius(loop)
     censored = sum(r["simulated"]["n_censored"] for r in tg.rows)
-    from jostle.continuous.feedback2d import sample_trajectories
+    from jostle.continuous.plane import sample_trajectories
     from jostle.plotting.plane import plot_trajectories
 
     tr = sample_trajectories(loop.replace(goal_radius=1.0, step=1.0), 12.0, n=6, horizon=3000,
@@ -250,8 +250,8 @@ def _guaranteed(ctx: ReportContext) -> Section:
 
 
 def _bias(ctx: ReportContext) -> Section:
-    from jostle.continuous.diffusion import time_grid
-    from jostle.continuous.feedback2d import FeedbackLoop
+    from jostle.continuous.plane.diffusion import time_grid
+    from jostle.continuous.plane import FeedbackLoop
 
     t0 = time.perf_counter()
     loop = FeedbackLoop(step=1.0)
@@ -286,8 +286,8 @@ def _bias(ctx: ReportContext) -> Section:
 
 
 def _three_d(ctx: ReportContext) -> Section:
-    from jostle.continuous.diffusion import bessel_time, loop_diffusion, passage_time, time_grid
-    from jostle.continuous.feedback2d import FeedbackLoop, zero_velocity_radius
+    from jostle.continuous.plane.diffusion import bessel_time, loop_diffusion, passage_time, time_grid
+    from jostle.continuous.plane import FeedbackLoop, zero_velocity_radius
 
     t0 = time.perf_counter()
     goals = [1.0, 3.0, 5.0]

@@ -37,7 +37,7 @@ def _mc_check(name: str, mc: Any, expected: float, where: str, note: str) -> Che
 
 def _sieve(ctx: ReportContext) -> Section:
     from jostle.continuous.preimage import VelocityCone
-    from jostle.continuous.preimage_sieve import (
+    from jostle.continuous.preimage.sieve import (
         analyse_sieve,
         flat_sieve_scene,
         strip_bound_closed_form,
@@ -144,7 +144,7 @@ def _sieve(ctx: ReportContext) -> Section:
 
 
 def _nonuniform(ctx: ReportContext) -> Section:
-    from jostle.continuous.preimage_sieve import analyse_nonuniform_sieve
+    from jostle.continuous.preimage.sieve import analyse_nonuniform_sieve
 
     a, b, e = 1.0, 4.0, 0.6
     trials = 20000 if ctx.quick else 200000
@@ -179,7 +179,7 @@ def _nonuniform(ctx: ReportContext) -> Section:
 
 
 def _gears(ctx: ReportContext) -> Section:
-    from jostle.continuous.preimage_gears import GearModel, analyse_gears, simulate_twirl_loop
+    from jostle.continuous.preimage.gears import GearModel, analyse_gears, simulate_twirl_loop
     from jostle.plotting.preimage import plot_gear_stripes
 
     pairs = [(4, 4), (3, 5)] if ctx.quick else [(4, 4), (3, 5), (12, 20), (7, 11)]
@@ -232,7 +232,7 @@ def _gears(ctx: ReportContext) -> Section:
 
 
 def _backchain(ctx: ReportContext) -> Section:
-    from jostle.continuous.preimage_backchain import (
+    from jostle.continuous.preimage.backchain import (
         backchain,
         demo_scene,
         simulate_guessing_loop,

@@ -11,7 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from jostle.continuous.diffusion import (
+from jostle.continuous.plane import FeedbackLoop
+from jostle.continuous.plane.diffusion import (
     RadialDiffusion,
     bessel_time,
     brownian_interval_time,
@@ -20,7 +21,6 @@ from jostle.continuous.diffusion import (
     passage_time,
     time_grid,
 )
-from jostle.continuous.feedback2d import FeedbackLoop
 from jostle.errors import ParameterError
 
 

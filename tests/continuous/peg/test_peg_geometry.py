@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from jostle.continuous.peg_geometry import (
+from jostle.continuous.peg.geometry import (
     Rectangles,
     extract_edges,
     fits,
@@ -20,7 +20,7 @@ from jostle.continuous.peg_geometry import (
     shadow_halfplanes,
     visible_region_shapely,
 )
-from jostle.continuous.peg_model import PegParams, camera_reading
+from jostle.continuous.peg.model import PegParams, camera_reading
 from jostle.errors import ParameterError
 
 shapely = pytest.importorskip("shapely")

@@ -10,7 +10,6 @@ import pytest
 
 from jostle.continuous.peg import (
     PegParams,
-    _solve_chain_linear,
     compare,
     experiment,
     markov_chain_task,
@@ -21,7 +20,8 @@ from jostle.continuous.peg import (
     summarize,
     trajectories,
 )
-from jostle.continuous.peg_model import random_motion, spiral_offset
+from jostle.continuous.peg.analysis import _solve_chain_linear
+from jostle.continuous.peg.model import random_motion, spiral_offset
 from jostle.errors import ParameterError
 
 #: Everything exact: no calibration bias, no control error, no edge noise, no false slit.
@@ -86,7 +86,7 @@ def test_same_runs_as_the_mc_engine() -> None:
 
 def test_peg_never_counts_an_insertion_it_did_not_make() -> None:
     tr = run_trials(PegParams(), n_episodes=800, rng=3)
-    from jostle.continuous.peg_geometry import fits
+    from jostle.continuous.peg.geometry import fits
 
     ok = tr.outcome == 0
     assert fits(tr.params.rect, tr.final[ok]).all()

@@ -8,7 +8,7 @@ import re
 import numpy as np
 import pytest
 
-from jostle.continuous.errors import (
+from jostle.continuous.noise import (
     THESIS_SIGMA_SENSE,
     THESIS_SIGMA_VEL,
     BoundedSensing,

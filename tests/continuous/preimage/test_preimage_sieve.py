@@ -8,7 +8,7 @@ import re
 import pytest
 
 from jostle.continuous.preimage import VelocityCone, scene_window, strong_preimage
-from jostle.continuous.preimage_sieve import (
+from jostle.continuous.preimage.sieve import (
     analyse_nonuniform_sieve,
     analyse_sieve,
     flat_sieve_scene,

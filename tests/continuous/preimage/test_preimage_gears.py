@@ -8,7 +8,7 @@ import re
 import numpy as np
 import pytest
 
-from jostle.continuous.preimage_gears import GearModel, analyse_gears, simulate_twirl_loop
+from jostle.continuous.preimage.gears import GearModel, analyse_gears, simulate_twirl_loop
 from jostle.errors import ParameterError
 
 

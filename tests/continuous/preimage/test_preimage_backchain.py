@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from jostle.continuous.preimage import Scene, VelocityCone, simulate_motion, strong_preimage
-from jostle.continuous.preimage_backchain import (
+from jostle.continuous.preimage.backchain import (
     backchain,
     demo_scene,
     select_probabilities,

@@ -42,8 +42,8 @@ def _floor_scene(friction: float = 0.5) -> Scene:
 
 
 def test_import_does_not_load_optional_dependencies() -> None:
-    code = ("import sys, jostle.continuous.preimage, jostle.continuous.preimage_sieve, "
-            "jostle.continuous.preimage_gears, jostle.continuous.preimage_backchain, "
+    code = ("import sys, jostle.continuous.preimage, jostle.continuous.preimage.sieve, "
+            "jostle.continuous.preimage.gears, jostle.continuous.preimage.backchain, "
             "jostle.commands.preimage, jostle.plotting.preimage, jostle.report.sections.preimage;"
             "bad = [m for m in ('shapely', 'matplotlib', 'dask', 'gymnasium') if m in sys.modules];"
             "print(bad); sys.exit(1 if bad else 0)")

@@ -1,6 +1,6 @@
 """The approximating radial diffusion and its expected passage times (thesis §5.1, §5.4).
 
-The one-iteration displacement moments of the feedback loop (:mod:`jostle.continuous.feedback2d`)
+The one-iteration displacement moments of the feedback loop (:mod:`jostle.continuous.plane`)
 are the infinitesimal parameters of a diffusion; its radial part ``r = |x|`` has drift ``μ(r)`` and
 variance ``σ²(r)``.  The expected time to reach the goal radius ``r_g`` from ``r0``, with a
 reflecting wall at ``R``, solves ``(σ²/2) u'' + μ u' = -1``, ``u(r_g) = 0``, ``u'(R) = 0``:
@@ -27,13 +27,9 @@ from typing import Any
 import numpy as np
 
 from jostle._rng import RNGLike
-from jostle.continuous.feedback2d import (
-    FeedbackLoop,
-    PlaneEpisodes,
-    feedback_init,
-    feedback_step,
-    radial_moments,
-)
+from jostle.continuous.plane.analysis import radial_moments
+from jostle.continuous.plane.model import FeedbackLoop, PlaneEpisodes
+from jostle.continuous.plane.sim import feedback_init, feedback_step
 from jostle.errors import ParameterError
 
 __all__ = [

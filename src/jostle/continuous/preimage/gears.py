@@ -42,7 +42,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from jostle._rng import RNGLike, as_generator, entropy_of
-from jostle.continuous.preimage import Scene, VelocityCone, c_obstacles, simulate_motion
+from jostle.continuous.preimage.cones import VelocityCone
+from jostle.continuous.preimage.cspace import c_obstacles
+from jostle.continuous.preimage.motion import simulate_motion
+from jostle.continuous.preimage.scene import Scene
 from jostle.errors import ParameterError
 
 __all__ = ["GearLoopResult", "GearModel", "GearResult", "analyse_gears", "simulate_twirl_loop"]

@@ -11,10 +11,9 @@ import pytest
 from scipy.integrate import quad
 from scipy.special import ive
 
-from jostle.continuous.feedback2d import (
+from jostle.continuous.plane import (
     FeedbackLoop,
     PlaneEpisodes,
-    _hit,
     convergence_times,
     estimate_radial_moments,
     feedback_init,
@@ -24,6 +23,7 @@ from jostle.continuous.feedback2d import (
     step_for_zero,
     zero_velocity_radius,
 )
+from jostle.continuous.plane.sim import _hit
 from jostle.errors import ParameterError
 
 THESIS = FeedbackLoop(goal_radius=1.0, step=1.0)

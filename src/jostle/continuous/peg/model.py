@@ -9,7 +9,7 @@ rate).  Nothing is fitted per start quadrant: the quadrant structure must come o
 The camera model (:func:`camera_reading`)
 -----------------------------------------
 1. The noise-free edges of the lit part of the hole come from
-   :func:`jostle.continuous.peg_geometry.extract_edges` (perspective occlusion by the peg).
+   :func:`jostle.continuous.peg.geometry.extract_edges` (perspective occlusion by the peg).
 2. Each visible edge is a row of edge points at ``pixel`` spacing, each displaced from the true
    edge by *blooming* (a parabolic bulge of peak ``blooming`` mm away from the lit region, "the
    image edges bulge out in a curved fashion", L768-771) and Gaussian noise of ``edge_noise`` mm.
@@ -52,7 +52,7 @@ from typing import Any
 
 import numpy as np
 
-from jostle.continuous.peg_geometry import Rectangles, extract_edges, quadrant_of
+from jostle.continuous.peg.geometry import Rectangles, extract_edges, quadrant_of
 from jostle.errors import ParameterError
 
 __all__ = [

@@ -46,7 +46,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from jostle._optional import require
 from jostle._rng import RNGLike, as_generator, entropy_of
-from jostle.continuous.preimage import Scene, VelocityCone, strong_preimage
+from jostle.continuous.preimage.cones import VelocityCone
+from jostle.continuous.preimage.scene import Scene
+from jostle.continuous.preimage.strong import strong_preimage
 from jostle.errors import ParameterError
 
 __all__ = [

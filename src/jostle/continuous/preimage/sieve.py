@@ -36,17 +36,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from jostle._rng import RNGLike, as_generator, entropy_of
-from jostle.continuous.preimage import (
-    Scene,
-    StrongPreimage,
-    SuccessEstimate,
-    VelocityCone,
-    c_obstacles,
-    scene_window,
-    simulate_motion,
-    strong_preimage,
-    wilson_interval,
-)
+from jostle.continuous.preimage.cones import VelocityCone
+from jostle.continuous.preimage.cspace import c_obstacles
+from jostle.continuous.preimage.motion import SuccessEstimate, simulate_motion, wilson_interval
+from jostle.continuous.preimage.scene import Scene
+from jostle.continuous.preimage.strong import StrongPreimage, scene_window, strong_preimage
 from jostle.errors import ParameterError
 
 __all__ = [
