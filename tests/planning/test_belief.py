@@ -33,7 +33,7 @@ from jostle.induced_product import induce_product
 from jostle.io.convert import task_from_dict
 from jostle.model.sparse import STAY_ACTION
 from jostle.model.task import Sensor, Task
-from jostle.planning.belief import belief_strategy, explore_beliefs, plan_belief
+from jostle.planning import belief_strategy, explore_beliefs, plan_belief
 from jostle.planning.optimal import plan_min_expected
 from jostle.strategy import uniform
 from jostle.strategy.knowledge import KnowledgeSpace
@@ -188,7 +188,7 @@ def test_keys_without_replacement_closed_form(n: int, k: int) -> None:
     # without replacement: the plan visits n - k + 1 beliefs and tries a different key at each
     rows = p.table()
     assert len(rows) == n - k + 1
-    assert len({r["action"] for r in rows}) == n - k + 1
+    assert len({r.action for r in rows}) == n - k + 1
     # the same figure from the analysis engine on the thesis's "without replacement" chain
     wr = jostle.tasks.keys_in_the_dark(n, k, variant="without-replacement")
     assert expected_steps(induce(wr, uniform(wr))).start == pytest.approx(p.value, rel=1e-9)
@@ -223,7 +223,7 @@ def test_noisy_sensor_closed_form(recognizable: bool) -> None:
     lo = reference_value(t, uniform_prior(t), 2, upper=False)
     up = reference_value(t, uniform_prior(t), 2, upper=True)
     assert lo == up == Fraction(5, 4)
-    assert [r["action"] for r in p.table()] == ["goL", "goR", "goR", "goL"]
+    assert [r.action for r in p.table()] == ["goL", "goR", "goR", "goL"]
 
 
 def test_noisy_three_state_sensing_helps() -> None:
@@ -390,7 +390,7 @@ def test_policy_with_inapplicable_action_is_rejected() -> None:
     with pytest.raises(ModelValidationError, match=r"action 'B'"):
         belief_strategy(g, np.array([1]))
     p = plan_belief(t)  # B does not apply at b, so the belief {a, b} must use A
-    assert p.value == 1.0 and p.table()[0]["action"] == "A"
+    assert p.value == 1.0 and p.table()[0].action == "A"
 
 
 # -- edge cases and output -------------------------------------------------------------------------

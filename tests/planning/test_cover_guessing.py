@@ -22,9 +22,9 @@ from jostle.analysis import expected_steps
 from jostle.errors import ParameterError
 from jostle.io.convert import task_from_dict
 from jostle.model.task import Task
+from jostle.planning import CoverGuessRow, GuessCover, make_plan, plan_guessing
 from jostle.planning.families import near_sensorless, prime_clocks
 from jostle.planning.guaranteed import explore_knowledge
-from jostle.planning.randomized import GuessCover, make_plan, plan_guessing
 from jostle.planning.select import (
     COVER_KINDS,
     _plan_subsets,
@@ -156,8 +156,9 @@ def test_keys_without_replacement_closed_form() -> None:
     for task, n, k in ((KEYS4, 4, 2), (KEYS5, 5, 2)):
         p = plan_cover_guessing(task, "lp-budget")
         assert p.figures is not None and p.guessing is not None
-        assert len(p.table) == n and all(r["plan_steps"] == 1.0 for r in p.table)
-        assert all(r["weight"] == pytest.approx(1 / n) for r in p.table)
+        assert all(isinstance(r, CoverGuessRow) for r in p.table)
+        assert len(p.table) == n and all(r.plan_steps == 1.0 for r in p.table)  # type: ignore[union-attr]
+        assert all(r.weight == pytest.approx(1 / n) for r in p.table)  # type: ignore[union-attr]
         assert p.figures.expected_steps_worst == pytest.approx((n + 1) / (k + 1), rel=1e-9)
         assert p.planner_bound == pytest.approx(n / k, rel=1e-9)
 
@@ -172,8 +173,8 @@ def test_prime_clocks_2_budget_cover_closed_form() -> None:
     # The bound: k tau = 3 * 3 = 9.
     p = plan_cover_guessing(prime_clocks(2), "lp-budget")
     assert p.figures is not None and p.guessing is not None and p.induced is not None
-    assert [tuple(r["guess"]) for r in p.table] == [("c0.0", "c1.0"), ("c0.0", "c1.1"),
-                                                   ("c0.1", "c1.2")]
+    assert [r.guess for r in p.table] == [("c0.0", "c1.0"), ("c0.0", "c1.1"),  # type: ignore[union-attr]
+                                         ("c0.1", "c1.2")]
     ex = expected_steps(p.induced, exact=True)
     assert ex.start_exact == Fraction(11, 2)
     assert (p.guessing.k, p.guessing.tau, p.planner_bound) == (3, 3.0, 9.0)
@@ -202,7 +203,7 @@ def test_fallback_when_a_subset_is_not_planned() -> None:
     task = prime_clocks(2)
     ref = plan_cover_guessing(task, "lp-budget")
     ks = KnowledgeSpace(task)
-    names = [tuple(r["guess"]) for r in ref.table]
+    names = [r.guess for r in ref.table]  # type: ignore[union-attr]
     bits = np.concatenate([ks.from_names(nm) for nm in names])
     g = explore_knowledge(task, space=ks, starts=bits)
     cov = GuessCover("custom", bits, np.ones(3), np.array([1, 3, 2]), g)

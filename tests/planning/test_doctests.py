@@ -8,9 +8,11 @@ import importlib
 import pytest
 
 MODULES = ["jostle.strategy.knowledge", "jostle.strategy.finite", "jostle.induced_product",
-           "jostle.planning.guaranteed", "jostle.planning.randomized", "jostle.planning.progress",
-           "jostle.planning.optimal", "jostle.planning.connectivity", "jostle.planning.families",
-           "jostle.planning.select", "jostle.planning.belief"]
+           "jostle.planning.andor", "jostle.planning.plan", "jostle.planning.guaranteed",
+           "jostle.planning.guesser", "jostle.planning.guessing", "jostle.planning.dispatch",
+           "jostle.planning.progress", "jostle.planning.optimal", "jostle.planning.connectivity",
+           "jostle.planning.families", "jostle.planning.select", "jostle.planning.belief_graph",
+           "jostle.planning.belief"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 
 from jostle.errors import ParameterError
+from jostle.planning import make_plan
 from jostle.planning.families import odometer, subset_elimination
 from jostle.planning.guaranteed import plan_guaranteed
-from jostle.planning.randomized import make_plan
 
 
 @pytest.mark.parametrize("n", [1, 3, 6, 9])

@@ -18,9 +18,8 @@ from jostle.induced import induce
 from jostle.induced_product import induce_product
 from jostle.io.convert import task_from_dict
 from jostle.model.task import Task
-from jostle.planning import attractor_plan, plan_guaranteed
+from jostle.planning import attractor_plan, plan_guaranteed, worst_case_steps
 from jostle.planning.families import combination_lock, near_sensorless
-from jostle.planning.randomized import worst_case_steps
 from knowledge_reference import brute_labels
 
 
@@ -58,7 +57,7 @@ def test_figure_1_17_has_no_guaranteed_strategy() -> None:
     assert not p.exists and p.bound == math.inf and p.strategy is None
     assert p.blocking == (("s1", "s2"),)
     assert p.verify_certificate()
-    assert p.table() == []
+    assert p.table() == ()
     with pytest.raises(InfeasibleError, match=re.escape("blocking knowledge states {s1,s2}")):
         plan_guaranteed(task, require=True)
     # from a known state there is one (thesis-notes.md §3.2.4 table): label 1
@@ -66,7 +65,7 @@ def test_figure_1_17_has_no_guaranteed_strategy() -> None:
         t1 = Task(task.name, task.model, task.goal, np.array([x == s for x in task.state_names]),
                   task.sensor)
         q = plan_guaranteed(t1)
-        assert q.exists and q.bound == 1.0 and q.table()[0]["action"] == a
+        assert q.exists and q.bound == 1.0 and q.table()[0].action == a
         _check_on_induced(t1, q)
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 import jostle.tasks
+from jostle.planning import make_plan, plan_guessing
 from jostle.planning.families import near_sensorless, odometer, prime_clocks, subset_elimination
-from jostle.planning.randomized import make_plan, plan_guessing
 
 TASKS = [jostle.tasks.three_state(), near_sensorless(4), near_sensorless(6), prime_clocks(2),
          prime_clocks(3), prime_clocks(4), subset_elimination(4), odometer(3)]

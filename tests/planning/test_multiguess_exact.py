@@ -18,8 +18,8 @@ from jostle.analysis import expected_steps
 from jostle.errors import ParameterError
 from jostle.induced_product import induce_product
 from jostle.model.task import Task
+from jostle.planning import Guesser, make_plan, plan_guessing
 from jostle.planning.families import near_sensorless, odometer, prime_clocks, subset_elimination
-from jostle.planning.randomized import _Guesser, make_plan, plan_guessing
 
 KEYS4 = jostle.tasks.keys_in_the_dark(4, 2, variant="arrangements")
 TASKS = [jostle.tasks.three_state(), prime_clocks(2), prime_clocks(3), prime_clocks(4),
@@ -57,7 +57,7 @@ def test_never_worse_than_plain_guessing_nor_the_guarantee(task: Task) -> None:
 
 
 def _rebuild(task: Task, sel: dict, extra: bytes | None = None) -> float:
-    gs = _Guesser(task, None, multi=True)
+    gs = Guesser(task, None, multi=True)
     ks = gs.ks
     flips = frozenset(ks.from_names(nm).tobytes() for nm in sel["flipped"])
     if extra is not None:
@@ -77,7 +77,7 @@ def test_result_is_a_local_optimum(task: Task) -> None:
     # the recorded rule and flips reproduce the figure
     assert _rebuild(task, sel) == pytest.approx(e, rel=1e-9)
     # no single flip at a decision point of the final table improves it
-    gs = _Guesser(task, None, multi=True)
+    gs = Guesser(task, None, multi=True)
     ks = gs.ks
     flips = frozenset(ks.from_names(nm).tobytes() for nm in sel["flipped"])
     final = gs.build(rule=sel["start_rule"], threshold=sel["threshold"], flips=flips)

@@ -15,8 +15,8 @@ from jostle.errors import ParameterError
 from jostle.induced import induce
 from jostle.induced_product import induce_product
 from jostle.io.convert import task_from_dict
+from jostle.planning import DistributionRow, make_plan
 from jostle.planning.optimal import almost_sure_region, plan_max_within, plan_min_expected
-from jostle.planning.randomized import make_plan
 from jostle.strategy import uniform
 
 
@@ -89,4 +89,5 @@ def test_make_plan_optimal_and_feedback() -> None:
     f = make_plan(t, "feedback")
     assert f.figures is not None and f.planner_bound == 2.0
     assert f.figures.expected_steps_worst == pytest.approx(2.0, abs=1e-9)
-    assert f.table == [{"reading": "not-goal", "actions": {"A1": 0.5, "A2": 0.5}}]
+    assert f.table == (DistributionRow("reading", "not-goal", {"A1": 0.5, "A2": 0.5}),)
+    assert f.to_dict()["table"] == [{"reading": "not-goal", "actions": {"A1": 0.5, "A2": 0.5}}]

@@ -15,9 +15,9 @@ from jostle.analysis import expected_steps
 from jostle.errors import ParameterError
 from jostle.induced import induce
 from jostle.io.convert import task_from_dict
+from jostle.planning import make_plan, plan_guessing, plan_uniform
 from jostle.planning.connectivity import connectivity
 from jostle.planning.families import combination_lock, near_sensorless
-from jostle.planning.randomized import make_plan, plan_guessing, plan_uniform
 from jostle.strategy import uniform
 
 

@@ -12,9 +12,9 @@ from hypothesis import strategies as st
 import jostle.tasks
 from jostle.errors import ParameterError
 from jostle.io.convert import task_from_dict
+from jostle.planning import plan_guessing
 from jostle.planning.families import PRIMES, near_sensorless, prime_clocks
 from jostle.planning.guaranteed import plan_guaranteed
-from jostle.planning.randomized import plan_guessing
 from jostle.planning.select import select_cover, select_lp
 
 

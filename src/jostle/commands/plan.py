@@ -23,10 +23,17 @@ BUILTIN_TASKS = ("three-state", "three-state-probabilistic", "three-state-noisy-
                  "combination-lock-N", "prime-clocks-M", "subset-elimination-N", "odometer-D")
 
 
-def resolve_task(spec: str) -> Any:
-    """Load a task file, or build a built-in task by name (see :data:`BUILTIN_TASKS`)."""
+def resolve_task(spec: str, args: argparse.Namespace | None = None) -> Any:
+    """Load a task file, or build a built-in task by name (see :data:`BUILTIN_TASKS`).
+
+    A model file (``.drn``, ``.tra``) is read with ``args.goal`` and ``args.choices``.
+    """
     import jostle.tasks
+    from jostle.commands._model_files import is_model_file, load_model_task
     from jostle.planning import families
+
+    if is_model_file(spec):
+        return load_model_task(spec, args if args is not None else argparse.Namespace())[0]
 
     if spec == "three-state":
         return jostle.tasks.three_state()
@@ -53,12 +60,14 @@ def resolve_task(spec: str) -> Any:
 
         return load_task(p)
     raise ParameterError(
-        f"TASK={spec!r}: expected a .toml/.json task file or one of {list(BUILTIN_TASKS)}")
+        f"TASK={spec!r}: expected a .toml/.json task file, a .drn/.tra model file, or one of "
+        f"{list(BUILTIN_TASKS)}")
 
 
 def register(sub: Any) -> None:
     """Add the ``plan`` and ``compare`` subcommands to ``sub``."""
-    from jostle.planning.randomized import PLAN_KINDS
+    from jostle.commands._model_files import add_model_arguments
+    from jostle.planning.dispatch import PLAN_KINDS
 
     p = sub.add_parser("plan", help="find a strategy for a task (guaranteed or randomized)",
                        description="Plan in the space of knowledge states (thesis ch. 2-3): the "
@@ -70,7 +79,9 @@ def register(sub: Any) -> None:
                        "beliefs, or random action (uniform or --weights).  Every figure "
                        "printed is the analysis engine's, computed on the induced model.")
     p.add_argument("task", metavar="TASK",
-                   help="task file (.toml/.json) or " + ", ".join(BUILTIN_TASKS))
+                   help="task file (.toml/.json), model file (.drn/.tra, with --goal) or "
+                   + ", ".join(BUILTIN_TASKS))
+    add_model_arguments(p)
     p.add_argument("--strategy", choices=PLAN_KINDS, default="guaranteed")
     p.add_argument("--json", action="store_true", help="machine-readable output on stdout")
     p.add_argument("--max-states", type=int, default=2_000_000,
@@ -89,7 +100,9 @@ def register(sub: Any) -> None:
                        "engine's figures side by side: worst-case bound, expected steps against "
                        "the worst and best adversary, 95th percentile of the time to success.")
     c.add_argument("task", metavar="TASK",
-                   help="task file (.toml/.json) or " + ", ".join(BUILTIN_TASKS))
+                   help="task file (.toml/.json), model file (.drn/.tra, with --goal) or "
+                   + ", ".join(BUILTIN_TASKS))
+    add_model_arguments(c)
     c.add_argument("--strategies", default=",".join(PLAN_KINDS),
                    help="comma-separated kinds (default all)")
     c.add_argument("--json", action="store_true", help="machine-readable output on stdout")
@@ -183,7 +196,7 @@ def _write_dot(plan: Any, path: str) -> None:
 def compare_plans(task: Any, kinds: Any, *, max_states: int | None = None) -> list[dict[str, Any]]:
     """One row of figures per strategy kind (a kind that cannot be built gets its reason)."""
     from jostle.errors import JostleError
-    from jostle.planning.randomized import make_plan
+    from jostle.planning.dispatch import make_plan
 
     rows: list[dict[str, Any]] = []
     inf = float("inf")
@@ -209,9 +222,9 @@ def compare_plans(task: Any, kinds: Any, *, max_states: int | None = None) -> li
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from jostle.planning.randomized import PLAN_KINDS
+    from jostle.planning.dispatch import PLAN_KINDS
 
-    task = resolve_task(args.task)
+    task = resolve_task(args.task, args)
     kinds = [k.strip() for k in args.strategies.split(",") if k.strip()]
     for k in kinds:
         if k not in PLAN_KINDS:
@@ -296,9 +309,9 @@ def _num(x: float) -> str:
 
 
 def _plan(args: argparse.Namespace) -> int:
-    from jostle.planning.randomized import make_plan
+    from jostle.planning.dispatch import make_plan
 
-    task = resolve_task(args.task)
+    task = resolve_task(args.task, args)
     plan = make_plan(task, args.strategy, max_states=args.max_states,
                      weights=_parse_weights(args.weights))
     if args.dot:

@@ -12,14 +12,16 @@ and ``K`` a *posterior* one (after it).  A guaranteed strategy from K0 exists ex
 strategy (the adversary picks the start in K0, the outcomes and the readings).
 
 The planner explores the AND-OR graph of knowledge states reachable from K0 (breadth first,
-vectorised over each layer with bitset forward projections and a log-structured interner), then
-labels it in increasing order of label with per-node counters (a unit-cost AND-OR attractor, as
-Knuth's generalisation of Dijkstra's algorithm): every edge is touched once, so the cost is linear
-in the size of the explored graph.  When ``ℓ(K0) = ∞`` the result carries a *certificate*: the
-blocking knowledge states reachable from K0 with infinite label.  That set is closed (every action
-at a blocking posterior leads to a blocking prior, and some reading of a blocking prior gives a
-blocking posterior), so the adversary can keep the robot in it forever;
-:meth:`GuaranteedPlan.verify_certificate` checks this closure independently.
+vectorised over each layer with bitset forward projections and a log-structured interner; the
+graph layout and its algorithms are shared with the belief planner in :mod:`jostle.planning.andor`),
+then labels it in increasing order of label with per-node counters (a unit-cost AND-OR attractor,
+as Knuth's generalisation of Dijkstra's algorithm, :func:`~jostle.planning.andor.worst_case_labels`):
+every edge is touched once, so the cost is linear in the size of the explored graph.  When
+``ℓ(K0) = ∞`` the result carries a *certificate*: the blocking knowledge states reachable from K0
+with infinite label.  That set is closed (every action at a blocking posterior leads to a blocking
+prior, and some reading of a blocking prior gives a blocking posterior), so the adversary
+can keep the robot in it forever; :meth:`GuaranteedPlan.verify_certificate` checks this closure
+independently.
 
 The fully observable case (perfect sensing) needs no knowledge states: :func:`attractor_plan`
 computes the labels ``V(x) = 1 + min_a max_{x' ∈ F(x, a)} V(x')`` on the states themselves, in time
@@ -37,27 +39,37 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from jostle._segments import ranges as _ranges
+from jostle._segments import ranges
+from jostle._validate import check_int
 from jostle.errors import InfeasibleError, ParameterError, StateLimitError
 from jostle.model.sparse import STAY_ACTION
 from jostle.model.task import Task
+from jostle.planning.andor import (
+    UNLABELLED,
+    AndOrGraph,
+    EdgeBuffer,
+    intern_batch,
+    labels_as_float,
+    worst_case_labels,
+)
+from jostle.planning.plan import KnowledgeRow
 from jostle.strategy.finite import FiniteMemoryStrategy
 from jostle.strategy.knowledge import KeyInterner, KnowledgeSpace, keys_of
 from jostle.strategy.tabular import StationaryStrategy
 
 __all__ = ["AttractorPlan", "GuaranteedPlan", "KnowledgeGraph", "attractor_plan",
-           "explore_knowledge", "plan_guaranteed"]
+           "explore_knowledge", "knowledge_strategy", "plan_guaranteed"]
 
-_INF = np.iinfo(np.int64).max
 #: Layers of at most this many states are labelled entry by entry (see :func:`attractor_plan`).
 _SMALL_LEVEL = 16
 
 
-
-
-@dataclass(frozen=True, eq=False)
-class KnowledgeGraph:
+@dataclass(frozen=True, eq=False, kw_only=True)
+class KnowledgeGraph(AndOrGraph):
     """The AND-OR graph of knowledge states reachable from K0 (thesis §3.8).
+
+    The layout of :class:`~jostle.planning.andor.AndOrGraph`, with the knowledge space and the
+    goal posteriors.
 
     Attributes
     ----------
@@ -76,25 +88,7 @@ class KnowledgeGraph:
     """
 
     space: KnowledgeSpace
-    priors: np.ndarray = field(repr=False)
-    posts: np.ndarray = field(repr=False)
     post_goal: np.ndarray = field(repr=False)
-    sense_ptr: np.ndarray = field(repr=False)
-    sense_reading: np.ndarray = field(repr=False)
-    sense_post: np.ndarray = field(repr=False)
-    act_ptr: np.ndarray = field(repr=False)
-    act_action: np.ndarray = field(repr=False)
-    act_prior: np.ndarray = field(repr=False)
-
-    @property
-    def n_priors(self) -> int:
-        """Number of prior knowledge states."""
-        return len(self.priors)
-
-    @property
-    def n_posts(self) -> int:
-        """Number of posterior knowledge states."""
-        return len(self.posts)
 
     @property
     def n_knowledge_states(self) -> int:
@@ -128,19 +122,15 @@ def explore_knowledge(task: Task, *, max_states: int | None = None,
     StateLimitError
         With the number of knowledge states reached.
     """
-    if max_states is not None and (not isinstance(max_states, int) or max_states < 1):
-        raise ParameterError(f"max_states={max_states!r}; expected an integer >= 1 or None")
+    if max_states is not None:
+        check_int("max_states", max_states, minimum=1)
     ks = space if space is not None else KnowledgeSpace(task)
-    nr, na = ks.n_readings, ks.n_actions
+    na = ks.n_actions
     prior_in, post_in = KeyInterner(), KeyInterner()
     prior_rows: list[np.ndarray] = []
     post_rows: list[np.ndarray] = []
-    s_src: list[np.ndarray] = []
-    s_read: list[np.ndarray] = []
-    s_dst: list[np.ndarray] = []
-    a_src: list[np.ndarray] = []
-    a_act: list[np.ndarray] = []
-    a_dst: list[np.ndarray] = []
+    sense = EdgeBuffer(np.int64)  # (prior, reading, posterior)
+    act = EdgeBuffer(np.int64)  # (posterior, action, prior)
     k0 = ks.start_bits[None, :].copy() if starts is None else np.ascontiguousarray(starts, ks.goal_bits.dtype)
     ids0 = prior_in.intern(keys_of(k0))
     if len(prior_in) != len(k0):
@@ -148,25 +138,24 @@ def explore_knowledge(task: Task, *, max_states: int | None = None,
     prior_rows.append(k0)
     frontier_ids = ids0
     frontier = k0
+
+    def check_limit() -> None:
+        held = len(prior_in) + len(post_in)
+        if max_states is not None and held > max_states:
+            raise StateLimitError(
+                f"knowledge-state exploration of task {task.name!r} exceeded "
+                f"max_states={max_states} ({held} reached)", n_states=held)
+
     while len(frontier):
         # sensing: prior -> posteriors
         poss = ks.possible_readings(frontier)
         fi, r = np.nonzero(poss)
         K = frontier[fi] & ks.reading_bits[r]
-        before = len(post_in)
-        pid = post_in.intern(keys_of(K))
-        s_src.append(frontier_ids[fi])
-        s_read.append(r.astype(np.int64))
-        s_dst.append(pid)
-        fresh = pid >= before
-        new_ids, first = np.unique(pid[fresh], return_index=True)
-        newK = K[fresh][first]
+        pid, new_ids, first = intern_batch(post_in, keys_of(K))
+        sense.add(frontier_ids[fi], r.astype(np.int64), pid)
+        newK = K[first]
         post_rows.append(newK)
-        if max_states is not None and len(prior_in) + len(post_in) > max_states:
-            raise StateLimitError(
-                f"knowledge-state exploration of task {task.name!r} exceeded "
-                f"max_states={max_states} ({len(prior_in) + len(post_in)} reached)",
-                n_states=len(prior_in) + len(post_in))
+        check_limit()
         # actions: non-goal posteriors -> priors
         live = ~ks.in_goal(newK)
         newK, new_ids = newK[live], new_ids[live]
@@ -186,37 +175,18 @@ def explore_knowledge(task: Task, *, max_states: int | None = None,
         if not nxt_rows:
             break
         P = np.concatenate(nxt_rows)
-        before = len(prior_in)
-        qid = prior_in.intern(np.concatenate(nxt_keys))
-        a_src.append(np.concatenate(src_l))
-        a_act.append(np.concatenate(act_l))
-        a_dst.append(qid)
-        fresh = qid >= before
-        frontier_ids, first = np.unique(qid[fresh], return_index=True)
-        frontier = P[fresh][first]
+        qid, frontier_ids, first = intern_batch(prior_in, np.concatenate(nxt_keys))
+        act.add(np.concatenate(src_l), np.concatenate(act_l), qid)
+        frontier = P[first]
         prior_rows.append(frontier)
-        if max_states is not None and len(prior_in) + len(post_in) > max_states:
-            raise StateLimitError(
-                f"knowledge-state exploration of task {task.name!r} exceeded "
-                f"max_states={max_states} ({len(prior_in) + len(post_in)} reached)",
-                n_states=len(prior_in) + len(post_in))
+        check_limit()
     priors = np.concatenate(prior_rows)
     posts = np.concatenate(post_rows) if post_rows else np.zeros((0, ks.n_words), ks.goal_bits.dtype)
-    n_pr, n_po = len(priors), len(posts)
-
-    def csr(src: list[np.ndarray], lab: list[np.ndarray], dst: list[np.ndarray], n: int,
-            key2: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        s = np.concatenate(src) if src else np.zeros(0, np.int64)
-        la = np.concatenate(lab) if lab else np.zeros(0, np.int64)
-        d = np.concatenate(dst) if dst else np.zeros(0, np.int64)
-        order = np.lexsort((la, s))
-        ptr = np.concatenate([[0], np.cumsum(np.bincount(s, minlength=n))]).astype(np.int64)
-        _ = key2
-        return ptr, la[order], d[order]
-
-    sp_, sr, sd = csr(s_src, s_read, s_dst, n_pr, nr)
-    ap, aa, ad = csr(a_src, a_act, a_dst, n_po, na)
-    return KnowledgeGraph(ks, priors, posts, ks.in_goal(posts), sp_, sr, sd, ap, aa, ad)
+    sp_, sr, sd = sense.grouped(len(priors))
+    ap, aa, ad = act.grouped(len(posts))
+    return KnowledgeGraph(space=ks, priors=priors, posts=posts, post_goal=ks.in_goal(posts),
+                          sense_ptr=sp_, sense_reading=sr, sense_post=sd, act_ptr=ap,
+                          act_action=aa, act_prior=ad)
 
 
 @dataclass(frozen=True, eq=False)
@@ -260,26 +230,13 @@ class GuaranteedPlan:
         g = self.graph
         if not self.exists:
             return np.zeros(0, dtype=np.int64)
-        seen_pr = np.zeros(g.n_priors, dtype=bool)
-        seen_po = np.zeros(g.n_posts, dtype=bool)
-        seen_pr[0] = True
-        frontier = np.array([0], dtype=np.int64)
-        while len(frontier):
-            _, e = _ranges(g.sense_ptr[frontier], g.sense_ptr[frontier + 1])
-            po = np.unique(g.sense_post[e])
-            po = po[~seen_po[po] & (self.post_action[po] >= 0)]
-            seen_po[po] = True
-            own, e = _ranges(g.act_ptr[po], g.act_ptr[po + 1])
-            pick = g.act_action[e] == self.post_action[po][own]
-            pr = np.unique(g.act_prior[e[pick]])
-            pr = pr[~seen_pr[pr]]
-            seen_pr[pr] = True
-            frontier = pr
+        chosen = g.act_action == self.post_action[g.act_source]
+        seen_po, _ = g.reachable(post_ok=self.post_action >= 0, act_ok=chosen)
         return np.flatnonzero(seen_po)
 
     def table(self, *, limit: int | None = None, reachable_only: bool = True
-              ) -> list[dict[str, Any]]:
-        """The strategy as rows ``{"knowledge": [states], "action": name, "label": n}``.
+              ) -> tuple[KnowledgeRow, ...]:
+        """The strategy as rows (knowledge state, action, label).
 
         One row per non-goal posterior knowledge state with a finite label, in exploration
         order (``limit`` rows at most): by default only those the plan can visit from K0
@@ -291,8 +248,8 @@ class GuaranteedPlan:
             idx = idx[:limit]
         names = g.space.names(g.posts[idx]) if len(idx) else []
         acts = self.task.action_names
-        return [{"knowledge": list(nm), "action": acts[int(self.post_action[k])],
-                 "label": float(self.post_label[k])} for nm, k in zip(names, idx)]
+        return tuple(KnowledgeRow(tuple(nm), acts[int(self.post_action[k])],
+                                  float(self.post_label[k])) for nm, k in zip(names, idx))
 
     def verify_certificate(self) -> bool:
         """Check the blocking set independently: closed, non-goal, containing a K0 reading.
@@ -310,11 +267,11 @@ class GuaranteedPlan:
         bpr[self.blocking_priors] = True
         if not bpr[0] or (bpo & g.post_goal).any():
             return False
-        own, e = _ranges(g.act_ptr[:-1][bpo], g.act_ptr[1:][bpo])
+        _, e = ranges(g.act_ptr[:-1][bpo], g.act_ptr[1:][bpo])
         if len(e) and not bpr[g.act_prior[e]].all():
             return False
         pri = np.flatnonzero(bpr)
-        own, e = _ranges(g.sense_ptr[pri], g.sense_ptr[pri + 1])
+        own, e = ranges(g.sense_ptr[pri], g.sense_ptr[pri + 1])
         some = np.zeros(len(pri), dtype=bool)
         np.logical_or.at(some, own, bpo[g.sense_post[e]])
         return bool(some.all())
@@ -323,96 +280,36 @@ class GuaranteedPlan:
         """JSON-ready summary (the planner's own estimate, labelled as such)."""
         return {"task": self.task.name, "exists": self.exists, "planner_bound": self.bound,
                 "n_priors": self.graph.n_priors, "n_posts": self.graph.n_posts,
-                "blocking": [list(b) for b in self.blocking], "table": self.table(limit=limit)}
-
-
-def _label(g: KnowledgeGraph) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Unit-cost AND-OR labelling in increasing label order (linear in the graph)."""
-    n_pr, n_po = g.n_priors, g.n_posts
-    prior_label = np.full(n_pr, _INF, dtype=np.int64)
-    post_label = np.full(n_po, _INF, dtype=np.int64)
-    post_action = np.full(n_po, -1, dtype=np.int64)
-    cnt = np.diff(g.sense_ptr).astype(np.int64)  # readings still unresolved per prior
-    # reverse edges: posterior -> priors sensing into it; prior -> (posterior, action) acting into it
-    rs_order = np.argsort(g.sense_post, kind="stable")
-    rs_ptr = np.concatenate([[0], np.cumsum(np.bincount(g.sense_post, minlength=n_po))])
-    rs_src = np.repeat(np.arange(n_pr), np.diff(g.sense_ptr))[rs_order]
-    ra_order = np.argsort(g.act_prior, kind="stable")
-    ra_ptr = np.concatenate([[0], np.cumsum(np.bincount(g.act_prior, minlength=n_pr))])
-    ra_src = np.repeat(np.arange(n_po), np.diff(g.act_ptr))[ra_order]
-    ra_act = g.act_action[ra_order]
-    level_posts = np.flatnonzero(g.post_goal)
-    post_label[level_posts] = 0
-    t = 0
-    while len(level_posts):
-        _, e = _ranges(rs_ptr[level_posts], rs_ptr[level_posts + 1])
-        hit = rs_src[e]
-        u, c = np.unique(hit, return_counts=True)
-        cnt[u] -= c
-        done = u[(cnt[u] == 0) & (prior_label[u] == _INF)]
-        prior_label[done] = t
-        _, e = _ranges(ra_ptr[done], ra_ptr[done + 1])
-        src, act = ra_src[e], ra_act[e]
-        fresh = post_label[src] == _INF
-        src, act = src[fresh], act[fresh]
-        # one action per newly labelled posterior: the smallest action id among those completing
-        order = np.lexsort((act, src))
-        src, act = src[order], act[order]
-        first = np.ones(len(src), dtype=bool)
-        first[1:] = src[1:] != src[:-1]
-        src, act = src[first], act[first]
-        post_label[src] = t + 1
-        post_action[src] = act
-        level_posts = src
-        t += 1
-    return prior_label, post_label, post_action
+                "blocking": [list(b) for b in self.blocking],
+                "table": [r.to_dict() for r in self.table(limit=limit)]}
 
 
 def _reachable_blocking(g: KnowledgeGraph, prior_label: np.ndarray,
                         post_label: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Infinite-label priors and posteriors reachable from K0 through infinite-label nodes."""
-    bpr = np.zeros(g.n_priors, dtype=bool)
-    bpo = np.zeros(g.n_posts, dtype=bool)
-    if prior_label[0] != _INF:
+    if prior_label[0] != UNLABELLED:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    bpr[0] = True
-    frontier = np.array([0], dtype=np.int64)
-    while len(frontier):
-        _, e = _ranges(g.sense_ptr[frontier], g.sense_ptr[frontier + 1])
-        po = np.unique(g.sense_post[e])
-        po = po[(post_label[po] == _INF) & ~bpo[po]]
-        bpo[po] = True
-        _, e = _ranges(g.act_ptr[po], g.act_ptr[po + 1])
-        pr = np.unique(g.act_prior[e])
-        pr = pr[(prior_label[pr] == _INF) & ~bpr[pr]]
-        bpr[pr] = True
-        frontier = pr
+    bpo, bpr = g.reachable(post_ok=post_label == UNLABELLED, prior_ok=prior_label == UNLABELLED)
     return np.flatnonzero(bpo), np.flatnonzero(bpr)
 
 
-def _to_float(x: np.ndarray) -> np.ndarray:
-    return np.where(x == _INF, np.inf, x.astype(np.float64))
+def knowledge_strategy(g: KnowledgeGraph, post_action: np.ndarray, name: str
+                       ) -> FiniteMemoryStrategy:
+    """Modes = priors; row (prior p, reading r) -> (action, FP_a(p ∩ Ξ⁻¹(r))) deterministically.
 
-
-def _knowledge_strategy(g: KnowledgeGraph, post_action: np.ndarray, name: str) -> FiniteMemoryStrategy:
-    """Modes = priors; row (prior p, reading r) -> (action, FP_a(p ∩ Ξ⁻¹(r))) deterministically."""
+    ``post_action`` holds an applicable action per posterior (-1: none, the row stays empty).
+    """
     ks = g.space
-    nr, na, nm = ks.n_readings, ks.n_actions, g.n_priors
-    src = np.repeat(np.arange(nm), np.diff(g.sense_ptr))
-    post = g.sense_post
-    act = post_action[post]
-    has = act >= 0
-    src, rd, post, act = src[has], g.sense_reading[has], post[has], act[has]
-    # the prior reached from `post` by `act`
-    own, e = _ranges(g.act_ptr[post], g.act_ptr[post + 1])
-    match = g.act_action[e] == act[own]
-    nxt = np.full(len(post), -1, dtype=np.int64)
-    nxt[own[match]] = g.act_prior[e[match]]
-    rows = src * nr + rd
-    cols = act * nm + nxt
-    table = sp.csr_array((np.ones(len(rows)), (rows, cols)), shape=(nm * nr, na * nm))
+    has = post_action >= 0
+    policy = sp.csr_array((np.ones(int(has.sum())), (np.flatnonzero(has), post_action[has])),
+                          shape=(g.n_posts, ks.n_actions))
+    table, missing = g.mode_table(policy, n_readings=ks.n_readings, n_actions=ks.n_actions)
+    if missing is not None:
+        raise ParameterError(f"knowledge strategy {name!r}: action {missing[0]} is not applicable "
+                             f"at posterior {missing[1]}; expected an action of the graph")
+    nm = g.n_priors
     labels = ["{" + ",".join(n) + "}" for n in ks.names(g.priors)] if nm <= 100_000 else None
-    return FiniteMemoryStrategy(name, "reading", nm, nr, na, table, 0,
+    return FiniteMemoryStrategy(name, "reading", nm, ks.n_readings, ks.n_actions, table, 0,
                                 tuple(labels) if labels is not None else None)
 
 
@@ -453,8 +350,8 @@ def plan_guaranteed(task: Task, *, max_states: int | None = None, require: bool 
     (False, inf, (('s1', 's2'),))
     """
     g = explore_knowledge(task, max_states=max_states)
-    pl, po, pa = _label(g)
-    exists = bool(pl[0] != _INF)
+    pl, po, pa = worst_case_labels(g, g.post_goal)
+    exists = bool(pl[0] != UNLABELLED)
     bpo, bpr = _reachable_blocking(g, pl, po)
     blocking = tuple(g.space.names(g.posts[bpo])) if len(bpo) else ()
     if require and not exists:
@@ -463,9 +360,9 @@ def plan_guaranteed(task: Task, *, max_states: int | None = None, require: bool 
         raise InfeasibleError(
             f"task {task.name!r}: no guaranteed strategy from K0; blocking knowledge states "
             f"{shown}{more} (the adversary can keep the robot in them forever)")
-    strategy = _knowledge_strategy(g, pa, "guaranteed") if exists else None
-    return GuaranteedPlan(task, g, exists, float(_to_float(pl[:1])[0]), _to_float(pl), _to_float(po), pa,
-                          blocking, bpo, bpr, strategy)
+    strategy = knowledge_strategy(g, pa, "guaranteed") if exists else None
+    return GuaranteedPlan(task, g, exists, float(labels_as_float(pl[:1])[0]), labels_as_float(pl),
+                          labels_as_float(po), pa, blocking, bpo, bpr, strategy)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -537,7 +434,7 @@ def attractor_plan(task: Task) -> AttractorPlan:
     order = np.argsort(ye, kind="stable")
     r_ptr = np.concatenate([[0], np.cumsum(np.bincount(ye, minlength=n))])
     r_pair = pe[order]
-    label = np.full(n, _INF, dtype=np.int64)
+    label = np.full(n, UNLABELLED, dtype=np.int64)
     action = np.full(n, -1, dtype=np.int64)
     level = np.flatnonzero(goal)
     label[level] = 0
@@ -563,19 +460,19 @@ def attractor_plan(task: Task) -> AttractorPlan:
             new: list[int] = []
             for q in cand:
                 x = pst[q]
-                if label[x] == _INF:
+                if label[x] == UNLABELLED:
                     label[x] = t + 1
                     action[x] = pac[q]
                     new.append(x)
             level = np.array(new, dtype=np.int64)
             t += 1
             continue
-        _, e = _ranges(r_ptr[level], r_ptr[level + 1])
+        _, e = ranges(r_ptr[level], r_ptr[level + 1])
         u, c = np.unique(r_pair[e], return_counts=True)
         cnt[u] -= c
         done = u[cnt[u] == 0]
         st = m.pair_state[done]
-        fresh = label[st] == _INF
+        fresh = label[st] == UNLABELLED
         done, st = done[fresh], st[fresh]
         first = np.ones(len(st), dtype=bool)  # `done` is sorted by pair, so by state then action
         first[1:] = st[1:] != st[:-1]
@@ -584,7 +481,7 @@ def attractor_plan(task: Task) -> AttractorPlan:
         action[st] = m.pair_action[done]
         level = st
         t += 1
-    lab = np.where(label == _INF, np.inf, label.astype(np.float64))
+    lab = np.where(label == UNLABELLED, np.inf, label.astype(np.float64))
     has = action >= 0
     # outside the attractor nothing is guaranteed; there the strategy picks uniformly among the
     # applicable actions (ours), so that it is total and `induce` accepts it

@@ -33,6 +33,7 @@ from jostle.errors import ParameterError
 from jostle.induced import InducedModel, induce
 from jostle.model.sparse import STAY_ACTION
 from jostle.model.task import Task
+from jostle.planning.plan import support_graph
 from jostle.strategy.tabular import StationaryStrategy
 
 __all__ = ["ProgressCheck", "nominal_labels", "plan_feedback", "progress_check"]
@@ -103,15 +104,8 @@ def nominal_labels(task: Task) -> np.ndarray:
 
 
 def _reachable(ind: InducedModel) -> np.ndarray:
-    m = ind.model
-    n = ind.n_states
-    Wb = sp.csr_array((np.ones(ind.W.nnz), ind.W.indices, ind.W.indptr), shape=ind.W.shape)
-    S = sp.csr_array((np.ones(len(ind.sc_state)), (ind.sc_state, np.arange(len(ind.sc_state)))),
-                     shape=(n, len(ind.sc_state)))
-    R = sp.csr_array((np.ones(m.n_rows), (m.row_pair, np.arange(m.n_rows))),
-                     shape=(m.n_pairs, m.n_rows))
-    E = sp.csr_array((np.ones(m.nnz), m.succ, m.row_ptr), shape=(m.n_rows, n))
-    G = sp.csr_array(S @ Wb @ R @ E)
+    """States reachable from the start along the support, not through the goal."""
+    G = support_graph(ind)
     seen = np.asarray(ind.start, bool).copy()
     frontier = np.flatnonzero(seen & ~ind.goal)
     while len(frontier):

@@ -26,7 +26,7 @@ Our additions (the thesis text gives none of this; all named "ours" in the repor
   the step's reading) a set ``S`` of the cover with ``S ∩ T ≠ ∅`` is drawn, its weight renormalised
   over those sets, and the guaranteed plan of ``S ∩ T`` is run while ``T`` is tracked, with a new
   guess on inconsistency or a false goal claim, exactly as the singleton guessing of
-  :func:`jostle.planning.randomized.plan_guessing` (which is the special case of the uniform
+  :func:`jostle.planning.guessing.plan_guessing` (which is the special case of the uniform
   singleton cover, with identical strategy and figures).  ``S ∩ T ⊆ S`` has a plan no longer than
   ``S``'s: applicability ("applies at every state"), forward projection and sensing are monotone
   under inclusion, so ``ℓ⁺(S ∩ T) <= ℓ(S)`` (checked exhaustively in the tests; where it failed,
@@ -52,11 +52,13 @@ from jostle._validate import check_choice
 from jostle.errors import ParameterError
 from jostle.induced_product import induce_product
 from jostle.model.task import Task
-from jostle.planning.guaranteed import _INF, KnowledgeGraph, _label, explore_knowledge
-from jostle.planning.randomized import GuessCover, Plan, _Guesser, evaluate
+from jostle.planning.andor import UNLABELLED, worst_case_labels
+from jostle.planning.guaranteed import KnowledgeGraph, explore_knowledge
+from jostle.planning.guesser import GuessCover, Guesser
+from jostle.planning.plan import Plan, evaluate
 from jostle.strategy.knowledge import KnowledgeSpace
 
-__all__ = ["COVER_KINDS", "CoverLP", "ExecutedCover", "GuessCover", "SelectCover",
+__all__ = ["COVER_KINDS", "CoverLP", "ExecutedCover", "SelectCover",
            "plan_cover_guessing", "select_cover", "select_lp"]
 
 #: Largest number of non-goal states of K whose subsets are enumerated.
@@ -125,7 +127,7 @@ class ExecutedCover:
     cover_lp : CoverLP
         The cover of ``U`` that is run, with its one-round bound ``k τ*(U)``.
     bound : float
-        ``k * tau`` (:class:`~jostle.planning.randomized.GuessingInfo`): the executed bound over
+        ``k * tau`` (:class:`~jostle.planning.plan.GuessingInfo`): the executed bound over
         the true knowledge states where the strategy guesses; at most ``cover_lp.bound``.
     expected_steps_worst, worst_case_steps, p_reach_worst : float
         The analysis engine's figures on the induced product (worst adversary).
@@ -311,10 +313,10 @@ def _plan_subsets(task: Task, ks: KnowledgeSpace, elems: np.ndarray) -> _Subsets
     sub = np.zeros((len(ints), ks.n_states), dtype=bool)
     sub[:, elems] = bits
     g = explore_knowledge(task, space=ks, starts=ks.pack(sub))
-    pl, _, _ = _label(g)
-    lab_all = np.full(1 << m, _INF, dtype=np.int64)
+    pl, _, _ = worst_case_labels(g, g.post_goal)
+    lab_all = np.full(1 << m, UNLABELLED, dtype=np.int64)
     lab_all[ints] = pl[:len(ints)]
-    fin = lab_all != _INF
+    fin = lab_all != UNLABELLED
     if not (bits[fin[ints]].any(axis=0)).all():
         bad = task.state_names[int(elems[int(np.flatnonzero(~bits[fin[ints]].any(axis=0))[0])])]
         raise ParameterError(
@@ -498,14 +500,14 @@ def _run_cover(task: Task, kind: str | GuessCover, universe: np.ndarray, sb: _Su
                tol: float, max_states: int | None) -> tuple[Plan, CoverLP]:
     """The cover's strategy, its induced product and figures; and the cover of U that is run."""
     if isinstance(kind, GuessCover):
-        gs = _Guesser(task, max_states, multi=False, cover=kind)
+        gs = Guesser(task, max_states, multi=False, cover=kind)
         lab = kind.labels.astype(np.float64)
         w = kind.weights / kind.weights.sum()
         A = gs.ks.unpack(kind.bits)[:, universe]
         nm = [tuple(task.state_names[int(universe[j])] for j in np.flatnonzero(row)) for row in A]
         lp = _cover(nm, A, lab, w)
     elif kind == "singletons" or len(universe) == 0:  # (no non-goal state: nothing to guess)
-        gs = _Guesser(task, max_states, multi=False)
+        gs = Guesser(task, max_states, multi=False)
         ok = gs.x_ok[universe]
         xs = universe[ok]
         nm = [(task.state_names[int(x)],) for x in xs]
@@ -521,7 +523,7 @@ def _run_cover(task: Task, kind: str | GuessCover, universe: np.ndarray, sb: _Su
         use = q > 1e-12
         w = np.ones(int(use.sum())) if kind == "uniform-maximal" else q[use]
         cover = GuessCover(kind, sb.bits(S[use]), w, sb.lab_all[S[use]].copy(), sb.graph)
-        gs = _Guesser(task, max_states, multi=False, cover=cover)
+        gs = Guesser(task, max_states, multi=False, cover=cover)
     built = gs.build()
     info = built.info
     # the executed bound k * tau (for uniform singletons tau = M, so this is M k)
@@ -542,7 +544,7 @@ def plan_cover_guessing(task: Task, cover: str | GuessCover = "lp-budget", *,
     the cover among those meeting ``T``, with probability ``q_S / Σ_{S' ∩ T ≠ ∅} q_{S'}``, and run
     the guaranteed plan of ``S ∩ T`` while tracking ``T``; a guessed action that does not apply at
     every state of ``T`` is not used (its guess is dropped and the others renormalised).  The
-    code is that of :func:`jostle.planning.randomized.plan_guessing`, generalised: ``"singletons"``
+    code is that of :func:`jostle.planning.guessing.plan_guessing`, generalised: ``"singletons"``
     gives the same strategy and figures.
 
     Parameters
@@ -552,7 +554,7 @@ def plan_cover_guessing(task: Task, cover: str | GuessCover = "lp-budget", *,
         The cover of the universe ``U`` (the non-goal states reachable from K0), chosen as in
         :func:`select_cover`: singletons with a plan (uniform), inclusion-maximal guaranteed sets
         (uniform or SELECT-LP weights), or the best plan-length budget (LP weights); or a custom
-        :class:`~jostle.planning.randomized.GuessCover`.
+        :class:`~jostle.planning.guesser.GuessCover`.
     max_states : int, optional
         Limit on modes and product states.
     tol : float

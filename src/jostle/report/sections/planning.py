@@ -26,7 +26,7 @@ from jostle.planning.families import (
 )
 from jostle.planning.guaranteed import plan_guaranteed
 from jostle.planning.progress import progress_check
-from jostle.planning.randomized import make_plan
+from jostle.planning.dispatch import make_plan
 from jostle.report.framework import Check, Claim, ReportContext, Section
 from jostle.sim import simulate
 from jostle.strategy import uniform
@@ -472,7 +472,9 @@ def _belief(ctx: ReportContext) -> Section:
     assert keys.figures is not None and noisy.figures is not None and noisy.induced is not None
     checks = [
         CLAIMS["belief_keys"].check(keys.value, name=f"keys n={n}, k={k}: belief-MDP optimum "
-                                    "(uniform prior)"),
+                                    "(uniform prior)", role="derivation",
+                                    note="the planner finds trying without replacement on its "
+                                    "own, from the placements: the derivation of (n+1)/(k+1)"),
         Check("keys: prior-weighted expectation of the strategy (analysis engine) = belief value",
               keys.prior_expected, keys.value, 1e-9, abs(keys.prior_expected - keys.value) <= 1e-9,
               "consistency"),
