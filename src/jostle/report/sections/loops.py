@@ -76,10 +76,11 @@ def _jamming(ctx: ReportContext) -> Section:
     from jostle.mc import simulate
 
     n_sim = 20_000 if ctx.quick else 200_000
+    seeds = np.random.SeedSequence(ctx.seed).spawn(4)  # one child stream per simulation
     checks: list[Check] = []
     # (1) the diagram's closed form against the contact-force LP, and the wedging depth
     slot = Slot(width=1.0, clearance=0.01, mu=0.3, depth=0.6)
-    rng = np.random.default_rng(ctx.seed)
+    rng = np.random.default_rng(seeds[3])
     u = rng.uniform(-3 / slot.mu, 3 / slot.mu, 60 if ctx.quick else 400)
     v = rng.uniform(-3 - 4 * slot.lam, 3 + 4 * slot.lam, u.size)
     keep = np.abs(v - slot.boundary(u)) > 1e-7
@@ -101,10 +102,10 @@ def _jamming(ctx: ReportContext) -> Section:
     # (2) the jammed drawer, jiggled
     drawer = Drawer(slot=slot)
     p = drawer.p_attempt()
-    sim = simulate(drawer_step, loop_init, drawer, n_episodes=n_sim, horizon=100_000, rng=ctx.seed)
+    sim = simulate(drawer_step, loop_init, drawer, n_episodes=n_sim, horizon=100_000, rng=seeds[0])
     exp = _certified(loop_task("drawer", p, action="jiggle-push"))
     curve = drawer_curve(drawer, n=61 if ctx.quick else 121)
-    xi = np.random.default_rng(ctx.seed + 1).uniform(-1, 1, (2, n_sim))
+    xi = np.random.default_rng(seeds[1]).uniform(-1, 1, (2, n_sim))
     hits = drawer.slides_at(drawer.push_angle + drawer.angle_amp * xi[0],
                             drawer.push_moment + drawer.moment_amp * xi[1])
     checks += [
@@ -121,7 +122,7 @@ def _jamming(ctx: ReportContext) -> Section:
     # (3) a wedged part, tapped
     tap = Tap()
     pt = tap.p_attempt()
-    simt = simulate(tap_step, loop_init, tap, n_episodes=n_sim, horizon=100_000, rng=ctx.seed + 2)
+    simt = simulate(tap_step, loop_init, tap, n_episodes=n_sim, horizon=100_000, rng=seeds[2])
     tcurve = tap_curve(tap, n=41 if ctx.quick else 81)
     checks += [
         _exact("tap: the part is wedged (depth 0.2 < mu d = 0.3)", float(tap.slot.wedged), 1.0,
@@ -134,7 +135,7 @@ def _jamming(ctx: ReportContext) -> Section:
     figures = [_figure(ctx, "loops_drawer_jamming", plot_jamming(drawer, curve)),
                _figure(ctx, "loops_tap_curve", plot_curve(tcurve, xlabel="largest tap impulse j_max"))]
     stops = curve.stops_helping
-    table = [["loop", "p per attempt", "expected attempts (certified)", "simulated mean", "95% CI"],
+    table: list[list[Any]] = [["loop", "p per attempt", "expected attempts (certified)", "simulated mean", "95% CI"],
              ["drawer (jiggle scale 1)", p, exp, sim.mean, list(sim.ci95)],
              [f"drawer (best scale {curve.best_amplitude:.3g})", curve.best_p, 1 / curve.best_p, "", ""],
              ["tap (j_max 2)", pt, 1 / pt, simt.mean, list(simt.ci95)]]
@@ -182,12 +183,13 @@ def _needle_key(ctx: ReportContext) -> Section:
     from jostle.mc import simulate
 
     n_sim = 20_000 if ctx.quick else 200_000
+    seeds = np.random.SeedSequence(ctx.seed).spawn(2)
     checks: list[Check] = []
     needle = Needle()
     cells = (51, 101) if ctx.quick else (51, 101, 201, 401)
     chain = {c: _certified(needle_task(needle, n_cells=c)) for c in cells}
     e_fine = chain[cells[-1]]
-    sim = simulate(needle_step, needle_init, needle, n_episodes=n_sim, horizon=100_000, rng=ctx.seed)
+    sim = simulate(needle_step, needle_init, needle, n_episodes=n_sim, horizon=100_000, rng=seeds[0])
     checks += [
         _exact("needle: no guaranteed strategy (3-sigma worst offset exceeds the clearance)",
                float(needle.guaranteed()), 0.0, _WHERE,
@@ -202,7 +204,7 @@ def _needle_key(ctx: ReportContext) -> Section:
     straight = float(key.attempt_time(0.0) / key.p_attempt(0.0))
     pk = float(key.p_attempt(best_a))
     simk = simulate(key_step, loop_init, (key, best_a), n_episodes=n_sim, horizon=100_000,
-                    rng=ctx.seed + 3)
+                    rng=seeds[1])
     checks += [
         _within("key: simulated approaches at the best amplitude vs 1/p", simk.mean, 1 / pk,
                 _sim_se(simk), _WHERE_LEMMA, f"{n_sim} simulated loops"),
@@ -213,7 +215,7 @@ def _needle_key(ctx: ReportContext) -> Section:
     from jostle.plotting.loops import plot_key, plot_needle
 
     figures = [_figure(ctx, "loops_needle", plot_needle(needle)), _figure(ctx, "loops_key", plot_key(key))]
-    table = [["loop", "p per attempt", "expected attempts (certified)", "simulated mean", "95% CI"],
+    table: list[list[Any]] = [["loop", "p per attempt", "expected attempts (certified)", "simulated mean", "95% CI"],
              ["needle (from offset 2)", float(needle.p_attempt(needle.start)), e_fine, sim.mean,
               list(sim.ci95)],
              [f"key (amplitude {best_a:.3g})", pk, 1 / pk, simk.mean, list(simk.ci95)]]
