@@ -14,7 +14,7 @@ from typing import Any
 
 from jostle.commands._common import OK, emit_json, format_table, info
 
-__all__ = ["analyse_navigation", "register"]
+__all__ = ["register"]
 
 #: Discretised tasks above this many states are analysed only when asked (``--analysis yes``).
 AUTO_ANALYSIS_STATES: int = 300_000
@@ -49,26 +49,6 @@ def register(sub: Any) -> None:
     p.set_defaults(func=_navigate)
 
 
-def analyse_navigation(params: Any, *, sub: int = 1) -> dict[str, Any]:
-    """Trap cells, P(reach) and expected steps of the discretised task (certified engine)."""
-    from jostle.analysis import expected_steps, qualitative, reach_probability
-    from jostle.continuous.navigation.analysis import navigation_task
-    from jostle.induced import induce
-    from jostle.strategy import uniform
-
-    nt = navigation_task(params, sub=sub)
-    ind = induce(nt.task, uniform(nt.task))
-    q = qualitative(ind)
-    never = ~q.possible
-    n_cells = nt.centers.shape[0] // max(1, int(nt.phase.max()) + 1)
-    trap_sub = never[:n_cells]  # descending phase (all phases for memoryless strategies)
-    e = expected_steps(ind, adversary="worst")
-    pr = reach_probability(ind, qual=q)
-    return {"p_reach_worst": float(pr.start), "expected_steps_worst": float(e.start),
-            "trap_cells": float(trap_sub.sum()) / sub**2, "start_trapped": bool(never[nt.start_state]),
-            "states": nt.task.n_states, "sub": sub}
-
-
 def _fin(x: float) -> Any:
     return x if math.isfinite(x) else "inf"
 
@@ -80,6 +60,7 @@ def _navigate(args: argparse.Namespace) -> int:
     from jostle.continuous.navigation.sim import nav_init, nav_step
     from jostle.io.worlds import load_world
     from jostle.mc import simulate
+    from jostle.solvers import analyse_navigation
 
     check_int("--trials", args.trials, minimum=1, maximum=10**7)
     check_int("--horizon", args.horizon, minimum=1, maximum=10**8)

@@ -53,9 +53,12 @@ def _read(path: Path) -> bytes:
         return fh.read(MAX_WORLD_BYTES + 1)
 
 
-def _goal_mask(shape: tuple[int, int], goal: Sequence[float], radius: float) -> np.ndarray:
+def _goal_mask(shape: tuple[int, int], goal: Sequence[float], radius: float, *, centre: bool = False
+               ) -> np.ndarray:
+    """Cells within ``radius`` of a goal cell ``(row, col)`` (or, ``centre=True``, of a point)."""
     rr, cc = np.mgrid[0:shape[0], 0:shape[1]]
-    return (rr + 0.5 - goal[0]) ** 2 + (cc + 0.5 - goal[1]) ** 2 <= max(radius, 0.5) ** 2
+    off = 0.5 if centre else 0.0
+    return (rr + off - goal[0]) ** 2 + (cc + off - goal[1]) ** 2 <= max(radius, 0.5) ** 2
 
 
 def _world(name: str, free: np.ndarray, start: Sequence[float] | None, goal: Sequence[float] | None,
@@ -143,7 +146,7 @@ def world_from_dict(data: dict[str, Any], *, name: str = "world") -> GridWorld:
         return ((y1 - y) / res, (x - x0) / res)
     start = cell(sx, sy)
     gc = cell(gx, gy)
-    goal = _goal_mask((h, w), gc, gr / res)
+    goal = _goal_mask((h, w), gc, gr / res, centre=True)
     return GridWorld(nm, ~blocked, goal, start, res)
 
 

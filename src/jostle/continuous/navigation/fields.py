@@ -105,17 +105,22 @@ def navigation_function(world: GridWorld) -> np.ndarray:
 
 
 def direction_field(world: GridWorld, field: np.ndarray) -> np.ndarray:
-    """``-∇field`` ``(dr, dc)`` by central differences, ``(2, H, W)`` (its length is the slope).
+    """``-∇field`` ``(dr, dc)`` by finite differences over free neighbours, ``(2, H, W)``.
 
-    Obstacles and the outside take the largest finite value plus one, so directions near walls
-    point away from them.
+    Central differences where both neighbours along an axis are free, one-sided where one is,
+    zero where neither is; its length is the field's slope (obstacles contribute through the
+    repulsive term, not through made-up values inside them).
     """
-    finite = field[np.isfinite(field)]
-    top = (finite.max() if finite.size else 0.0) + 1.0
-    f = np.pad(np.where(np.isfinite(field), field, top), 1, mode="constant", constant_values=top)
-    gr = 0.5 * (f[2:, 1:-1] - f[:-2, 1:-1])
-    gc = 0.5 * (f[1:-1, 2:] - f[1:-1, :-2])
-    out = -np.stack([gr, gc])
+    f = np.pad(np.where(world.free & np.isfinite(field), field, np.nan), 1, constant_values=np.nan)
+    out = np.zeros((2, *field.shape))
+    centre = f[1:-1, 1:-1]
+    for axis, (fwd, bwd) in enumerate(((f[2:, 1:-1], f[:-2, 1:-1]), (f[1:-1, 2:], f[1:-1, :-2]))):
+        d_f = fwd - centre
+        d_b = centre - bwd
+        both = np.isfinite(d_f) & np.isfinite(d_b)
+        g = np.where(both, 0.5 * (np.where(both, d_f, 0) + np.where(both, d_b, 0)),
+                     np.where(np.isfinite(d_f), d_f, np.where(np.isfinite(d_b), d_b, 0.0)))
+        out[axis] = -g
     return np.where(world.free[None], out, 0.0)
 
 

@@ -30,7 +30,7 @@ def _figure(ctx: ReportContext, name: str, fig: Any) -> str:
 
 
 def _analyse(params: Any, sub: int = 1) -> dict[str, Any]:
-    from jostle.commands.navigate import analyse_navigation
+    from jostle.solvers import analyse_navigation
 
     return analyse_navigation(params, sub=sub)
 
@@ -60,7 +60,8 @@ def build(ctx: ReportContext) -> list[Section]:
     settings = {"gradient": {}, "navfn": {}, "noise": {"eta": 8.0}, "rpp": {"walk": 30},
                 "feedback": {"sigma_sense": 1.0, "sigma_ctrl": 0.1}}
     rows: list[list[Any]] = [["strategy", "success (simulated)", "mean steps", "95% CI",
-                              "P(reach), discretised", "E[steps], discretised", "trap cells"]]
+                              "P(reach), discretised", "E[steps], discretised (cell centres: low)",
+                              "trap cells"]]
     ours: dict[str, Any] = {"world": world.to_dict(), "trials": trials, "horizon": horizon}
     checks: list[Check] = []
     params_of: dict[str, Any] = {}
@@ -120,7 +121,7 @@ def build(ctx: ReportContext) -> list[Section]:
                          f"E = {analysed[0]:.4g} at η={etas[0]:g}, {analysed[best]:.4g} at η={etas[best]:g}, "
                          f"{analysed[-1]:.4g} at η={etas[-1]:g}"))
     # discretisation error of the certified task against the continuous simulation
-    subs = (1, 2) if ctx.quick else (1, 2, 3, 4)
+    subs = (1, 2) if ctx.quick else (1, 2, 4)  # nested sub-cell grids
     p8 = params_of["noise"]
     with ctx.timed("navigation: discretisation"):
         ref = simulate(nav_step, nav_init, p8, n_episodes=1000 if ctx.quick else 20_000, horizon=50_000,
