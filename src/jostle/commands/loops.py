@@ -229,6 +229,7 @@ def _key(args: argparse.Namespace) -> int:
     rec = loop_report("key", p, exp, sim, {**key.to_dict(), "amplitude": amp},
                       {"best_amplitude": best_a, "best_expected_time": best_t,
                        "straight_expected_time": straight,
+                       "oscillation_helps": list(key.helps_range() or []) or None,
                        "jiggle_p_attempt": key.jiggle.p_attempt(),
                        "expected_time": float(key.expected_time(amp))})
     rows = [["amplitude", amp], ["p per approach (closed form)", p],

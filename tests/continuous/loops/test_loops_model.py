@@ -130,6 +130,15 @@ def test_key_closed_form_and_best_amplitude() -> None:
     _mean_ok(sim, 1 / k.p_attempt(a))
 
 
+def test_key_oscillation_stops_helping() -> None:
+    k = Key()
+    lo, hi = k.helps_range()  # type: ignore[misc]
+    straight = float(k.attempt_time(0.0)) / k.p_attempt(0.0)
+    assert lo == 0.0 and float(k.attempt_time(hi)) / k.p_attempt(hi) == pytest.approx(straight, rel=1e-9)
+    assert float(k.attempt_time(hi * 1.1)) / k.p_attempt(hi * 1.1) > straight
+    assert Key(t_per_amp=100.0).helps_range() is None  # oscillating too costly never helps
+
+
 @pytest.mark.parametrize("p", [0.0, 0.3, 1.0])
 def test_loop_task_gives_one_over_p(p: float) -> None:
     """A check of the engine: a geometric loop takes 1/p attempts by construction."""

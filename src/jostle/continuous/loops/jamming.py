@@ -146,8 +146,9 @@ def contact_tilt(width: float, clearance: float, depth: float) -> float:
 
     Examples
     --------
-    >>> round(contact_tilt(1.0, 0.01, 0.5), 6)
-    0.020193
+    >>> t = contact_tilt(1.0, 0.01, 0.5)
+    >>> round(t, 6), round(math.cos(t) + 0.5 * math.sin(t), 12)  # on the contact equation
+    (0.020418, 1.01)
     """
     check_real("width", width, positive=True)
     check_real("clearance", clearance, positive=True)

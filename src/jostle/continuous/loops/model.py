@@ -264,7 +264,7 @@ class Needle:
     Examples
     --------
     >>> n = Needle()
-    >>> 0.0 < n.p_attempt(0.0) < 1.0
+    >>> 0.0 < float(n.p_attempt(0.0)) < 1.0
     True
     """
 
@@ -431,6 +431,30 @@ class Key:
 
         res = _bounded_min(obj, float(lo_), float(hi_))
         return (res, obj(res)) if obj(res) <= vals[i] else (float(grid[i]), float(vals[i]))
+
+    def helps_range(self, *, a_max: float | None = None) -> tuple[float, float] | None:
+        """Amplitudes ``(0, a_hi)`` at which oscillating beats the straight approach's expected time.
+
+        ``a_hi`` is where the expected approach time climbs back to the straight approach's (found
+        by bisection on a grid bracket); beyond it oscillating stops helping.  ``None`` when no
+        amplitude helps.
+        """
+        hi = 6.0 * self.sigma if a_max is None else check_real("a_max", a_max, positive=True)
+        grid = np.linspace(0.0, hi, 1201)
+        t = np.asarray(self.attempt_time(grid)) / np.asarray(self.p_attempt(grid))
+        worse = np.nonzero((grid > 0) & (t >= t[0]))[0]
+        if t[1] >= t[0]:
+            return None
+        if worse.size == 0:
+            return (0.0, float(hi))
+        lo_a, hi_a = float(grid[worse[0] - 1]), float(grid[worse[0]])
+        for _ in range(60):
+            mid = 0.5 * (lo_a + hi_a)
+            if float(self.attempt_time(mid) / self.p_attempt(mid)) < t[0]:
+                lo_a = mid
+            else:
+                hi_a = mid
+        return (0.0, 0.5 * (lo_a + hi_a))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready parameters."""

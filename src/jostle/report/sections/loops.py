@@ -20,6 +20,7 @@ __all__ = ["build"]
 
 _WHERE = "§1.2.1-1.2.2 (thesis-ch1.txt L942-970)"
 _WHERE_LEMMA = "thesis-notes §2.1 (eventual convergence: E[#trials] = 1/p)"
+_HEADER = ["loop", "p per attempt", "expected attempts (certified)", "simulated mean", "95% CI"]
 _WHITNEY = "Whitney 1982 (ASME JDSMC 104:65-77): wedging iff depth < mu d"
 
 
@@ -135,7 +136,7 @@ def _jamming(ctx: ReportContext) -> Section:
     figures = [_figure(ctx, "loops_drawer_jamming", plot_jamming(drawer, curve)),
                _figure(ctx, "loops_tap_curve", plot_curve(tcurve, xlabel="largest tap impulse j_max"))]
     stops = curve.stops_helping
-    table: list[list[Any]] = [["loop", "p per attempt", "expected attempts (certified)", "simulated mean", "95% CI"],
+    table: list[list[Any]] = [_HEADER,
              ["drawer (jiggle scale 1)", p, exp, sim.mean, list(sim.ci95)],
              [f"drawer (best scale {curve.best_amplitude:.3g})", curve.best_p, 1 / curve.best_p, "", ""],
              ["tap (j_max 2)", pt, 1 / pt, simt.mean, list(simt.ci95)]]
@@ -202,6 +203,7 @@ def _needle_key(ctx: ReportContext) -> Section:
     key = Key()
     best_a, best_t = key.best_amplitude()
     straight = float(key.attempt_time(0.0) / key.p_attempt(0.0))
+    helps = key.helps_range()
     pk = float(key.p_attempt(best_a))
     simk = simulate(key_step, loop_init, (key, best_a), n_episodes=n_sim, horizon=100_000,
                     rng=seeds[1])
@@ -215,7 +217,7 @@ def _needle_key(ctx: ReportContext) -> Section:
     from jostle.plotting.loops import plot_key, plot_needle
 
     figures = [_figure(ctx, "loops_needle", plot_needle(needle)), _figure(ctx, "loops_key", plot_key(key))]
-    table: list[list[Any]] = [["loop", "p per attempt", "expected attempts (certified)", "simulated mean", "95% CI"],
+    table: list[list[Any]] = [_HEADER,
              ["needle (from offset 2)", float(needle.p_attempt(needle.start)), e_fine, sim.mean,
               list(sim.ci95)],
              [f"key (amplitude {best_a:.3g})", pk, 1 / pk, simk.mean, list(simk.ci95)]]
@@ -230,13 +232,16 @@ def _needle_key(ctx: ReportContext) -> Section:
               "simulated": {"mean": sim.mean, "ci95": list(sim.ci95)}, "key": key.to_dict(),
               "best_amplitude": best_a, "best_expected_time": best_t,
               "straight_expected_time": straight,
+              "oscillation_helps": list(helps) if helps else None,
               "key_simulated": {"mean": simk.mean, "ci95": list(simk.ci95)}},
         model="Needle: eye 0.8, thread 0.3; the tip's lateral offset is sensed with Gaussian error "
               "0.25 and corrected with proportional control error 0.1 (the planar loop's error "
               "models, one-dimensional); a miss leaves the tip where it landed, so the loop is a "
               "Markov chain on the offset, discretised into cells for the certified engine. Key: "
               "offset after the approach N(0, 1), keyhole 0.5; an oscillation of amplitude a sweeps "
-              "[x-a, x+a] at a time cost of 1 per unit amplitude (ours).",
+              "[x-a, x+a] at a time cost of 1 per unit amplitude (ours)"
+              + (f"; oscillating beats the straight approach for 0 < a < {helps[1]:.3g} and stops "
+                 "helping beyond" if helps else "") + ".",
         command="jostle loops needle --json; jostle loops key --json",
         checks=checks, figures=figures, table=table,
         notes="The needle's expected attempts come from the discretised chain (certified), checked "
