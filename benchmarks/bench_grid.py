@@ -5,9 +5,10 @@ For each N (default 300 and 1000): build ``jostle.tasks.grid(N)``, then
 * jostle: time ``expected_steps(induce(task, uniform(task)), adversary="worst")`` (the pipeline
   from a built task) and take the value at (N-1, N-1), the start state;
 * Storm: export the induced model as DRN (``jostle.io.export.write_drn``), load it with
-  ``stormpy.build_model_from_drn`` and time ``R{"steps"}max=? [F "goal"]`` with every min-max
-  method Storm offers for MDPs, each in a forked child process with a timeout so that the script
-  cannot hang.
+  ``stormpy.build_model_from_drn`` and/or build G(N) from a PRISM encoding (``GRID_PRISM``,
+  ``--storm-input prism``), and time ``R{"steps"}max=? [F "goal"]`` with every min-max
+  method Storm offers for MDPs on each input, each in a forked child process with a timeout so
+  that the script cannot hang; the best (input, method) pair is Storm's figure.
 
 Model building, exporting and loading are printed but counted in neither side's solve time.  The
 script prints both values, their relative difference (must be <= 1e-6), whether jostle's value lies
@@ -49,6 +50,22 @@ METHODS: list[tuple[str, str]] = [
 ]
 REL_TOL = 1e-6
 PROPERTY = 'R{"steps"}max=? [ F "goal" ]'
+#: G(N) in PRISM's language, as a Storm user would write it (``--storm-input prism``): the same
+#: N*N states and rows as ``jostle.tasks.grid(N)`` (Storm numbers the states in its own order).
+GRID_PRISM = """mdp
+const int N;
+module grid
+  x : [0..N-1] init N-1;
+  y : [0..N-1] init N-1;
+  [] x>0 -> 0.6:(x'=x-1) + 0.1:(x'=max(x-1,0)) + 0.1:(x'=min(x+1,N-1))
+            + 0.1:(y'=max(y-1,0)) + 0.1:(y'=min(y+1,N-1));
+  [] y>0 -> 0.6:(y'=y-1) + 0.1:(x'=max(x-1,0)) + 0.1:(x'=min(x+1,N-1))
+            + 0.1:(y'=max(y-1,0)) + 0.1:(y'=min(y+1,N-1));
+  [] x=0 & y=0 -> true;
+endmodule
+label "goal" = x=0 & y=0;
+rewards "steps" x+y>0 : 1; endrewards
+"""
 
 
 def _run_child(fn: Callable[[], dict[str, Any]], timeout: float) -> dict[str, Any]:
@@ -143,7 +160,8 @@ def _fmt(x: float) -> str:
 
 
 def bench(N: int, *, timeout: float, precision: float, methods: Sequence[tuple[str, str]],
-          workdir: Path, repeat: int = 1, rounds: int = 1) -> dict[str, Any]:
+          workdir: Path, repeat: int = 1, rounds: int = 1,
+          storm_inputs: Sequence[str] = ("drn", "prism")) -> dict[str, Any]:
     """Run the benchmark for one N; print and return the figures."""
     import stormpy
 
@@ -168,24 +186,50 @@ def bench(N: int, *, timeout: float, precision: float, methods: Sequence[tuple[s
               f"{_fmt(jo['value'])} [certified {_fmt(jo['lower'])}, {_fmt(jo['upper'])}] "
               f"in {jo['time']:.3f} s ({jo['n_iter']} iterations, {jo['method']})", flush=True)
 
-    t0 = time.perf_counter()
-    ind = induce(task, uniform(task))
+    storm_models: dict[str, Any] = {}
+    t_export = t_load = 0.0
     drn = workdir / f"grid-{N}.drn"
-    ex = write_drn(ind, drn)
-    t_export = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    model = stormpy.build_model_from_drn(str(drn))
-    t_load = time.perf_counter() - t0
-    print(f"export DRN ({drn.stat().st_size / 1e6:.1f} MB, {ex.sidecar['n_nodes']} nodes, "
-          f"{ex.sidecar['n_choices']} choices, p={ex.steps_per_robot_step}): {t_export:.2f} s; "
-          f"stormpy load: {t_load:.2f} s (neither timed)", flush=True)
-    del ind
+    if "drn" in storm_inputs:
+        t0 = time.perf_counter()
+        ind = induce(task, uniform(task))
+        ex = write_drn(ind, drn)
+        t_export = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        storm_models["drn"] = stormpy.build_model_from_drn(str(drn))
+        t_load = time.perf_counter() - t0
+        print(f"export DRN ({drn.stat().st_size / 1e6:.1f} MB, {ex.sidecar['n_nodes']} nodes, "
+              f"{ex.sidecar['n_choices']} choices, p={ex.steps_per_robot_step}): {t_export:.2f} s; "
+              f"stormpy load: {t_load:.2f} s (neither timed)", flush=True)
+        del ind
+    if "prism" in storm_inputs or "prism-drn" in storm_inputs:
+        src = workdir / "grid.prism"
+        src.write_text(GRID_PRISM)
+        t0 = time.perf_counter()
+        prog, _ = stormpy.instantiate_constants(stormpy.parse_prism_program(str(src)), f"N={N}")
+        pm = stormpy.build_model(prog)
+        if "prism" in storm_inputs:
+            storm_models["prism"] = pm
+        print(f"Storm builds the PRISM encoding: {pm.nr_states} states, {pm.nr_choices} choices, "
+              f"{pm.nr_transitions} transitions in {time.perf_counter() - t0:.2f} s (not timed)",
+              flush=True)
+        if "prism-drn" in storm_inputs:  # the same model in Storm's state order, through DRN
+            import stormpy.io
+            from stormpy.developer import DirectEncodingExporterOptions
+
+            opts = DirectEncodingExporterOptions()
+            opts.output_precision = 17
+            sdrn = workdir / f"grid-{N}-storm.drn"
+            stormpy.io.export_to_drn(pm, str(sdrn), options=opts)
+            storm_models["prism-drn"] = stormpy.build_model_from_drn(str(sdrn))
+            sdrn.unlink()
 
     rows: list[dict[str, Any]] = []
-    for method, env_kind in methods:
-        r = _run_child(lambda m=method, e=env_kind: _storm(model, m, e, precision, repeat),
+    for (inp, model), (method, env_kind) in [(im, me) for im in storm_models.items()
+                                             for me in methods]:
+        r = _run_child(lambda m=method, e=env_kind, mo=model: _storm(mo, m, e, precision, repeat),
                        timeout * repeat)
-        r.update(method=method, env=env_kind)
+        r.update(method=method, env=env_kind, input=inp)
+        method = f"{method} [{inp}]"
         rows.append(r)
         if "error" in r:
             print(f"  storm {method:<27} ({env_kind}): {r['error']}", flush=True)
@@ -226,8 +270,8 @@ def bench(N: int, *, timeout: float, precision: float, methods: Sequence[tuple[s
             line = [f"jostle {jr['time']:.3f} s"]
             best_k = float("inf")
             for r in contenders:
-                rr = _run_child(lambda m=r["method"], e=r["env"]: _storm(model, m, e, precision,
-                                                                          repeat),
+                rr = _run_child(lambda m=r["method"], e=r["env"], mo=storm_models[r["input"]]:
+                                _storm(mo, m, e, precision, repeat),
                                 timeout * repeat)
                 if "error" in rr:
                     line.append(f"{r['method']} {rr['error']}")
@@ -244,12 +288,13 @@ def bench(N: int, *, timeout: float, precision: float, methods: Sequence[tuple[s
     if ok and "value" in jo:
         best = min(ok, key=lambda r: r["time"])
         ratio = best["time"] / jo["time"]
-        summary.update(best=best["method"], ratio=ratio)
-        print(f"jostle value {_fmt(jo['value'])}, Storm ({best['method']}) {_fmt(best['value'])}, "
+        summary.update(best=best["method"], best_input=best["input"], ratio=ratio)
+        print(f"jostle value {_fmt(jo['value'])}, Storm ({best['method']}, {best['input']} input) "
+              f"{_fmt(best['value'])}, "
               f"relative difference {best['rel_diff']:.2e} (<= 1e-6: {best['rel_diff'] <= REL_TOL})",
               flush=True)
-        print(f"jostle {jo['time']:.3f} s; best sound Storm method {best['method']} "
-              f"{best['time']:.3f} s; ratio storm_best/jostle = {ratio:.3f} "
+        print(f"jostle {jo['time']:.3f} s; best sound Storm method {best['method']} on its "
+              f"{best['input']} input {best['time']:.3f} s; ratio storm_best/jostle = {ratio:.3f} "
               f"({'jostle faster' if ratio > 1 else 'Storm faster'})"
               + (f"; per-round ratios {', '.join(f'{x:.2f}' for x in round_ratios)} (median "
                  f"{sorted(round_ratios)[len(round_ratios) // 2]:.2f})" if round_ratios else ""),
@@ -280,6 +325,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="Storm's min-max precision (relative; Storm's default 1e-6)")
     ap.add_argument("--methods", nargs="+", default=None,
                     help="subset of Storm methods, e.g. INTERVAL_ITERATION TOPOLOGICAL")
+    ap.add_argument("--storm-input", nargs="+", choices=("drn", "prism", "prism-drn"),
+                    default=["drn", "prism"],
+                    help="Storm's input: jostle's DRN export of the induced model, G(N) written "
+                    "in PRISM and built by Storm, and/or Storm's own DRN export of that build "
+                    "(same model, Storm's state order); default drn prism; the best counts")
     ap.add_argument("--workdir", type=Path, default=None,
                     help="where to write the DRN files (default: a temporary directory)")
     args = ap.parse_args(argv)
@@ -306,7 +356,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             bench(N, timeout=args.timeout, precision=args.precision, methods=methods,
                   repeat=args.repeat if args.repeat is not None else (3 if N <= 300 else 1),
                   rounds=args.rounds if args.rounds is not None else (3 if N <= 300 else 1),
-                  workdir=work)
+                  workdir=work, storm_inputs=args.storm_input)
     return 0
 
 

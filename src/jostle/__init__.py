@@ -21,9 +21,11 @@ from typing import Any
 from jostle import errors, tasks
 from jostle.analysis import (
     AdversaryPolicy,
+    Analysis,
     ExpectedSteps,
     Qualitative,
     ReachProbability,
+    analyze,
     expected_steps,
     qualitative,
     reach_probability,
@@ -50,6 +52,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "AdversaryPolicy",
+    "Analysis",
     "ConvergenceError",
     "ExpectedSteps",
     "InducedModel",
@@ -69,6 +72,7 @@ __all__ = [
     "TaskFileError",
     "TimeToSuccess",
     "__version__",
+    "analyze",
     "errors",
     "expected_steps",
     "from_coo",

@@ -1,7 +1,12 @@
-"""Atomic file writes: a temporary file beside the target, then os.replace."""
+"""Atomic file writes: a temporary file beside the target, then os.replace.
+
+The file is created with the permissions the umask gives (``0o666 & ~umask``), as ``open`` would,
+not the ``0o600`` of :func:`tempfile.mkstemp`.
+"""
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import tempfile
@@ -10,6 +15,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
 
+from jostle._validate import umask
+
 __all__ = ["atomic_open", "atomic_write_bytes", "atomic_write_json", "atomic_write_text"]
 
 
@@ -17,10 +24,13 @@ __all__ = ["atomic_open", "atomic_write_bytes", "atomic_write_json", "atomic_wri
 def atomic_open(path: str | os.PathLike[str], mode: str = "w") -> Iterator[IO[Any]]:
     """Open a temporary file beside ``path``; on success it replaces ``path`` atomically."""
     target = Path(path)
+    if target.is_dir():
+        raise IsADirectoryError(errno.EISDIR, "is a directory; expected a file path", str(target))
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     try:
         with os.fdopen(fd, mode) as fh:
+            os.fchmod(fh.fileno(), 0o666 & ~umask())  # mkstemp gives 0600; follow the umask
             yield fh
             fh.flush()
             os.fsync(fh.fileno())

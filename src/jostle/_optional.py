@@ -17,6 +17,8 @@ _EXTRAS = {
     "gymnasium": "gym",
     "tomli_w": "io",
     "tqdm": "progress",
+    "pymunk": "physics",
+    "trimesh": "mesh",
 }
 
 

@@ -92,6 +92,30 @@ class InducedModel:
         """Transpose of the rows as CSR (states -> rows having them as successor)."""
         return sp.csr_array(self.model.rows.T)
 
+    @cached_property
+    def pair_padding(self) -> np.ndarray | None:
+        """Row indices per pair, shape (k, n_pairs), padded with ``n_rows`` (a sentinel).
+
+        Given when the largest pair has ``1 < k <= 4`` rows and the padding costs at most twice
+        the rows (the adversary's max over a pair is then ``k - 1`` elementwise maxima); else
+        None.
+        """
+        m = self.model
+        sizes = np.diff(m.pair_ptr)
+        k = int(sizes.max()) if len(sizes) else 0
+        if not (1 < k <= 4 and k * m.n_pairs <= 2 * m.n_rows):
+            return None
+        offs = np.arange(k)
+        idx = m.pair_ptr[:-1, None] + offs[None, :]
+        return np.ascontiguousarray(np.where(offs[None, :] < sizes[:, None], idx, m.n_rows).T)
+
+    @cached_property
+    def deterministic_w(self) -> bool:
+        """True when every sensor choice executes exactly one pair, with weight 1."""
+        W = self.W
+        return bool(W.nnz == W.shape[0] and (np.diff(W.indptr) == 1).all()
+                    and (W.data == 1.0).all())
+
     def exact_weights(self) -> dict[tuple[int, int], Fraction]:
         """Exact W entries ``{(sensor choice, pair): Fraction}`` (small models only)."""
         return _exact_weights(self)
@@ -99,16 +123,6 @@ class InducedModel:
     def __repr__(self) -> str:
         return (f"InducedModel(task={self.task.name!r}, strategy={self.strategy_name!r}, "
                 f"n_states={self.n_states}, n_rows={self.model.n_rows})")
-
-
-def _pair_lookup(model: SparseModel, s: np.ndarray, a: np.ndarray) -> np.ndarray:
-    """Pair index of each (s, a); -1 where ``a`` does not apply in ``s``."""
-    width = model.n_actions + 1
-    keys = model.pair_state * width + (model.pair_action.astype(np.int64) + 1)
-    q = s.astype(np.int64) * width + (a.astype(np.int64) + 1)
-    pos = np.searchsorted(keys, q)
-    pos = np.minimum(pos, len(keys) - 1)
-    return np.where(keys[pos] == q, pos, -1)
 
 
 def induce(task: Task, strategy: StationaryStrategy) -> InducedModel:
@@ -150,7 +164,7 @@ def induce(task: Task, strategy: StationaryStrategy) -> InducedModel:
         sc_of = s_of.copy()  # one sensor choice per state, indexed by state
         keep = ~free[s_of]
         s_of, a_of, w, sc_of = s_of[keep], a_of[keep], w[keep], sc_of[keep]
-        pair = _pair_lookup(m, s_of, a_of)
+        pair = m.pair_indices(s_of, a_of)
         if (pair < 0).any():
             k = int(np.flatnonzero(pair < 0)[0])
             raise ModelValidationError(
@@ -174,7 +188,7 @@ def induce(task: Task, strategy: StationaryStrategy) -> InducedModel:
         sc_of = sc_ptr0[s_of] + local
         keep = ~free[s_of]
         j_of, s_of, a_of, w, sc_of = j_of[keep], s_of[keep], a_of[keep], w[keep], sc_of[keep]
-        pair = _pair_lookup(m, s_of, a_of)
+        pair = m.pair_indices(s_of, a_of)
         if (pair < 0).any():
             k = int(np.flatnonzero(pair < 0)[0])
             j, a = int(j_of[k]), int(a_of[k])

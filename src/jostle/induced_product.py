@@ -78,15 +78,6 @@ class ProductModel(InducedModel):
 
 
 
-def _pair_lookup(task: Task, s: np.ndarray, a: np.ndarray) -> np.ndarray:
-    m = task.model
-    width = m.n_actions + 1
-    keys = m.pair_state * width + (m.pair_action.astype(np.int64) + 1)
-    q = s.astype(np.int64) * width + (a.astype(np.int64) + 1)
-    pos = np.minimum(np.searchsorted(keys, q), len(keys) - 1)
-    return np.where(keys[pos] == q, pos, -1)
-
-
 def _choices(task: Task, strategy: FiniteMemoryStrategy, s: np.ndarray, mode: np.ndarray,
              free: np.ndarray) -> tuple[np.ndarray, ...]:
     """Per (product state k, local sensor choice c): entries (k, c, combo column, weight)."""
@@ -171,7 +162,7 @@ def induce_product(task: Task, strategy: FiniteMemoryStrategy, *,
         k, _c, info, _rows, own, col, _w = _choices(task, strategy, fs, fm, free)
         a, m2 = np.divmod(col, nm)
         s_of = fs[k[own]]
-        pair = _pair_lookup(task, s_of, a)
+        pair = task.model.pair_indices(s_of, a)
         if (pair < 0).any():
             q = int(np.flatnonzero(pair < 0)[0])
             raise ModelValidationError(
@@ -217,7 +208,7 @@ def induce_product(task: Task, strategy: FiniteMemoryStrategy, *,
     pc = np.unique(kk * len(combo_key) + combo_id)
     P_of, C_of = np.divmod(pc, len(combo_key))
     a_of, m2_of = np.divmod(combo_key[C_of], nm)
-    tpair = _pair_lookup(task, ps[P_of], a_of)
+    tpair = task.model.pair_indices(ps[P_of], a_of)
     r_own, r = _ranges(m.pair_ptr[tpair], m.pair_ptr[tpair + 1])
     e_own, e = _ranges(m.row_ptr[r], m.row_ptr[r + 1])
     src = P_of[r_own[e_own]]

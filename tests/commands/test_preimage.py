@@ -37,20 +37,58 @@ def test_sieve_is_reproducible_and_text(capsys: pytest.CaptureFixture[str]) -> N
     assert "strong-preimage bound" in out and "seed 0" in out
 
 
-def test_gears_json_shape_matches_the_issue(capsys: pytest.CaptureFixture[str]) -> None:
-    d = _json(capsys, ["preimage", "gears", "--teeth", "4", "6", "--json"])
-    assert list(d) == ["p", "expected_attempts", "stripes"]
-    assert d["stripes"] == 10
+def test_gears_json_p_from_the_collision_geometry(capsys: pytest.CaptureFixture[str]) -> None:
+    d = _json(capsys, ["preimage", "gears", "--teeth", "20", "30", "--json"])
+    assert list(d)[:6] == ["p", "p_se", "expected_attempts", "stripes", "torus_components",
+                           "slope"]
+    assert d["stripes"] == 50 and d["torus_components"] == 10  # n1 + n2 and gcd(n1, n2)
+    assert d["slope"] == pytest.approx(-20 / 30)
     assert d["expected_attempts"] == pytest.approx(1 / d["p"])
+    # involute conjugate action: p = b / (pi m) at the default backlash 0.5; tolerance 5 se plus
+    # the line-spacing and chord biases (as in the model tests)
+    assert d["conjugate_p"] == pytest.approx(0.5 / math.pi)
+    assert abs(d["p"] - 0.5 / math.pi) <= 5 * d["p_se"] + (2 * d["dy"] + 4e-4) / math.pi
+    assert (d["teeth"], d["profile"], d["backlash"], d["grid"]) == ([20, 30], "involute", 0.5,
+                                                                     128)
+
+
+def test_gears_backlash_moves_p(capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["preimage", "gears", "--teeth", "12", "20", "--grid", "48", "--json"]
+    ps = [_json(capsys, [*argv, "--backlash", b])["p"] for b in ("0.1", "0.4", "0.8")]
+    assert ps[0] < ps[1] < ps[2]
+    t = _json(capsys, [*argv, "--profile", "trapezoid", "--backlash", "0.8"])
+    assert t["conjugate_p"] is None and t["p"] < ps[2]
 
 
 def test_gears_text_with_loop_and_plot(capsys: pytest.CaptureFixture[str], tmp_path) -> None:
     png = tmp_path / "g.png"
-    assert main(["preimage", "gears", "--teeth", "3", "5", "--loop", "300", "--plot",
-                 str(png)]) == 0
+    assert main(["preimage", "gears", "--teeth", "12", "20", "--grid", "48", "--loop", "300",
+                 "--plot", str(png)]) == 0
     cap = capsys.readouterr()
     assert "simulated loop" in cap.out and png.stat().st_size > 1000
     assert "wrote" in cap.err
+    d = _json(capsys, ["preimage", "gears", "--teeth", "12", "20", "--grid", "48", "--loop",
+                       "500", "--json"])
+    assert d["loop"]["n_episodes"] == 500 and d["loop"]["censored"] == 0
+
+
+@pytest.mark.parametrize(("extra", "needle"), [
+    (["--teeth", "2", "30"], "teeth=(2, 30)"),
+    (["--teeth", "20", "30", "--backlash", "-1"], "backlash=-1.0"),
+    (["--teeth", "20", "30", "--backlash", "4"], "backlash=4.0"),
+    (["--teeth", "20", "30", "--profile", "cycloid"], "profile='cycloid'"),
+    (["--teeth", "20", "30", "--pressure-angle", "50"], "pressure_angle_deg=50.0"),
+    (["--teeth", "20", "30", "--grid", "2"], "grid=2"),
+    (["--teeth", "20", "30", "--dy", "0"], "dy=0.0"),
+    (["--teeth", "20", "30", "--loop", "-3"], "--loop=-3"),
+    (["--teeth", "20", "30", "--grid", "4096", "--dy", "0.0001"], "expected at most"),
+])
+def test_gears_errors_are_one_line(capsys: pytest.CaptureFixture[str], extra: list[str],
+                                   needle: str) -> None:
+    assert main(["preimage", "gears", *extra]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("jostle: error: ") and err.count("\n") == 1
+    assert needle in err
 
 
 def test_sieve_plots(capsys: pytest.CaptureFixture[str], tmp_path) -> None:
@@ -81,8 +119,6 @@ def test_errors_are_one_line(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["preimage", "sieve", "--hole", "5", "--period", "4"]) == 1
     err = capsys.readouterr().err
     assert err.startswith("jostle: error: hole=5.0") and err.count("\n") == 1
-    assert main(["preimage", "gears", "--teeth", "0", "4"]) == 1
-    assert "teeth=(0, 4)" in capsys.readouterr().err
     assert main(["preimage", "sieve", "--period", "4"]) == 2  # --hole is required
     assert main(["preimage", "backchain", "--start", "1", "1", "1", "2"]) == 1
     assert "positive area" in capsys.readouterr().err

@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 import textwrap
+from typing import Any
 
 import numpy as np
 import pytest
@@ -18,7 +19,7 @@ from jostle.mc.engine import sweep
 pytest.importorskip("distributed")
 
 POINTS = [PlaneEpisodes(FeedbackLoop(goal_radius=g, step=1.0), 8.0) for g in (1.0, 3.0)]
-KW = {"n_episodes": 700, "horizon": 20_000, "rng": 2024, "chunk_size": 256}
+KW: dict[str, Any] = {"n_episodes": 700, "horizon": 20_000, "rng": 2024, "chunk_size": 256}
 
 
 def _digest(results: tuple) -> str:

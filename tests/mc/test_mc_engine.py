@@ -166,3 +166,56 @@ def test_bad_arguments() -> None:
         sweep(geometric_step, geometric_init, [], n_episodes=5, horizon=5)
     with pytest.raises(ParameterError, match="success probability"):
         GeometricParams(0.0)
+
+
+def _count_init(params: GeometricParams, n: int, rng: np.random.Generator, *,
+                inputs: tuple[np.ndarray, ...] | None = None) -> tuple[np.ndarray, ...]:
+    """Reference-model state with an integer label per episode (given, or 0)."""
+    label = np.zeros(n, dtype=np.int64) if inputs is None else np.asarray(inputs[0])
+    return (np.zeros(n), label)
+
+
+def _count_step(params: GeometricParams, state: tuple[np.ndarray, ...], rng: np.random.Generator
+                ) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    count, label = state
+    return (count + 1.0, label), np.asarray(rng.random(count.shape[0]) < params.p)
+
+
+def test_keep_final_records_the_state_at_the_first_success() -> None:
+    # The step counter in the state equals the recorded step for every finished episode, also
+    # for those finished between compactions (their later steps are ignored), and equals the
+    # horizon for censored ones; integer state components keep their dtype.
+    labels = np.arange(1000, dtype=np.int64) * 7
+    res = simulate(_count_step, _count_init, GeometricParams(0.05), n_episodes=1000, horizon=40,
+                   rng=3, chunk_size=300, keep_final=True, inputs=(labels,))
+    assert res.final is not None
+    count, label = res.final
+    assert 0 < res.n_censored < 1000
+    np.testing.assert_array_equal(count, res.steps.astype(float))
+    assert label.dtype == np.int64 and np.array_equal(label, labels)  # sliced per chunk, in order
+    plain = simulate(_count_step, _count_init, GeometricParams(0.05), n_episodes=1000,
+                     horizon=40, rng=3, chunk_size=300)
+    assert plain.final is None and np.array_equal(plain.steps, res.steps)  # same stream
+
+
+def test_keep_final_through_the_store(tmp_path: Path) -> None:
+    kw: dict[str, Any] = {"n_episodes": 250, "horizon": 30, "rng": 8, "chunk_size": 100,
+                          "keep_final": True}
+    first = sweep(_count_step, _count_init, [GeometricParams(0.1)], store=tmp_path / "s", **kw)
+    counting = _Counting()
+    again = sweep(_count_step, _count_init, [GeometricParams(0.1)], store=tmp_path / "s",
+                  backend=counting, **kw)
+    assert counting.calls == 0 and again.n_loaded == 3
+    assert again[0].final is not None and first[0].final is not None
+    for a, b in zip(first[0].final, again[0].final):
+        assert np.array_equal(a, b) and a.dtype == b.dtype
+    # a store written without final states is another sweep, not silently reused
+    with pytest.raises(ParameterError, match="holds chunks of a different sweep"):
+        sweep(_count_step, _count_init, [GeometricParams(0.1)], store=tmp_path / "s",
+              **{**kw, "keep_final": False})
+
+
+def test_inputs_must_cover_every_episode() -> None:
+    with pytest.raises(ParameterError, match=re.escape("expected a leading axis of n_episodes=5")):
+        simulate(_count_step, _count_init, GeometricParams(), n_episodes=5, horizon=5,
+                 inputs=(np.zeros(4),))

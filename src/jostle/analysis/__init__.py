@@ -8,13 +8,16 @@ from jostle.analysis.expected import (
     reach_probability,
     worst_adversary,
 )
+from jostle.analysis.overview import Analysis, analyze
 from jostle.analysis.qualitative import Qualitative, qualitative
 
 __all__ = [
     "AdversaryPolicy",
+    "Analysis",
     "ExpectedSteps",
     "Qualitative",
     "ReachProbability",
+    "analyze",
     "expected_steps",
     "qualitative",
     "reach_probability",

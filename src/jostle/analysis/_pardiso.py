@@ -124,6 +124,9 @@ class PatternSolver:
         self.indices = P.indices.astype(np.int32)
         self.keys = np.repeat(np.arange(self.n, dtype=np.int64), np.diff(P.indptr)) * self.n \
             + P.indices.astype(np.int64)
+        from jostle.analysis._memory import check_factor_memory
+
+        check_factor_memory(self.n, len(self.indices))  # MKL segfaults when memory runs out
         self.solver = _acquire()
         base = sp.csr_matrix((P.data.copy(), self.indices, self.indptr), shape=P.shape)
         self.solver._check_A(base)

@@ -161,16 +161,25 @@ def time_to_success(
     else:
         pol = adversary
         label = "given"
+    return _fixed_distribution(ind, pol, label, s0, horizon=horizon, max_horizon=max_horizon,
+                               tail_tol=tail_tol)
+
+
+def _fixed_distribution(ind: InducedModel, pol: AdversaryPolicy, label: str, s0: int, *,
+                        horizon: int | None, max_horizon: int, tail_tol: float) -> TimeToSuccess:
+    """The time-to-success distribution under the fixed adversary ``pol`` (``s0 < 0``: worst start)."""
+    names = ind.state_names
     P = pol.chain(ind)
     # moments under the fixed chain
     n = ind.n_states
     Pc = sp.csr_array(P)
     reach_all = attractor_chain(Pc, ind.goal)
     F = reach_all & ~ind.goal
-    m1 = solve_transient(Pc, F, np.ones(n), np.where(ind.goal, 0.0, np.inf))
+    lu: dict[str, Any] = {}  # one factorisation for both moments
+    m1 = solve_transient(Pc, F, np.ones(n), np.where(ind.goal, 0.0, np.inf), cache=lu)
     m1 = np.where(reach_all, m1, np.inf)
     m2 = solve_transient(Pc, F, 1.0 + 2.0 * (Pc @ np.where(np.isfinite(m1), m1, 0.0)),
-                         np.where(ind.goal, 0.0, np.inf))
+                         np.where(ind.goal, 0.0, np.inf), cache=lu)
     if s0 < 0:
         idx = np.flatnonzero(ind.start)
         s0 = int(idx[np.argmax(m1[idx])])

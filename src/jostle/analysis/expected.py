@@ -38,7 +38,14 @@ from typing import Any
 import numpy as np
 
 from jostle._validate import check_choice
-from jostle.analysis._linalg import chain_matrix, segment_argbest, solve_exact
+from jostle.analysis._linalg import (
+    banded_lu,
+    chain_matrix,
+    factorize,
+    segment_argbest,
+    solve_exact_sparse,
+    triangular_lu,
+)
 from jostle.analysis.qualitative import Qualitative, attractor, qualitative
 from jostle.errors import ConvergenceError
 from jostle.induced import InducedModel
@@ -47,6 +54,8 @@ __all__ = ["AdversaryPolicy", "ExpectedSteps", "ReachProbability", "expected_ste
            "reach_probability"]
 
 _EPS = np.finfo(np.float64).eps
+#: improvement sweeps when an evaluation is a banded LU (cheap)
+_CHEAP_SWEEPS = 8
 
 
 @dataclass(frozen=True, eq=False)
@@ -186,13 +195,30 @@ class _Evaluator:
     def __init__(self, F: np.ndarray, b: np.ndarray, outside: np.ndarray, *,
                  linear_solver: str = "auto", pattern: Any = None) -> None:
         self.F, self.b, self.outside = F, b, outside
+        self.linear_solver = linear_solver
         self.lu: Any = None
         self.lu_rows: np.ndarray | None = None
         self.lu_sc: np.ndarray | None = None
         self.n_factor = 0
         self.pardiso: Any = None
         self.backend = "superlu"
-        if pattern is not None and linear_solver in ("auto", "pardiso"):
+        self.structured = False
+        if pattern is not None and linear_solver == "auto":
+            import scipy.sparse as sp
+            from scipy.sparse.csgraph import connected_components
+
+            from jostle.analysis._linalg import bandwidth
+
+            idx = np.flatnonzero(F)
+            pat = sp.csr_array(pattern)[idx][:, idx]
+            kl, ku = bandwidth(pat)
+            self.structured = kl + ku <= 8  # a banded LU beats PARDISO's analysis (measured)
+            if not self.structured:
+                # acyclic under every adversary: triangular solves, never PARDISO (whose
+                # fill-reducing ordering fills a random DAG's factors: measured)
+                k, _ = connected_components(pat, directed=True, connection="strong")
+                self.structured = k == len(idx)
+        if pattern is not None and linear_solver in ("auto", "pardiso") and not self.structured:
             from jostle.analysis import _pardiso
 
             if _pardiso.available():
@@ -259,7 +285,17 @@ class _Evaluator:
             if float(np.abs(rhs - A @ y).max()) <= 1e-13 * (1.0 + float(np.abs(y).max())):
                 x[idx] = y
                 return x
-        lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A")
+        lu: Any = None
+        if self.linear_solver != "superlu":
+            lu = banded_lu(A)
+            if lu is not None:
+                self.backend = "banded"
+            else:
+                lu = triangular_lu(A)
+                if lu is not None:
+                    self.backend = "triangular"
+        if lu is None:
+            lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A")
         self.n_factor += 1
         if keep:
             self.lu = lu
@@ -278,7 +314,7 @@ def _sweep(ind: InducedModel, v: np.ndarray, *, maximize: bool,
     q = m.rows @ v
     if allowed_rows is not None:
         q = np.where(allowed_rows, q, bad)
-    pad = _pair_padding(ind)
+    pad = ind.pair_padding
     if pad is not None:  # few rows per pair: column gathers and elementwise max beat reduceat
         qq = np.append(q, bad)
         pv = qq[pad[0]]
@@ -287,7 +323,7 @@ def _sweep(ind: InducedModel, v: np.ndarray, *, maximize: bool,
     else:
         pv = red.reduceat(q, m.pair_ptr[:-1])
     W = ind.W
-    if _deterministic_w(ind):  # each sensor choice executes one pair with weight 1: a gather
+    if ind.deterministic_w:  # each sensor choice executes one pair with weight 1: a gather
         z = pv[W.indices]
     else:
         z = W @ pv
@@ -296,32 +332,6 @@ def _sweep(ind: InducedModel, v: np.ndarray, *, maximize: bool,
     if len(z) == ind.n_states:  # one sensor choice per state: nothing left to choose
         return z
     return red.reduceat(z, ind.sc_ptr[:-1])
-
-
-def _pair_padding(ind: InducedModel) -> np.ndarray | None:
-    """(k, n_pairs) row indices per pair padded with n_rows (a sentinel), when k <= 4; cached."""
-    cache = ind.__dict__
-    if "_pad" not in cache:
-        m = ind.model
-        sizes = np.diff(m.pair_ptr)
-        k = int(sizes.max()) if len(sizes) else 0
-        pad = None
-        if 1 < k <= 4 and k * m.n_pairs <= 2 * m.n_rows:
-            offs = np.arange(k)
-            idx = m.pair_ptr[:-1, None] + offs[None, :]
-            pad = np.ascontiguousarray(np.where(offs[None, :] < sizes[:, None], idx, m.n_rows).T)
-        cache["_pad"] = pad
-    return cache["_pad"]
-
-
-def _deterministic_w(ind: InducedModel) -> bool:
-    """True when every sensor choice executes exactly one pair, with weight 1 (cached per model)."""
-    cache = ind.__dict__
-    if "_det_w" not in cache:
-        W = ind.W
-        cache["_det_w"] = bool(W.nnz == W.shape[0] and (np.diff(W.indptr) == 1).all()
-                               and (W.data == 1.0).all())
-    return bool(cache["_det_w"])
 
 
 def _gains(ind: InducedModel, v: np.ndarray, F: np.ndarray, sc: np.ndarray, rows: np.ndarray, *,
@@ -380,7 +390,8 @@ def _policy_iteration(
     (modified policy iteration), which is monotone: with w = T^k v_pi, the greedy policy's value is
     at least w, itself at least v_pi, strictly so while v_pi is not optimal, so nothing cycles.
 
-    Stopping rule: the evaluated value admits no strict gain, or ``certify(v, policy)`` (the
+    Stopping rule: the evaluated value admits no strict gain, or the improvement step (greedy on
+    the swept value) leaves the evaluated policy unchanged, or ``certify(v, policy)`` (the
     residual certificate of the caller) returns a relative gap already within the tolerance.
     """
     m = ind.model
@@ -407,12 +418,22 @@ def _pi_loop(ind: InducedModel, F: np.ndarray, cost: float, outside: np.ndarray,
     v: np.ndarray | None = None
     if mix is not None:
         v = evaluate.solve(mix, None, keep=False)
+    pol: AdversaryPolicy | None = None
     for it in range(1, max_iter + 1):
         if v is not None:
             w = v
-            for _ in range(sweeps):
+            # a banded evaluation costs a few sweeps (measured on corridors): sweep less.  (On
+            # small grids fewer sweeps cost more policy iterations than they save: measured.)
+            k = min(sweeps, _CHEAP_SWEEPS) if evaluate.backend == "banded" else sweeps
+            for _ in range(k):
                 w = np.where(F, cost + _sweep(ind, w, **kw), outside)  # type: ignore[arg-type]
             sw_row, best_row, sw_sc, best_sc = _gains(ind, w, F, sc, rows, **kw)  # type: ignore[arg-type]
+            if pol is not None and not sw_row.any() and not sw_sc.any():
+                # Improvement on the swept value leaves the evaluated policy unchanged: its gains
+                # on the solved value were rounding (the LU value and the swept one disagree at
+                # ~1e-13), and re-evaluating the same policy would find them again forever
+                # (issue 11, zeroconf).  Stop; the caller's certificate judges the value.
+                return v, pol, it - 1
             rows = np.where(sw_row, best_row, rows)
             sc = np.where(sw_sc, best_sc, sc)
         v = evaluate(ind, sc, rows, v)
@@ -474,6 +495,54 @@ def _bracket(v: np.ndarray, F: np.ndarray, res: tuple[float, float, float, float
     return lower, upper, gap
 
 
+def _refine_extended(ind: InducedModel, v: np.ndarray, F: np.ndarray, pol: AdversaryPolicy,
+                     cost: float, outside: np.ndarray, *, rounds: int = 3) -> tuple[Any, Any, Any, Any]:
+    """The policy's value refined with residuals in extended precision (``np.longdouble``).
+
+    Iterative refinement: corrections from a double-precision LU of ``I - P_F``, residuals
+    ``cost + P x - x`` evaluated in extended precision on the model's own float64 probabilities.
+    Returns ``(x, R, W, P)``: the refined value (all states; ``outside`` off F, infinities as 0)
+    and the extended-precision row, weight and chain matrices.
+    """
+    import scipy.sparse as sp
+
+    ld = np.longdouble
+    m = ind.model
+    R = sp.csr_array((m.prob.astype(ld), m.succ, m.row_ptr), shape=(m.n_rows, m.n_states))
+    W = sp.csr_array((ind.W.data.astype(ld), ind.W.indices, ind.W.indptr), shape=ind.W.shape)
+    if ind.deterministic_w:  # each state executes one pair with weight 1: a row gather
+        P = sp.csr_array(R[pol.row_choice[ind.W.indices[pol.sc_choice]]])
+    else:
+        P = sp.csr_array(W[pol.sc_choice] @ R[pol.row_choice])
+    idx = np.flatnonzero(F)
+    A = sp.csc_array(sp.eye_array(len(idx), format="csc")
+                     - sp.csr_array(P[idx][:, idx]).astype(np.float64))
+    lu = factorize(A)
+    x = np.where(F, v, np.nan_to_num(outside, posinf=0.0)).astype(ld)
+    for _ in range(rounds):
+        r = (cost + P @ x)[idx] - x[idx]
+        x[idx] += lu.solve(r.astype(np.float64)).astype(ld)
+    return x, R, W, P
+
+
+def _residual_extended(ind: InducedModel, x: Any, R: Any, W: Any, P: Any, F: np.ndarray,
+                       cost: float, *, maximize: bool) -> tuple[Any, Any, Any, Any]:
+    """Extended-precision ``(d⁺, d⁻, p⁺, p⁻)`` on F, as :func:`_residual` (rounding slack added)."""
+    ld = np.longdouble
+    m = ind.model
+    idx = np.flatnonzero(F)
+    q = R @ x
+    pv = (np.maximum if maximize else np.minimum).reduceat(q, m.pair_ptr[:-1])
+    sv = (np.maximum if maximize else np.minimum).reduceat(W @ pv, ind.sc_ptr[:-1])
+    scale = ld(np.abs(x[idx]).max()) + 1
+    slack = 16 * np.finfo(ld).eps * scale
+    d = (cost + sv)[idx] - x[idx]
+    e = (cost + P @ x)[idx] - x[idx]
+    dp, dm = max(d.max(), ld(0)) + slack, max((-d).max(), ld(0)) + slack
+    pp, pm = max(e.max(), ld(0)) + slack, max((-e).max(), ld(0)) + slack
+    return dp, dm, pp, pm
+
+
 def _bracket_extended(ind: InducedModel, v: np.ndarray, F: np.ndarray, pol: AdversaryPolicy,
                       cost: float, *, maximize: bool, rounds: int = 3
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
@@ -486,31 +555,10 @@ def _bracket_extended(ind: InducedModel, v: np.ndarray, F: np.ndarray, pol: Adve
     residuals are evaluated in extended precision on the model's own float64 probabilities.
     Returns (value, lower, upper, gap); lower/upper are rounded outward to float64.
     """
-    import scipy.sparse as sp
-    import scipy.sparse.linalg as spla
-
     ld = np.longdouble
-    m = ind.model
-    R = sp.csr_array((m.prob.astype(ld), m.succ, m.row_ptr), shape=(m.n_rows, m.n_states))
-    W = sp.csr_array((ind.W.data.astype(ld), ind.W.indices, ind.W.indptr), shape=ind.W.shape)
-    P = sp.csr_array(W[pol.sc_choice] @ R[pol.row_choice])
+    x, R, W, P = _refine_extended(ind, v, F, pol, cost, np.zeros(ind.n_states), rounds=rounds)
+    dp, dm, pp, pm = _residual_extended(ind, x, R, W, P, F, cost, maximize=maximize)
     idx = np.flatnonzero(F)
-    A = sp.csc_array(sp.eye_array(len(idx), format="csc")
-                     - sp.csr_array(P[idx][:, idx]).astype(np.float64))
-    lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A")
-    x = np.where(F, v, 0.0).astype(ld)
-    for _ in range(rounds):
-        r = (cost + P @ x)[idx] - x[idx]
-        x[idx] += lu.solve(r.astype(np.float64)).astype(ld)
-    q = R @ x
-    pv = (np.maximum if maximize else np.minimum).reduceat(q, m.pair_ptr[:-1])
-    sv = (np.maximum if maximize else np.minimum).reduceat(W @ pv, ind.sc_ptr[:-1])
-    scale = ld(np.abs(x[idx]).max()) + 1
-    slack = 16 * np.finfo(ld).eps * scale
-    d = (cost + sv)[idx] - x[idx]
-    e = (cost + P @ x)[idx] - x[idx]
-    dp, dm = max(d.max(), ld(0)) + slack, max((-d).max(), ld(0)) + slack
-    pp, pm = max(e.max(), ld(0)) + slack, max((-e).max(), ld(0)) + slack
     hi_d = dp if maximize else pp
     lo_d = pm if maximize else dm
     val = x.astype(np.float64)
@@ -523,6 +571,25 @@ def _bracket_extended(ind: InducedModel, v: np.ndarray, F: np.ndarray, pol: Adve
     upper[idx] = np.nextafter(hi.astype(np.float64), np.inf)
     gap = float(((hi - lo) / np.maximum(ld(1), lo)).max())
     return val, lower, upper, gap
+
+
+def _passing_tol(gap: float) -> float:
+    """A round tolerance (two significant digits) at least ``gap``."""
+    out = float(f"{gap:.2g}")
+    while out < gap:
+        out = float(f"{out * 1.05:.2g}")
+    return out
+
+
+def _gap_error(what: str, gap: float, tol: float, it: int, note: str) -> ConvergenceError:
+    """The one-line ConvergenceError naming the tolerance reached and the one that would pass."""
+    if np.isfinite(gap):
+        hint = (f"; the tightest certified gap is {gap:.3g}: tol={_passing_tol(gap):.2g} "
+                f"(CLI: --tol {_passing_tol(gap):.2g}) would pass")
+    else:
+        hint = "; no finite certificate"
+    return ConvergenceError(f"{what} {gap:.3g} exceeds tol={tol:g} after {it} policy-iteration "
+                            f"steps ({note}){hint}", n_iter=it, gap=gap, tol=tol)
 
 
 def _default_policy(ind: InducedModel) -> tuple[np.ndarray, np.ndarray]:
@@ -586,21 +653,22 @@ def _exact_pi(
 
     for _ in range(max_iter):
         # evaluate: x_s = cost + sum_p W[sc_s, p] sum_t P(t | rows[p]) x_t
-        n = len(idx)
-        A = [[Fraction(0)] * n for _ in range(n)]
-        bvec = [cost] * n
+        A: list[dict[int, Fraction]] = []
+        bvec = [cost] * len(idx)
         for k, s in enumerate(idx):
-            A[k][k] += 1
+            Ak: dict[int, Fraction] = {k: Fraction(1)}
             for p, w in n_sc_rows[int(sc[s])]:
                 for t, pt in row_terms(int(rows[p])):
                     if t in pos:
-                        A[k][pos[t]] -= w * pt
+                        c = pos[t]
+                        Ak[c] = Ak.get(c, Fraction(0)) - w * pt
                     else:
                         vt = outside[t]
                         if vt is None:
                             raise ConvergenceError("exact evaluation met an infinite successor")
                         bvec[k] += w * pt * vt
-        x = solve_exact(A, bvec) if n else []
+            A.append({c: a for c, a in Ak.items() if a != 0})
+        x = solve_exact_sparse(A, bvec)  # sparse: rational search, else sparse elimination
         v = {s: x[k] for k, s in enumerate(idx)}
         changed = False
         better = (lambda a, b: a > b) if maximize else (lambda a, b: a < b)
@@ -728,6 +796,14 @@ def expected_steps(
                                    max_iter=max_iter, allowed_rows=allowed_rows,
                                    allowed_sc=allowed_sc, certify=certify,
                                    linear_solver=linear_solver)
+    exact_vals: tuple[Fraction | None, ...] | None = None
+    if exact:  # exact policy iteration from the float policy: no floating-point certificate
+        outside_x: list[Fraction | None] = [Fraction(0) if g else None for g in ind.goal]
+        xs, pol = _exact_pi(ind, F, Fraction(1), outside_x, pol, maximize=maximize)
+        exact_vals = tuple(xs)
+        v = np.array([float(x) if x is not None else np.inf for x in xs])
+        return ExpectedSteps(v, v, v, adversary, pol, "exact policy iteration", it, True, tol,
+                             ind.start, ind.state_names, exact_vals)
     res = last["res"] if last.get("v") is v else _residual(ind, v, F, 1.0, maximize=maximize,
                                                           policy=pol)
     lower, upper, gap = _bracket(v, F, res, maximize=maximize)
@@ -737,20 +813,12 @@ def expected_steps(
         if gap2 < gap:
             v, lower, upper, gap = v2, lo2, up2, gap2
             method += " (extended precision)"
-    if gap > tol and not exact:  # exact=True supersedes the floating-point certificate
-        raise ConvergenceError(
-            f"certified relative gap {gap:.3g} exceeds tol={tol:g} after {it} policy-iteration "
-            "steps (double precision cannot certify more tightly at this horizon; use a larger "
-            "tol, or exact=True on small models)", n_iter=it, gap=gap, tol=tol)
-    exact_vals: tuple[Fraction | None, ...] | None = None
-    if exact:
-        outside_x: list[Fraction | None] = [Fraction(0) if g else None for g in ind.goal]
-        xs, pol = _exact_pi(ind, F, Fraction(1), outside_x, pol, maximize=maximize)
-        exact_vals = tuple(xs)
-        v = np.array([float(x) if x is not None else np.inf for x in xs])
-        lower = upper = v
+    if gap > tol:
+        raise _gap_error("certified relative gap", gap, tol, it,
+                         "extended precision tried; exact=True (CLI: --exact) computes exactly")
+    v = np.clip(v, lower, upper)
     return ExpectedSteps(v, lower, upper, adversary, pol, method, it, True, tol, ind.start,
-                         ind.state_names, exact_vals)
+                         ind.state_names, None)
 
 
 def reach_probability(
@@ -798,30 +866,70 @@ def reach_probability(
     pol = AdversaryPolicy(sc0, row0)
     lower = v.copy()
     upper = v.copy()
+    method = "qualitative"
     if F.any():
         v, pol, it = _policy_iteration(ind, F, 0.0, outside, maximize=False, sc0=sc0, row0=row0,
                                        max_iter=max_iter)
-        # h: the largest expected time spent in F (all adversaries absorb), certified the same way
-        h, _, _ = _policy_iteration(ind, F, 1.0, np.zeros(ind.n_states), maximize=True, sc0=sc0,
-                                    row0=row0, max_iter=max_iter)
-        hp = _residual(ind, h, F, 1.0, maximize=True)[0]
-        h_up = h / (1.0 - hp) if hp < 1 else np.full_like(h, np.inf)
-        dplus, dminus, _, _ = _residual(ind, v, F, 0.0, maximize=False)
-        lower[F] = np.maximum(0.0, v[F] - dminus * h_up[F])
-        upper[F] = np.minimum(1.0, v[F] + dplus * h_up[F])
-        gap = float((upper[F] - lower[F]).max())
-        if gap > tol:
-            raise ConvergenceError(f"certified gap {gap:.3g} exceeds tol={tol:g}", n_iter=it,
-                                   gap=gap, tol=tol)
-    exact_vals: tuple[Fraction | None, ...] | None = None
-    if exact:
+        method = "policy-iteration+residual-certificate"
+    if exact:  # exact policy iteration from the float policy: no floating-point certificate
         outside_x: list[Fraction | None] = [Fraction(1) if o else Fraction(0) for o in one]
         xs, pol = _exact_pi(ind, F, Fraction(0), outside_x, pol, maximize=False)
         exact_vals = tuple(xs)
         v = np.array([float(x) if x is not None else np.inf for x in xs])
-        lower = upper = v
-    return ReachProbability(v, lower, upper, "worst", pol, "policy-iteration+residual-certificate",
-                            it, True, tol, ind.start, ind.state_names, exact_vals)
+        return ReachProbability(v, v, v, "worst", pol, "exact policy iteration", it, True, tol,
+                                ind.start, ind.state_names, exact_vals)
+    if F.any():
+        v, lower, upper, gap, ext = _certify_reach(ind, v, F, pol, outside, tol=tol,
+                                                   max_iter=max_iter)
+        if ext:
+            method += " (extended precision)"
+        if gap > tol:
+            raise _gap_error("certified gap", gap, tol, it, "extended precision tried; "
+                             "exact=True (CLI: --exact) computes exactly")
+    return ReachProbability(v, lower, upper, "worst", pol, method, it, True, tol, ind.start,
+                            ind.state_names, None)
+
+
+def _certify_reach(ind: InducedModel, v: np.ndarray, F: np.ndarray, pol: AdversaryPolicy,
+                   outside: np.ndarray, *, tol: float, max_iter: int
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, bool]:
+    """Certified bracket of a Pmin value on F: ``|v_sigma - v| <= d * h`` (module docstring).
+
+    ``h`` bounds the expected time spent in F under any adversary (every adversary absorbs
+    there): the worst-case SSP value, itself certified by its residual.  When the double-precision
+    residual times ``h`` misses ``tol`` (long horizons: the fair gambler's ruin has h ~ n^2/4),
+    the value is refined and its residual recomputed in extended precision.  The value is clipped
+    to its bracket.  Returns ``(value, lower, upper, gap, extended)``.
+    """
+    sc0, row0 = _default_policy(ind)
+    h, _, _ = _policy_iteration(ind, F, 1.0, np.zeros(ind.n_states), maximize=True, sc0=sc0,
+                                row0=row0, max_iter=max_iter)
+    hp = _residual(ind, h, F, 1.0, maximize=True)[0]
+    h_up = h / (1.0 - hp) if hp < 1 else np.full_like(h, np.inf)
+
+    def bracket(val: np.ndarray, dplus: float, dminus: float
+                ) -> tuple[np.ndarray, np.ndarray, float]:
+        lo, up = val.copy(), val.copy()
+        lo[F] = np.maximum(0.0, val[F] - dminus * h_up[F])
+        up[F] = np.minimum(1.0, val[F] + dplus * h_up[F])
+        return lo, up, float((up[F] - lo[F]).max())
+
+    dplus, dminus, _, _ = _residual(ind, v, F, 0.0, maximize=False)
+    lower, upper, gap = bracket(v, dplus, dminus)
+    extended = False
+    if gap > tol and np.isfinite(gap):
+        x, R, W, P = _refine_extended(ind, v, F, pol, 0.0, outside)
+        dp, dm, _, _ = _residual_extended(ind, x, R, W, P, F, 0.0, maximize=False)
+        xv = x.astype(np.float64)
+        # the bracket of the extended value, widened by its rounding to float64
+        rnd = np.abs(x - xv.astype(np.longdouble)).astype(np.float64)
+        lo2, up2, _ = bracket(xv, float(dp), float(dm))
+        lo2[F] = np.maximum(0.0, np.nextafter(lo2[F] - rnd[F], -np.inf))
+        up2[F] = np.minimum(1.0, np.nextafter(up2[F] + rnd[F], np.inf))
+        gap2 = float((up2[F] - lo2[F]).max())
+        if gap2 < gap:
+            v, lower, upper, gap, extended = xv, lo2, up2, gap2, True
+    return np.clip(v, lower, upper), lower, upper, gap, extended
 
 
 def worst_adversary(ind: InducedModel, *, qual: Qualitative | None = None) -> AdversaryPolicy:
@@ -834,9 +942,16 @@ def worst_adversary(ind: InducedModel, *, qual: Qualitative | None = None) -> Ad
     q = qual if qual is not None else qualitative(ind)
     es = expected_steps(ind, adversary="worst", qual=q)
     rp = reach_probability(ind, qual=q)
-    sc = np.where(q.almost_sure, es.policy.sc_choice, rp.policy.sc_choice)
+    return _combine_worst(ind, q, es.policy, rp.policy)
+
+
+def _combine_worst(ind: InducedModel, q: Qualitative, es_policy: AdversaryPolicy,
+                   rp_policy: AdversaryPolicy) -> AdversaryPolicy:
+    """The adversary of :func:`worst_adversary` from the worst-steps and Pmin policies."""
+    es, rp = es_policy, rp_policy
+    sc = np.where(q.almost_sure, es.sc_choice, rp.sc_choice)
     pair_fin = q.almost_sure[ind.model.pair_state]
-    rows = np.where(pair_fin, es.policy.row_choice, rp.policy.row_choice)
+    rows = np.where(pair_fin, es.row_choice, rp.row_choice)
     # states with Pmin = 0: stay out of the "positive" set
     zero = ~q.positive
     if zero.any():

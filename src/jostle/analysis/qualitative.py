@@ -258,23 +258,33 @@ class Qualitative:
 
     @cached_property
     def _prob1e(self) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
-        # Pmax = 1: greatest fixpoint of "reach the goal while staying safe inside U".
+        # Pmax = 1: the greatest fixpoint of "reach the goal while staying safe inside U"
+        # (de Alfaro's Prob1E; Baier & Katoen, Principles of Model Checking, alg. 45), each
+        # round accelerated by a cascade (ours): the states that cannot avoid leaving U with
+        # positive probability (an attractor of the complement, row "any", pair "all", sensor
+        # choice "any", state "all") have Pmax < 1 and leave U at once, so a chain whose far end
+        # is a trap loses all its states in one round instead of one state per round (issue 11:
+        # 1.3/5/20/80 s for 175/350/700/1400 states before).  Both attractors take the
+        # guess-and-verify fast path; the witness comes from the final ranks.
         ind = self._ind
+        goal = ind.goal
         u = self.possible.copy()
         wpos = ind.W.copy()
         wpos.data[:] = 1.0
         while True:
+            out = attractor(ind, ~u, row="any", pair="all", sc="any", state="all",
+                            within=~goal).inside
+            u &= ~out
             safe_row = ~_rows_touching(ind, ~u)
             pair_safe = np.maximum.reduceat(safe_row.astype(np.int8),
                                             ind.model.pair_ptr[:-1]).astype(bool)
             sc_safe = (wpos @ (~pair_safe).astype(np.float64)) == 0
-            att = attractor(ind, ind.goal, row="any", pair="any", sc="any", state="any",
-                            within=u, allowed_rows=safe_row, allowed_sc=sc_safe, witness=True)
+            att = attractor(ind, goal, row="any", pair="any", sc="any", state="any",
+                            within=u, allowed_rows=safe_row, allowed_sc=sc_safe)
             if np.array_equal(att.inside, u):
                 break
             u = att.inside
-        assert att.sc_witness is not None and att.pair_witness is not None
-        return u, (att.sc_witness, att.pair_witness)
+        return u, _witness(ind, att.rank, safe_row, sc_safe, wpos)
 
     @property
     def almost_sure_some(self) -> np.ndarray:
@@ -300,6 +310,37 @@ class Qualitative:
         out[self.almost_sure] = "almost-sure"
         out[self.sure] = "sure"
         return out
+
+
+def _witness(ind: InducedModel, rank: np.ndarray, allowed_rows: np.ndarray,
+             allowed_sc: np.ndarray, wpos: object) -> tuple[np.ndarray, np.ndarray]:
+    """(sensor choice per state, row per pair) moving to a lower rank; -1 where none.
+
+    ``rank`` ranks an attractor of the goal (0 on the goal, -1 outside) so that every ranked
+    state meets the conditions through lower-ranked successors.  Per pair: the first allowed row
+    with a successor of lower rank than its state; per state: the first allowed sensor choice
+    executing such a pair with positive weight.  Under these choices (completed by safe rows
+    elsewhere) every state moves to a lower rank with positive probability and never leaves the
+    ranked set: a proper adversary.
+    """
+    from jostle.analysis._linalg import segment_argbest
+
+    m = ind.model
+    r = np.where(rank >= 0, rank, np.iinfo(np.int64).max).astype(np.float64)
+    R = m.rows
+    lens = np.diff(R.indptr)
+    row_min = np.full(m.n_rows, np.inf)
+    has = np.flatnonzero(lens)
+    if len(has):
+        row_min[has] = np.minimum.reduceat(r[R.indices], R.indptr[has])
+    row_state = m.pair_state[m.row_pair]
+    row_ok = allowed_rows & (row_min < r[row_state]) & (rank[row_state] > 0)
+    best, first = segment_argbest(row_ok.astype(np.float64), m.pair_ptr, maximize=True)
+    pair_w = np.where(best > 0, first, -1)
+    sc_ok = allowed_sc & ((wpos @ (best > 0).astype(np.float64)) > 0)  # type: ignore[operator]
+    best_sc, first_sc = segment_argbest(sc_ok.astype(np.float64), ind.sc_ptr, maximize=True)
+    sc_w = np.where((best_sc > 0) & (rank > 0), first_sc, -1)
+    return sc_w, pair_w
 
 
 def _rows_touching(ind: InducedModel, mask: np.ndarray) -> np.ndarray:

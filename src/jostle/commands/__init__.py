@@ -9,4 +9,5 @@ from __future__ import annotations
 __all__ = ["TOPICS"]
 
 #: Topic modules (under jostle.commands) whose ``register`` the CLI calls, in help order.
-TOPICS: tuple[str, ...] = ("plan", "plane", "peg", "preimage", "loops", "parts")
+TOPICS: tuple[str, ...] = ("plan", "plane", "peg", "preimage", "loops", "parts", "navigate", "design",
+                           "learn")

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from jostle.commands._common import CHECK_FAILED, OK, emit_json, format_table, info
+from jostle.commands._model_files import add_model_arguments, is_model_file, load_model_task
 
 __all__ = ["analyze_report", "register"]
 
@@ -19,7 +20,10 @@ def register(sub: Any) -> None:
     p = sub.add_parser("analyze", help="exact convergence analysis of a task under a strategy",
                        description="Qualitative reachability, worst/best expected steps and the "
                        "time-to-success distribution of TASK under a strategy.")
-    p.add_argument("task", metavar="TASK", help="task file (.toml or .json)")
+    p.add_argument("task", metavar="TASK",
+                   help="task file (.toml or .json), or a model file: Storm DRN (.drn) or PRISM "
+                   "explicit (.tra with .lab) with --goal LABEL")
+    add_model_arguments(p)
     p.add_argument("--strategy", default="uniform",
                    help="uniform (default), a strategy named in the task file, or a strategy file")
     p.add_argument("--exact", action="store_true", help="exact rational results (small models)")
@@ -48,6 +52,9 @@ def register(sub: Any) -> None:
     r.add_argument("--quick", action="store_true", help="smaller runs (under a minute)")
     r.add_argument("--seed", type=int, default=20261213)
     r.add_argument("--only", default=None, help="comma-separated topics to run (default all)")
+    r.add_argument("--refit", action="store_true",
+                   help="re-run every cached calibration fit and use its result (default: the "
+                   "values declared in the models)")
     r.set_defaults(func=_reproduce)
 
 
@@ -58,33 +65,36 @@ def _fmt_exact(x: Fraction | None) -> str:
 def analyze_report(task: Any, strategy: Any, *, exact: bool = False, tol: float = 1e-9,
                    horizon: int | None = None) -> dict[str, Any]:
     """Everything ``jostle analyze`` prints, as a dictionary (also used by the report)."""
-    from jostle.analysis import expected_steps, qualitative, reach_probability
-    from jostle.analysis.distribution import time_to_success
+    from jostle.analysis import analyze
     from jostle.induced import induce
 
     ind = induce(task, strategy)
-    q = qualitative(ind)
-    worst = expected_steps(ind, adversary="worst", exact=exact, tol=tol, qual=q)
-    best = expected_steps(ind, adversary="best", exact=exact, tol=tol, qual=q)
-    reach = reach_probability(ind, exact=exact, tol=tol, qual=q)
-    start = ind.start
-    best_start = float(best.values[start].max())  # worst over the start knowledge state
+    a = analyze(ind, exact=exact, tol=tol)  # each figure solved once; the worst policy reused
+    worst = a.worst
     dist = None
     if np.isfinite(worst.start) or horizon is not None:
-        dist = time_to_success(ind, horizon=horizon if horizon is not None
-                               else (None if np.isfinite(worst.start) else 100), qual=q)
+        dist = a.time_to_success(horizon=horizon if horizon is not None
+                                 else (None if np.isfinite(worst.start) else 100))
     return {
-        "induced": ind, "qual": q, "worst": worst, "best": best, "reach": reach,
-        "best_start": best_start, "dist": dist,
+        "induced": ind, "qual": a.qual, "worst": worst, "best": a.best, "reach": a.reach,
+        "best_start": a.best_start, "dist": dist, "analysis": a,
     }
 
 
 def _analyze(args: argparse.Namespace) -> int:
+    import time
+
     from jostle.io.files import load_strategy, load_task
 
-    task = load_task(args.task)
+    model_file = is_model_file(args.task)
+    if model_file:
+        task, _, t_load = load_model_task(args.task, args)
+    else:
+        task = load_task(args.task)
     strategy = load_strategy(task, args.strategy)
+    t0 = time.perf_counter()
     rep = analyze_report(task, strategy, exact=args.exact, tol=args.tol, horizon=args.horizon)
+    t_solve = time.perf_counter() - t0
     worst, best, reach, q = rep["worst"], rep["best"], rep["reach"], rep["qual"]
     names = task.state_names
     if args.json:
@@ -98,13 +108,16 @@ def _analyze(args: argparse.Namespace) -> int:
                 for i, s in enumerate(names)},
             "start": {"p_reach_worst": reach.start, "expected_steps_worst": worst.start,
                       "expected_steps_best": rep["best_start"]},
+            **({"seconds": {"load": t_load, "solve": t_solve}} if model_file else {}),
         })
         return OK
     print(f"task {task.name!r} under strategy {strategy.name!r}: {task.n_states} states, "
           f"sensor {task.sensor.kind!r}"  # type: ignore[union-attr]
           + ("" if task.goal_recognizable else " (goal NOT recognizable by the sensor)"))
     rows = []
-    for i, s in enumerate(names):
+    shown = range(min(len(names), 50)) if model_file else range(len(names))
+    for i in shown:
+        s = names[i]
         if args.exact:
             vals: list[Any] = [_fmt_exact(reach.exact[i]) if reach.exact else "",
                                _fmt_exact(worst.exact[i]) if worst.exact else "",
@@ -115,6 +128,8 @@ def _analyze(args: argparse.Namespace) -> int:
         rows.append([s, role, q.category[i], *vals])
     print(format_table(rows, header=["state", "role", "reached", "P(reach) worst",
                                      "E[steps] worst", "E[steps] best"]))
+    if len(shown) < len(names):
+        info(f"({len(names) - len(shown)} more states; use --json for all)")
     ws = worst.start_exact if args.exact else worst.start
     print(f"\nstart {{{', '.join(names[i] for i in np.flatnonzero(task.start))}}} "
           f"(the adversary picks): P(reach) >= {reach.start:.6g}, "
@@ -159,10 +174,13 @@ def _reproduce(args: argparse.Namespace) -> int:
     from jostle.report.reproduce import reproduce
 
     only = tuple(t.strip() for t in args.only.split(",")) if args.only else None
-    rep = reproduce(args.out, quick=args.quick, seed=args.seed, only=only, log=info)
+    rep = reproduce(args.out, quick=args.quick, seed=args.seed, only=only, log=info,
+                    refit=args.refit)
     failed = [s for s in rep if not s.passed]
+    from jostle.report.reproduce import headline, summary
+
     info(f"report written to {args.out}/index.html: {len(rep)} sections, "
-         f"{sum(len(s.checks) for s in rep)} checks, {len(failed)} section(s) failing")
+         f"{headline(summary(rep))}")
     for s in failed:
         reason = s.error or "; ".join(c.name for c in s.checks if not c.passed)
         info(f"  FAILED {s.id}: {reason}")

@@ -1,8 +1,9 @@
 """``jostle peg run|experiment|compare``: the camera-guided peg-in-hole (thesis ch. 1.1).
 
-Also :func:`foundation_solver`, which solves the experiment's quadrant-level Markov chain (a task
-dict) with the foundation's engine: it lives here, above ``io`` and ``analysis`` in the layer
-order, because the simulator in ``jostle.continuous`` may import neither (design §1.11).
+Also :func:`foundation_solver` (re-exported from :mod:`jostle.solvers`), which solves the
+experiment's quadrant-level Markov chain (a :class:`~jostle.model.Task`) with the foundation's
+engine: it lives above ``analysis`` in the layer order, because the simulator in
+``jostle.continuous`` may not import the analysis engine (design §1.11).
 """
 
 from __future__ import annotations

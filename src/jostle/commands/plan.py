@@ -10,10 +10,13 @@ from __future__ import annotations
 import argparse
 import re
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from jostle.commands._common import OK, emit_json, format_table, info
 from jostle.errors import ParameterError
+
+if TYPE_CHECKING:
+    from jostle.planning.plan import PlanRow
 
 __all__ = ["BUILTIN_TASKS", "compare_plans", "register", "resolve_task", "strategy_dot"]
 
@@ -308,6 +311,22 @@ def _num(x: float) -> str:
     return "inf" if x == float("inf") else f"{x:.10g}"
 
 
+def _row_cells(r: PlanRow) -> list[Any]:
+    """The text-table cells of one :attr:`Plan.table` row (by the row's type)."""
+    from jostle.planning.plan import BeliefRow, CoverGuessRow, GuessRow, KnowledgeRow
+
+    if isinstance(r, KnowledgeRow):
+        return ["{" + ",".join(r.knowledge) + "}", r.action, _num(r.label)]
+    if isinstance(r, BeliefRow):
+        return [", ".join(f"{x}:{p:.4g}" for x, p in r.belief.items()), r.action,
+                _num(r.expected_steps)]
+    if isinstance(r, CoverGuessRow):
+        return ["{" + ",".join(r.guess) + "}", f"{r.weight:.4g}", _num(r.plan_steps)]
+    if isinstance(r, GuessRow):
+        return [r.guess, r.first_action, _num(r.plan_steps)]
+    return [r.value, ", ".join(f"{a}:{w:.4g}" for a, w in r.actions.items())]
+
+
 def _plan(args: argparse.Namespace) -> int:
     from jostle.planning.dispatch import make_plan
 
@@ -332,21 +351,7 @@ def _plan(args: argparse.Namespace) -> int:
         return OK
     f = plan.figures
     assert f is not None
-    rows = []
-    for r in plan.table[: args.limit]:
-        if "knowledge" in r:
-            rows.append(["{" + ",".join(r["knowledge"]) + "}", r["action"], _num(r["label"])])
-        elif "belief" in r:
-            rows.append([", ".join(f"{x}:{p:.4g}" for x, p in r["belief"].items()), r["action"],
-                         _num(r["expected_steps"])])
-        elif "guess" in r and "weight" in r:
-            rows.append(["{" + ",".join(r["guess"]) + "}", f"{r['weight']:.4g}",
-                         _num(r["plan_steps"])])
-        elif "guess" in r:
-            rows.append([r["guess"], r["first_action"], _num(r["plan_steps"])])
-        else:
-            key = "state" if "state" in r else "reading"
-            rows.append([r[key], ", ".join(f"{a}:{w:.4g}" for a, w in r["actions"].items())])
+    rows = [_row_cells(r) for r in plan.table[: args.limit]]
     header = {"guaranteed": ["knowledge state", "action", "label"],
               "guess": ["guess", "first action", "plan steps"],
               "multiguess": ["guess", "first action", "plan steps"],

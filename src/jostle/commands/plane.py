@@ -253,10 +253,10 @@ def _sweep(args: argparse.Namespace) -> int:
         return OK
     rows = []
     for r in tg.rows:
-        s = r["simulated"]
-        rows.append([r["goal_radius"], r["start"], r["bias"], r["diffusion"], r["drift_bound"],
-                     s["mean"], s["ci95"][0], s["ci95"][1], s["quantiles"]["0.5"],
-                     s["quantiles"]["0.9"], s["n_censored"]])
+        s = r.simulated
+        q50, q90 = s.quantiles([0.5, 0.9])
+        rows.append([r.goal_radius, r.start, r.bias, r.diffusion, r.drift_bound,
+                     s.mean, s.ci95[0], s.ci95[1], q50, q90, s.n_censored])
     print(f"step {loop.step:g}, motion {loop.motion}, dim {loop.dim}, {args.trials} trials per "
           f"point, seed {args.seed}, backend {tg.backend}")
     print(format_table(rows, header=["goal", "start", "bias", "diffusion", "drift bound",

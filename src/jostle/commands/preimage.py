@@ -1,8 +1,9 @@
 """``jostle preimage``: preimages, sieves, gears and backchaining (thesis §1.2.3, ch. 4).
 
 Subcommands: ``sieve`` (perfect a/b, strong-preimage bound, Monte Carlo), ``nonuniform`` (local
-against randomized starts on a badly built sieve), ``gears`` (the meshing stripes, p and 1/p, the
-twirl-and-try loop), ``backchain`` (multi-step preimage chains, else SELECT guessing).
+against randomized starts on a badly built sieve), ``gears`` (the meshing region from the tooth
+outlines: p, its stripes, 1/p and the twirl-and-try loop), ``backchain`` (multi-step preimage
+chains, else SELECT guessing).
 """
 
 from __future__ import annotations
@@ -56,18 +57,30 @@ def register(sub: Any) -> None:
     _add_seed(p)
     p.set_defaults(func=_nonuniform)
 
-    p = ps.add_parser("gears", help="meshing two gears: stripes, p and 1/p attempts")
+    p = ps.add_parser("gears", help="meshing two gears from their tooth outlines: p, stripes, 1/p",
+                      description="Two spur gears (polygonal involute or trapezoidal teeth) are "
+                      "brought together along the line of centres from orientations (alpha, beta) "
+                      "by pure translation; an attempt succeeds when the working centre distance "
+                      "is reached without the outlines overlapping.  The success region is "
+                      "computed on a grid of one period cell; p is its area.")
     p.add_argument("--teeth", type=int, nargs=2, metavar=("N", "M"), required=True,
-                   help="tooth counts of the two gears")
-    p.add_argument("--grid", type=int, default=None, help="orientation cells per axis")
-    p.add_argument("--tip", type=float, default=0.3, help="tooth tip width (pitches)")
-    p.add_argument("--base", type=float, default=0.48, help="tooth base width (pitches)")
-    p.add_argument("--depth", type=float, default=0.5, help="tooth height (pitches)")
-    p.add_argument("--friction", type=float, default=0.3, help="Coulomb coefficient")
-    p.add_argument("--cone-deg", type=float, default=0.0, help="approach error cone (degrees)")
+                   help="tooth counts of the two gears (3..400)")
+    p.add_argument("--backlash", type=float, default=0.5,
+                   help="circular backlash b, in the length unit of --module (default 0.5)")
+    p.add_argument("--profile", default="involute", help="tooth profile: involute or trapezoid")
+    p.add_argument("--pressure-angle", type=float, default=20.0,
+                   help="pressure angle / trapezoid flank angle in degrees (default 20)")
+    p.add_argument("--module", type=float, default=1.0, help="module m (default 1)")
+    p.add_argument("--addendum", type=float, default=1.0, help="addendum in modules (default 1)")
+    p.add_argument("--dedendum", type=float, default=1.25,
+                   help="dedendum in modules (default 1.25)")
+    p.add_argument("--grid", type=int, default=None,
+                   help="cells per axis of the period cell (default 128)")
+    p.add_argument("--dy", type=float, default=None,
+                   help="line spacing of the swept-region collision test (default module/400)")
     p.add_argument("--loop", type=int, default=0,
-                   help="also simulate this many twirl-and-try loops (text output)")
-    p.add_argument("--plot", default=None, help="write the stripes figure (PNG)")
+                   help="also simulate this many twirl-and-try loops")
+    p.add_argument("--plot", default=None, help="write the success region on the torus (PNG)")
     _add_seed(p)
     p.set_defaults(func=_gears)
 
@@ -156,28 +169,41 @@ def _nonuniform(args: argparse.Namespace) -> int:
 
 
 def _gears(args: argparse.Namespace) -> int:
+    from jostle._validate import check_int
     from jostle.continuous.preimage.gears import GearModel, analyse_gears, simulate_twirl_loop
 
-    model = GearModel((args.teeth[0], args.teeth[1]), base=args.base, tip=args.tip,
-                      depth=args.depth, friction=args.friction, cone_deg=args.cone_deg)
-    res = analyse_gears(model, grid=args.grid, rng=args.seed)
+    model = GearModel((args.teeth[0], args.teeth[1]), module=args.module, backlash=args.backlash,
+                      profile=args.profile, pressure_angle_deg=args.pressure_angle,
+                      addendum=args.addendum, dedendum=args.dedendum)
+    loops = check_int("--loop", args.loop, minimum=0, maximum=10**7)
+    res = analyse_gears(model, grid=args.grid, dy=args.dy, rng=args.seed)
+    out = res.to_dict()
+    loop = None
+    if loops > 0:
+        loop = simulate_twirl_loop(res, n_episodes=loops, rng=args.seed)
+        out["loop"] = loop.to_dict()
     if args.plot:
         from jostle.plotting.preimage import plot_gear_stripes
 
         _save(plot_gear_stripes(res), args.plot)
     if args.json:
-        emit_json(res.to_dict())
+        emit_json(out)
         return OK
     n, m = model.teeth
+    cf = out["conjugate_p"]
     rows: list[list[Any]] = [
-        ["p (meshing area / 4π²)", res.p], ["expected attempts 1/p", res.expected_attempts],
-        ["stripes in [0, 2π]²", res.stripes], ["stripe slope dβ/dα", res.slope],
-        ["grid", f"{res.grid} x {res.grid}"]]
-    if args.loop > 0:
-        loop = simulate_twirl_loop(model, n_episodes=args.loop, rng=args.seed)
+        ["p (success area / 4π², collision geometry)", f"{res.p:.6g} ± {res.p_se:.2g}"],
+        ["expected attempts 1/p", res.expected_attempts],
+        ["stripes in [0, 2π)²", res.stripes],
+        ["components on the torus", res.torus_components],
+        ["stripe slope dβ/dα", res.slope],
+        ["b/(π m) (involute conjugate action)", "n/a" if cf is None else cf],
+        ["grid (one period cell), line spacing dy", f"{res.grid} x {res.grid}, {res.dy:.3g}"]]
+    if loop is not None:
         rows.append([f"simulated loop ({loop.n_episodes} runs)",
                      f"{loop.mean_attempts:.4g}  [{loop.ci95[0]:.4g}, {loop.ci95[1]:.4g}]"])
-    print(format_table(rows, header=[f"gears n={n}, m={m}", "value"]))
+    print(format_table(rows, header=[f"gears {n} x {m}, {model.profile}, backlash "
+                                     f"{model.backlash:g}", "value"]))
     print(f"seed {args.seed}")
     return OK
 

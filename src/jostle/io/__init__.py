@@ -1,13 +1,18 @@
-"""Task files (TOML, JSON), dictionaries, and exports (PRISM, DRN, DOT)."""
+"""Task files (TOML, JSON), dictionaries, exports (PRISM, DRN, DOT), DRN and PRISM-explicit import."""
 
 from jostle.io.convert import FORMAT, task_from_dict, task_to_dict
+from jostle.io.explicit import ExplicitModel, load_model, read_drn, read_prism
 from jostle.io.export import to_dot, to_drn, to_prism, write_dot, write_drn, write_prism
 from jostle.io.files import load_strategy, load_task, save_task
 
 __all__ = [
     "FORMAT",
+    "ExplicitModel",
+    "load_model",
     "load_strategy",
     "load_task",
+    "read_drn",
+    "read_prism",
     "save_task",
     "task_from_dict",
     "task_to_dict",

@@ -15,11 +15,13 @@ from typing import Any
 
 import numpy as np
 
-from jostle.errors import ModelValidationError, TaskFileError
+from jostle._validate import is_decimal_text, parse_number_text
+from jostle._validate import shorten as _s
+from jostle.errors import TaskFileError
 from jostle.model.builders import from_coo
 from jostle.model.sparse import STAY_ACTION
 from jostle.model.task import SENSOR_KINDS, Sensor, Task
-from jostle.strategy.tabular import StationaryStrategy, _check_number_text, strategy_from_table
+from jostle.strategy.tabular import StationaryStrategy, strategy_from_table
 
 __all__ = ["FORMAT", "parse_probability", "task_from_dict", "task_to_dict"]
 
@@ -28,54 +30,75 @@ _TOP_KEYS = {"format", "name", "states", "goal", "start", "actions", "sensor", "
              "description"}
 
 
+#: Tolerance on the sum of a distribution written with decimals (fractions must sum to exactly 1).
+DECIMAL_SUM_ATOL = Fraction(1, 10**9)
+
+
+def _is_decimal(x: object) -> bool:
+    """Whether a probability is written as a decimal (a float, or a string like "0.3")."""
+    return isinstance(x, float) or (isinstance(x, str) and is_decimal_text(x))
+
+
 def parse_probability(x: object, where: str) -> Fraction:
     """A probability from a number or an exact fraction string ("1/3"), as a Fraction.
 
     Floats are read through their shortest decimal representation, so ``0.1`` is exactly 1/10.
+    Strings follow jostle's strict number grammar (:func:`jostle._validate.parse_number_text`:
+    ASCII digits, no underscores, exponents within ±400, at most 100 characters).
     """
     if isinstance(x, bool):
-        raise TaskFileError(f"{where}: probability {x!r} is a boolean; expected a number or \"p/q\"")
+        raise TaskFileError(f"{where}: probability {_s(x)} is a boolean; expected a number or \"p/q\"")
     if isinstance(x, int):
+        if x.bit_length() > 64:
+            raise TaskFileError(f"{where}: probability {_s(x, 60)} exceeds 1")
         val = Fraction(x)
     elif isinstance(x, float):
         if not math.isfinite(x):
-            raise TaskFileError(f"{where}: probability {x!r} is not finite")
+            raise TaskFileError(f"{where}: probability {_s(x)} is not finite")
         val = Fraction(repr(x))
     elif isinstance(x, str):
-        _check_number_text(x, where)
-        try:
-            val = Fraction(x.strip())
-        except (ValueError, ZeroDivisionError, ModelValidationError):
-            raise TaskFileError(
-                f"{where}: malformed fraction {x!r}; expected a number or a string like \"1/3\""
-            ) from None
+        val = parse_number_text(x, where, what="fraction", error=TaskFileError)
     else:
-        raise TaskFileError(f"{where}: probability {x!r} is not a number or fraction string")
+        raise TaskFileError(f"{where}: probability {_s(x)} is not a number or fraction string")
     if val < 0:
-        raise TaskFileError(f"{where}: probability {x!r} is negative")
+        raise TaskFileError(f"{where}: probability {_s(x)} is negative")
     if val > 1:
-        raise TaskFileError(f"{where}: probability {x!r} exceeds 1")
-    if val > 0 and float(val) < 1e-300:
-        raise TaskFileError(f"{where}: probability {x!r} is too small to represent (below 1e-300)")
+        raise TaskFileError(f"{where}: probability {_s(x)} exceeds 1")
+    if val > 0 and val < Fraction(1, 10**300):
+        raise TaskFileError(f"{where}: probability {_s(x)} is too small to represent (below 1e-300)")
     return val
+
+
+def _check_sum(total: Fraction, decimal: bool, where: str, label: str = "probabilities") -> None:
+    """Exact fractions must sum to exactly 1; decimals within :data:`DECIMAL_SUM_ATOL`."""
+    if total == 1 or (decimal and abs(total - 1) <= DECIMAL_SUM_ATOL):
+        return
+    how = "within 1e-9 (decimals)" if decimal else "exactly (fractions are exact)"
+    raise TaskFileError(
+        f"{where}: {label} sum to {float(total)!r} ({_frac(total)}); expected 1 {how}")
+
+
+def _frac(x: Fraction) -> str:
+    t = str(x)
+    return t if len(t) <= 80 else f"{t[:79]}… ({len(t)} chars)"
 
 
 def _names(d: Mapping[str, Any], key: str, src: str, *, known: dict[str, int] | None = None,
            nonempty: bool = True) -> list[str]:
     v = d[key]
     if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
-        raise TaskFileError(f"{src}: {key!r} must be a list of state names, got {v!r}")
+        raise TaskFileError(f"{src}: {_s(key)} must be a list of state names, got {_s(v)}")
     if nonempty and not v:
-        raise TaskFileError(f"{src}: {key!r} is empty; expected at least one state")
+        raise TaskFileError(f"{src}: {_s(key)} is empty; expected at least one state")
     seen: set[str] = set()
     for x in v:
         if x in seen:
-            raise TaskFileError(f"{src}: {key!r} lists state {x!r} twice")
+            raise TaskFileError(f"{src}: {_s(key)} lists state {_s(x)} twice")
         seen.add(x)
         if known is not None and x not in known:
-            raise TaskFileError(f"{src}: {key!r} names unknown state {x!r}")
+            raise TaskFileError(f"{src}: {_s(key)} names unknown state {_s(x)}")
         if known is None and not x.strip():
-            raise TaskFileError(f"{src}: {key!r} contains an empty name")
+            raise TaskFileError(f"{src}: {_s(key)} contains an empty name")
     return v
 
 
@@ -84,24 +107,23 @@ def _outcome_rows(spec: object, where: str, sidx: dict[str, int]) -> list[dict[i
 
     def state_of(name: object) -> int:
         if not isinstance(name, str):
-            raise TaskFileError(f"{where}: next state {name!r} is not a state name")
+            raise TaskFileError(f"{where}: next state {_s(name)} is not a state name")
         if name not in sidx:
-            raise TaskFileError(f"{where}: unknown next state {name!r}")
+            raise TaskFileError(f"{where}: unknown next state {_s(name)}")
         return sidx[name]
 
     def dist(d: Mapping[str, Any], w: str) -> dict[int, Fraction]:
         if not d:
             raise TaskFileError(f"{w}: empty distribution")
         out: dict[int, Fraction] = {}
+        decimal = False
         for k, p in d.items():
             j = state_of(k)
-            pr = parse_probability(p, f"{w}, next state {k!r}")
+            pr = parse_probability(p, f"{w}, next state {_s(k)}")
+            decimal = decimal or _is_decimal(p)
             if pr > 0:
                 out[j] = pr
-        total = sum(out.values(), Fraction(0))
-        if total != 1 and abs(float(total) - 1) > 1e-9:
-            raise TaskFileError(
-                f"{w}: probabilities sum to {float(total)!r} ({total}); expected 1")
+        _check_sum(sum(out.values(), Fraction(0)), decimal, w)
         return out
 
     if isinstance(spec, str):
@@ -112,46 +134,48 @@ def _outcome_rows(spec: object, where: str, sidx: dict[str, int]) -> list[dict[i
         if not spec:
             raise TaskFileError(f"{where}: empty outcome set")
         if all(isinstance(x, str) for x in spec):
-            if len(set(spec)) != len(spec):
-                dup = next(x for x in spec if spec.count(x) > 1)
-                raise TaskFileError(f"{where}: outcome set lists {dup!r} twice")
+            seen: set[str] = set()
+            for x in spec:  # linear: a set, not list.count
+                if x in seen:
+                    raise TaskFileError(f"{where}: outcome set lists {_s(x)} twice")
+                seen.add(x)
             return [{state_of(x): Fraction(1)} for x in spec]
         if all(isinstance(x, Mapping) for x in spec):
             return [dist(x, f"{where}, distribution {i}") for i, x in enumerate(spec)]
         raise TaskFileError(
-            f"{where}: {spec!r} mixes state names and distributions; expected a list of state "
+            f"{where}: {_s(spec)} mixes state names and distributions; expected a list of state "
             "names (non-deterministic) or a list of distributions (partial adversary)")
     raise TaskFileError(
-        f"{where}: outcome {spec!r} is not a state name, a list of states, a distribution or a "
+        f"{where}: outcome {_s(spec)} is not a state name, a list of states, a distribution or a "
         "list of distributions")
 
 
 def _sensor(d: Mapping[str, Any], src: str, states: list[str], goal: np.ndarray) -> Sensor:
     spec = d.get("sensor", {"type": "goal"})
     if not isinstance(spec, Mapping):
-        raise TaskFileError(f"{src}: 'sensor' must be a table, got {spec!r}")
+        raise TaskFileError(f"{src}: 'sensor' must be a table, got {_s(spec)}")
     kind = spec.get("type", "goal")
     if kind not in SENSOR_KINDS:
-        raise TaskFileError(f"{src}: sensor type {kind!r}; expected one of {list(SENSOR_KINDS)}")
+        raise TaskFileError(f"{src}: sensor type {_s(kind)}; expected one of {list(SENSOR_KINDS)}")
     extra = set(spec) - {"type", "readings"}
     if extra:
-        raise TaskFileError(f"{src}: sensor has unknown key(s) {sorted(extra)}")
+        raise TaskFileError(f"{src}: sensor has unknown key(s) {_s(sorted(extra))}")
     if kind == "goal":
         return Sensor.goal_only(goal)
     if kind == "perfect":
         return Sensor.perfect(tuple(states))
     readings = spec.get("readings")
     if not isinstance(readings, Mapping):
-        raise TaskFileError(f"{src}: sensor type {kind!r} needs a table 'readings' (readings.STATE)")
+        raise TaskFileError(f"{src}: sensor type {_s(kind)} needs a table 'readings' (readings.STATE)")
     for s in readings:
         if s not in states:
-            raise TaskFileError(f"{src}: sensor readings name unknown state {s!r}")
+            raise TaskFileError(f"{src}: sensor readings name unknown state {_s(s)}")
     labels: list[str] = []
     lab_idx: dict[str, int] = {}
 
     def lab(r: object, where: str) -> int:
         if not isinstance(r, str) or not r:
-            raise TaskFileError(f"{where}: reading {r!r} is not a non-empty string")
+            raise TaskFileError(f"{where}: reading {_s(r)} is not a non-empty string")
         if r not in lab_idx:
             lab_idx[r] = len(labels)
             labels.append(r)
@@ -171,9 +195,9 @@ def _sensor(d: Mapping[str, Any], src: str, states: list[str], goal: np.ndarray)
             if isinstance(v, str):
                 v = [v]
             if not isinstance(v, list) or not v:
-                raise TaskFileError(f"{where}: {v!r}; expected a non-empty list of readings")
+                raise TaskFileError(f"{where}: {_s(v)}; expected a non-empty list of readings")
             if len(set(map(str, v))) != len(v):
-                raise TaskFileError(f"{where}: a reading is listed twice in {v!r}")
+                raise TaskFileError(f"{where}: a reading is listed twice in {_s(v)}")
             for r in v:  # one point-mass row per possible reading: the adversary picks
                 reading.append(lab(r, where))
                 prob.append(1.0)
@@ -182,11 +206,10 @@ def _sensor(d: Mapping[str, Any], src: str, states: list[str], goal: np.ndarray)
             state_ptr.append(state_ptr[-1] + len(v))
         else:
             if not isinstance(v, Mapping) or not v:
-                raise TaskFileError(f"{where}: {v!r}; expected a table {{READING = p}}")
-            ps = {r: parse_probability(p, f"{where}, reading {r!r}") for r, p in v.items()}
+                raise TaskFileError(f"{where}: {_s(v)}; expected a table {{READING = p}}")
+            ps = {r: parse_probability(p, f"{where}, reading {_s(r)}") for r, p in v.items()}
             tot = sum(ps.values(), Fraction(0))
-            if tot != 1 and abs(float(tot) - 1) > 1e-9:
-                raise TaskFileError(f"{where}: probabilities sum to {float(tot)!r}; expected 1")
+            _check_sum(tot, any(_is_decimal(p) for p in v.values()), where)
             for r, p in ps.items():
                 if p > 0:
                     reading.append(lab(r, where))
@@ -225,15 +248,16 @@ def task_from_dict(d: Mapping[str, Any], *, source: str = "<dict>") -> Task:
         raise TaskFileError(f"{src}: a task must be a table/object, got {type(d).__name__}")
     unknown = set(d) - _TOP_KEYS
     if unknown:
-        raise TaskFileError(f"{src}: unknown key(s) {sorted(unknown)}; expected {sorted(_TOP_KEYS)}")
+        raise TaskFileError(f"{src}: unknown key(s) {_s(sorted(map(str, unknown)))}; "
+                            f"expected {sorted(_TOP_KEYS)}")
     for key in ("format", "name", "states", "goal", "actions"):
         if key not in d:
-            raise TaskFileError(f"{src}: missing required key {key!r}")
+            raise TaskFileError(f"{src}: missing required key {_s(key)}")
     if d["format"] != FORMAT:
-        raise TaskFileError(f"{src}: format {d['format']!r}; expected {FORMAT!r}")
+        raise TaskFileError(f"{src}: format {_s(d['format'])}; expected {_s(FORMAT)}")
     name = d["name"]
     if not isinstance(name, str) or not name:
-        raise TaskFileError(f"{src}: 'name' must be a non-empty string, got {name!r}")
+        raise TaskFileError(f"{src}: 'name' must be a non-empty string, got {_s(name)}")
     states = _names(d, "states", src)
     sidx = {s: k for k, s in enumerate(states)}
     goal_names = _names(d, "goal", src, known=sidx)
@@ -256,13 +280,13 @@ def task_from_dict(d: Mapping[str, Any], *, source: str = "<dict>") -> Task:
     for ai, an in enumerate(anames):
         table = actions[an]
         if not isinstance(an, str) or not an:
-            raise TaskFileError(f"{src}: action name {an!r} is not a non-empty string")
+            raise TaskFileError(f"{src}: action name {_s(an)} is not a non-empty string")
         if not isinstance(table, Mapping):
-            raise TaskFileError(f"{src}: action {an!r} must be a table STATE = outcome, got {table!r}")
+            raise TaskFileError(f"{src}: action {_s(an)} must be a table STATE = outcome, got {_s(table)}")
         for sn, spec in table.items():
-            where = f"{src}: action {an!r}, state {sn!r}"
+            where = f"{src}: action {_s(an)}, state {_s(sn)}"
             if sn not in sidx:
-                raise TaskFileError(f"{where}: unknown state {sn!r}")
+                raise TaskFileError(f"{where}: unknown state {_s(sn)}")
             for ci, row in enumerate(_outcome_rows(spec, where, sidx)):
                 tot = sum(row.values(), Fraction(0))
                 for t, p in sorted(row.items()):
@@ -288,11 +312,11 @@ def task_from_dict(d: Mapping[str, Any], *, source: str = "<dict>") -> Task:
     built: dict[str, object] = {}
     for sname, sspec in strategies.items():
         if not isinstance(sspec, Mapping):
-            raise TaskFileError(f"{src}: strategy {sname!r} must be a table")
+            raise TaskFileError(f"{src}: strategy {_s(sname)} must be a table")
         info = sspec.get("information", "state")
         if info not in ("state", "reading"):
             raise TaskFileError(
-                f"{src}: strategy {sname!r}: information {info!r}; expected 'state' or 'reading'")
+                f"{src}: strategy {_s(sname)}: information {_s(info)}; expected 'state' or 'reading'")
         body = {k: v for k, v in sspec.items() if k != "information"}
         built[sname] = strategy_from_table(task, sname, info, body, source=src)
     object.__setattr__(task, "strategies", built)

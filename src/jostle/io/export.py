@@ -57,7 +57,7 @@ from typing import Any
 import numpy as np
 
 from jostle._atomic import atomic_open, json_safe
-from jostle._validate import check_choice
+from jostle._validate import check_choice, shorten
 from jostle.errors import ParameterError
 from jostle.induced import InducedModel
 
@@ -470,8 +470,18 @@ def _prism_footer(ex: _Explicit) -> str:
             "endrewards\n")
 
 
+#: Largest step bound a property may carry: PRISM's (and Storm's) integers are 32-bit signed.
+PRISM_INT_MAX = 2**31 - 1
+
+
 def _bound(ex: _Explicit, k: int) -> int:
-    return ex.p * k + (1 if ex.has_init_node else 0)
+    m = ex.p * k + (1 if ex.has_init_node else 0)
+    if m > PRISM_INT_MAX:
+        k_max = (PRISM_INT_MAX - (1 if ex.has_init_node else 0)) // ex.p
+        raise ParameterError(
+            f"k={k}: the step bound m = {ex.p}*{k}{' + 1' if ex.has_init_node else ''} = {m} "
+            f"exceeds PRISM's integer range (2^31-1); expected k <= {k_max}")
+    return m
 
 
 def _properties(ex: _Explicit, k: int) -> str:
@@ -612,7 +622,10 @@ class DotExport:
 
 def _check_k(k: int) -> int:
     if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 0:
-        raise ParameterError(f"k={k!r}: expected a number of robot steps, an integer >= 0")
+        raise ParameterError(f"k={shorten(k, 60)}: expected a number of robot steps, an integer "
+                             ">= 0")
+    if k > PRISM_INT_MAX:  # checked exactly (with p) by _bound; this refuses before any work
+        raise ParameterError(f"k={shorten(k, 60)}: exceeds PRISM's integer range (2^31-1)")
     return int(k)
 
 

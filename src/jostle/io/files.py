@@ -4,17 +4,20 @@ from __future__ import annotations
 
 import json
 import os
+import stat
 import tomllib
 from pathlib import Path
 from typing import Any
 
 from jostle._atomic import atomic_write_text
+from jostle._validate import shorten
 from jostle.errors import TaskFileError
 from jostle.io.convert import task_from_dict, task_to_dict
 from jostle.model.task import Task
 from jostle.strategy.tabular import StationaryStrategy, strategy_from_table, uniform
 
-__all__ = ["load_strategy", "load_task", "read_document", "save_task"]
+__all__ = ["MAX_INPUT_BYTES", "MAX_INT_DIGITS", "load_strategy", "load_task", "read_document",
+           "read_input", "save_task"]
 
 
 def _no_duplicates(p: Path) -> Any:
@@ -22,45 +25,135 @@ def _no_duplicates(p: Path) -> Any:
         out: dict[str, Any] = {}
         for k, v in pairs:
             if k in out:
-                raise TaskFileError(f"{p}: duplicate key {k!r} in a JSON object")
+                raise TaskFileError(f"{p}: duplicate key {shorten(k, 80)} in a JSON object")
             out[k] = v
         return out
 
     return hook
 
 
-def read_document(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """Parse a TOML (``.toml``) or JSON (``.json``) document, with one-line errors."""
+#: Largest input document read (bytes); ``JOSTLE_MAX_INPUT_BYTES`` overrides it.
+MAX_INPUT_BYTES = 256 * 2**20
+
+#: Longest integer literal accepted in a JSON document (digits).
+MAX_INT_DIGITS = 100
+
+
+def _max_input_bytes() -> int:
+    env = os.environ.get("JOSTLE_MAX_INPUT_BYTES")
+    if env is not None and env.strip().isascii() and env.strip().isdigit():
+        return int(env.strip())
+    return MAX_INPUT_BYTES
+
+
+def read_input(path: str | os.PathLike[str], *, max_bytes: int | None = None,
+               what: str = "input") -> bytes:
+    """The bytes of a regular file, read with a size cap, with one-line errors.
+
+    A FIFO, a device (``/dev/zero``), a socket or a directory is refused without blocking (the
+    file is opened non-blocking and checked with ``fstat`` before anything is read); a file
+    larger than ``max_bytes`` (default :data:`MAX_INPUT_BYTES`, or ``JOSTLE_MAX_INPUT_BYTES``)
+    is refused, also when it grows while being read.
+
+    Raises
+    ------
+    TaskFileError
+        Naming the file and the reason.
+    """
     p = Path(path)
+    cap = _max_input_bytes() if max_bytes is None else int(max_bytes)
+    shown = shorten(str(p), 200)[1:-1]
+    if "\x00" in str(p):
+        raise TaskFileError(f"{shown}: a path cannot hold a NUL character")
     try:
-        raw = p.read_bytes()
+        fd = os.open(p, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
     except FileNotFoundError:
-        raise TaskFileError(f"{p}: no such file") from None
+        raise TaskFileError(f"{shown}: no such file") from None
     except OSError as exc:
-        raise TaskFileError(f"{p}: cannot read: {exc.strerror or exc}") from None
+        raise TaskFileError(f"{shown}: cannot read: {exc.strerror or exc}") from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            kind = ("a directory" if stat.S_ISDIR(st.st_mode) else "a FIFO"
+                    if stat.S_ISFIFO(st.st_mode) else "a device" if stat.S_ISCHR(st.st_mode)
+                    or stat.S_ISBLK(st.st_mode) else "a socket" if stat.S_ISSOCK(st.st_mode)
+                    else "not a regular file")
+            raise TaskFileError(f"{shown}: is {kind}; expected a regular {what} file")
+        if st.st_size > cap:
+            raise TaskFileError(f"{shown}: {st.st_size} bytes; {what} files are limited to {cap} "
+                                "bytes (JOSTLE_MAX_INPUT_BYTES)")
+        chunks: list[bytes] = []
+        n = 0
+        while True:
+            b = os.read(fd, min(1 << 20, cap + 1 - n))
+            if not b:
+                break
+            chunks.append(b)
+            n += len(b)
+            if n > cap:
+                raise TaskFileError(f"{shown}: more than {cap} bytes; {what} files are limited "
+                                    f"to {cap} bytes (JOSTLE_MAX_INPUT_BYTES)")
+    except OSError as exc:
+        raise TaskFileError(f"{shown}: cannot read: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+    return b"".join(chunks)
+
+
+def _json_int(p: str) -> Any:
+    def parse(text: str) -> int:
+        if len(text.lstrip("-")) > MAX_INT_DIGITS:
+            raise TaskFileError(f"{p}: integer of {len(text.lstrip('-'))} digits; at most "
+                                f"{MAX_INT_DIGITS} are accepted")
+        return int(text)
+
+    return parse
+
+
+def _json_constant(p: str) -> Any:
+    def parse(name: str) -> float:
+        raise TaskFileError(f"{p}: {name} is not a JSON value; write a number")
+
+    return parse
+
+
+def read_document(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Parse a TOML (``.toml``) or JSON (``.json``) document, with one-line errors.
+
+    The file must be a regular file no larger than :data:`MAX_INPUT_BYTES` (see
+    :func:`read_input`); JSON integers are limited to :data:`MAX_INT_DIGITS` digits and the
+    non-standard constants ``NaN`` and ``Infinity`` are refused.
+    """
+    p = Path(path)
+    shown = shorten(str(p), 200)[1:-1]
     suffix = p.suffix.lower()
+    if suffix not in (".json", ".toml"):
+        raise TaskFileError(f"{shown}: unknown file type {shorten(suffix, 40)}; expected .toml or "
+                            ".json")
+    raw = read_input(p, what="input")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise TaskFileError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    if suffix == ".json":
-        try:
-            doc = json.loads(text, object_pairs_hook=_no_duplicates(p))
-        except json.JSONDecodeError as exc:
-            raise TaskFileError(f"{p}: invalid JSON at line {exc.lineno}: {exc.msg}") from None
-        except RecursionError:
-            raise TaskFileError(f"{p}: JSON nested too deeply") from None
-    elif suffix == ".toml":
-        try:
+        raise TaskFileError(f"{shown}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    try:
+        if suffix == ".json":
+            doc = json.loads(text, object_pairs_hook=_no_duplicates(p),
+                             parse_int=_json_int(shown), parse_constant=_json_constant(shown))
+        else:
             doc = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise TaskFileError(f"{p}: invalid TOML: {exc}") from None
-        except RecursionError:
-            raise TaskFileError(f"{p}: TOML nested too deeply") from None
-    else:
-        raise TaskFileError(f"{p}: unknown file type {suffix!r}; expected .toml or .json")
+    except json.JSONDecodeError as exc:
+        raise TaskFileError(f"{shown}: invalid JSON at line {exc.lineno}: {exc.msg}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise TaskFileError(f"{shown}: invalid TOML: {shorten(str(exc), 200)[1:-1]}") from None
+    except RecursionError:
+        kind = "JSON" if suffix == ".json" else "TOML"
+        raise TaskFileError(f"{shown}: {kind} nested too deeply") from None
+    except TaskFileError:
+        raise
+    except (ValueError, OverflowError, MemoryError) as exc:  # e.g. a TOML integer of 5000 digits
+        raise TaskFileError(f"{shown}: unreadable value: {shorten(str(exc), 200)[1:-1]}") from None
     if not isinstance(doc, dict):
-        raise TaskFileError(f"{p}: the document must be a table/object")
+        raise TaskFileError(f"{shown}: the document must be a table/object")
     return doc
 
 
@@ -108,8 +201,9 @@ def load_strategy(task: Task, spec: str) -> StationaryStrategy:
         name = str(doc.pop("name", p.stem))
         info = doc.pop("information", "state")
         if info not in ("state", "reading"):
-            raise TaskFileError(f"{p}: information {info!r}; expected 'state' or 'reading'")
+            raise TaskFileError(f"{p}: information {shorten(info, 60)}; expected 'state' or "
+                                "'reading'")
         return strategy_from_table(task, name, info, doc, source=str(p))
-    known = ["uniform", *sorted(task.strategies)]
-    raise TaskFileError(
-        f"unknown strategy {spec!r}; expected one of {known} or a strategy file (.toml/.json)")
+    known = shorten(["uniform", *sorted(task.strategies)], 200)
+    raise TaskFileError(f"unknown strategy {shorten(spec, 200)}; expected one of {known} or a "
+                        "strategy file (.toml/.json)")

@@ -8,8 +8,6 @@ from jostle.mc.engine import (
     ChunkResult,
     ChunkStore,
     GeometricParams,
-    SimulationResult,
-    SweepResult,
     WorkUnit,
     geometric_init,
     geometric_step,
@@ -17,6 +15,7 @@ from jostle.mc.engine import (
     simulate,
     sweep,
 )
+from jostle.mc.results import Proportion, SimulationResult, SweepResult, wilson_interval
 
 __all__ = [
     "BACKENDS",
@@ -25,6 +24,7 @@ __all__ = [
     "ChunkStore",
     "DaskBackend",
     "GeometricParams",
+    "Proportion",
     "SerialBackend",
     "SimulationResult",
     "SweepResult",
@@ -35,4 +35,5 @@ __all__ = [
     "run_chunk",
     "simulate",
     "sweep",
+    "wilson_interval",
 ]

@@ -110,7 +110,9 @@ class DaskBackend:
                 )
             client = distributed.Client(cluster)
         else:
-            client = distributed.Client(self.scheduler)
+            # a few seconds to connect, not distributed's 30 s: a wrong address fails quickly
+            client = distributed.Client(
+                self.scheduler, timeout=os.environ.get("JOSTLE_DASK_CONNECT_TIMEOUT", "5s"))
         try:
             futures = client.map(func, list(units), pure=False)
             for fut in distributed.as_completed(futures):

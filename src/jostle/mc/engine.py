@@ -1,10 +1,21 @@
 """The batched Monte-Carlo engine: chunks, child seeds, censoring (design §1.8).
 
 A *step function* is a pure module-level callable ``step(params, state, rng) -> (state, done)``
-over a batch: ``state`` is a tuple of float64 arrays whose leading axis is the episode, ``done`` a
-boolean array marking episodes that reached the goal on this step.  An *init function*
-``init(params, n, rng) -> state`` draws ``n`` starting states.  Both must pickle (module-level
-functions, frozen dataclass parameters) to run on Dask.
+over a batch: ``state`` is a tuple of numeric arrays (float64 as a rule, int64 for the discrete
+chains of :mod:`jostle.sim`) whose leading axis is the episode, ``done`` a boolean array marking
+episodes that reached the goal on this step.  An *init function* ``init(params, n, rng) -> state``
+draws ``n`` starting states; given per-episode ``inputs`` (arrays with a leading episode axis,
+e.g. fixed start poses), the engine slices them by chunk and calls
+``init(params, n, rng, inputs=chunk_inputs)``.  Both must pickle (module-level functions, frozen
+dataclass parameters) to run on Dask.
+
+Final states: with ``keep_final`` the engine keeps each episode's state row at the step it first
+reported ``done`` (at the horizon when censored) and returns it in
+:attr:`SimulationResult.final`, so that a simulator can read per-episode records (counters,
+outcome codes, end poses) that its step function keeps in the state.
+
+A one-shot experiment (one attempt per episode, e.g. one guarded motion) is an episode of horizon 1:
+``done`` marks the successes, and :attr:`SimulationResult.proportion` the success probability.
 
 Randomness: the episodes are cut into chunks of ``chunk_size`` (the last one shorter), chunk ``i``
 draws everything from child ``i`` of ``SeedSequence(entropy).spawn(n_chunks)``; in a sweep, point
@@ -23,7 +34,7 @@ import io
 import json
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -31,7 +42,9 @@ import numpy as np
 
 from jostle._atomic import atomic_write_bytes, atomic_write_json
 from jostle._rng import RNGLike, as_seed_sequence, entropy_of
+from jostle._validate import check_int
 from jostle.errors import ParameterError
+from jostle.mc.results import SimulationResult, SweepResult
 
 __all__ = [
     "DEFAULT_CHUNK_SIZE",
@@ -64,15 +77,12 @@ class StepFunction(Protocol):
 
 
 class InitFunction(Protocol):
-    """``init(params, n, rng) -> state`` drawing ``n`` starting states."""
+    """``init(params, n, rng) -> state`` drawing ``n`` starting states.
+
+    An init run with per-episode ``inputs`` also takes them as the keyword ``inputs``.
+    """
 
     def __call__(self, params: Any, n: int, rng: np.random.Generator) -> State: ...
-
-
-def _positive_int(name: str, value: Any, *, minimum: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or int(value) < minimum:
-        raise ParameterError(f"{name}={value!r}: expected an integer of at least {minimum}")
-    return int(value)
 
 
 @dataclass(frozen=True)
@@ -88,6 +98,8 @@ class WorkUnit:
     params: Any
     horizon: int
     compact_fraction: float = 0.25
+    keep_final: bool = False
+    inputs: tuple[np.ndarray, ...] | None = None
 
     @property
     def key(self) -> str:
@@ -97,13 +109,17 @@ class WorkUnit:
 
 @dataclass(frozen=True, eq=False)
 class ChunkResult:
-    """What one chunk returns: per-episode steps and success, and the steps actually simulated."""
+    """What one chunk returns: per-episode steps and success, and the steps actually simulated.
+
+    ``final`` holds the episodes' final states when the unit asked for them (``keep_final``).
+    """
 
     point: int
     chunk: int
     steps: np.ndarray
     success: np.ndarray
     episode_steps: int
+    final: tuple[np.ndarray, ...] | None = None
 
     def __post_init__(self) -> None:
         steps = np.ascontiguousarray(self.steps, dtype=np.int64)
@@ -117,20 +133,27 @@ class ChunkResult:
         success.setflags(write=False)
         object.__setattr__(self, "steps", steps)
         object.__setattr__(self, "success", success)
+        if self.final is not None:
+            object.__setattr__(self, "final", tuple(np.ascontiguousarray(a) for a in self.final))
 
     def to_bytes(self) -> bytes:
         """An ``.npz`` serialisation (what :class:`ChunkStore` writes)."""
         buf = io.BytesIO()
-        np.savez(buf, point=self.point, chunk=self.chunk, steps=self.steps, success=self.success,
-                 episode_steps=self.episode_steps)
+        arrays: dict[str, Any] = {"point": self.point, "chunk": self.chunk, "steps": self.steps,
+                                  "success": self.success, "episode_steps": self.episode_steps}
+        for j, a in enumerate(self.final or ()):
+            arrays[f"final_{j}"] = a
+        np.savez(buf, **arrays)
         return buf.getvalue()
 
     @classmethod
     def from_file(cls, path: Path) -> ChunkResult:
         """Read a chunk written by :meth:`to_bytes`."""
         with np.load(path) as z:
+            n_final = sum(1 for k in z.files if k.startswith("final_"))
+            final = tuple(z[f"final_{j}"] for j in range(n_final)) if n_final else None
             return cls(point=int(z["point"]), chunk=int(z["chunk"]), steps=z["steps"],
-                       success=z["success"], episode_steps=int(z["episode_steps"]))
+                       success=z["success"], episode_steps=int(z["episode_steps"]), final=final)
 
 
 def _take(state: State, idx: np.ndarray) -> State:
@@ -153,16 +176,27 @@ def run_chunk(unit: WorkUnit) -> ChunkResult:
     -------
     ChunkResult
         ``steps[i]`` is the step at which episode ``i`` first reported ``done`` (1-based), or
-        ``horizon`` when it was censored (``success[i]`` False).
+        ``horizon`` when it was censored (``success[i]`` False); with ``unit.keep_final``,
+        ``final`` holds each episode's state at that step.
     """
     rng = np.random.default_rng(unit.seed)
     n = unit.n_episodes
-    state = tuple(np.asarray(a, dtype=np.float64) for a in unit.init(unit.params, n, rng))
+    if unit.inputs is None:
+        raw = unit.init(unit.params, n, rng)
+    else:
+        raw = unit.init(unit.params, n, rng, inputs=unit.inputs)
+    state = tuple(np.asarray(a) for a in raw)
     for a in state:
         if a.shape[:1] != (n,):
             raise ParameterError(
                 f"init returned an array of shape {a.shape}; expected a leading axis of {n}"
             )
+        if a.dtype.kind not in "biuf":
+            raise ParameterError(f"init returned an array of dtype {a.dtype}; expected a number")
+    # integer components (discrete states) are kept as they are, real ones in float64
+    state = tuple(a if a.dtype.kind in "biu" else a.astype(np.float64, copy=False)
+                  for a in state)
+    final = [np.array(a, copy=True) for a in state] if unit.keep_final else None
     steps = np.full(n, unit.horizon, dtype=np.int64)
     success = np.zeros(n, dtype=bool)
     ids = np.arange(n)  # episode id of each batch row
@@ -180,6 +214,9 @@ def run_chunk(unit: WorkUnit) -> ChunkResult:
             hit = ids[new]
             steps[hit] = k
             success[hit] = True
+            if final is not None:
+                for f, a in zip(final, state):
+                    f[hit] = a[new]
             live &= ~new
             n_live = int(np.count_nonzero(live))
             if n_live <= (1.0 - unit.compact_fraction) * live.size:
@@ -187,165 +224,12 @@ def run_chunk(unit: WorkUnit) -> ChunkResult:
                 state = _take(state, keep)
                 ids = ids[keep]
                 live = np.ones(keep.size, dtype=bool)
+    if final is not None and n_live:
+        for f, a in zip(final, state):
+            f[ids[live]] = a[live]
     return ChunkResult(point=unit.point, chunk=unit.chunk, steps=steps, success=success,
-                       episode_steps=simulated)
-
-
-def _z95() -> float:
-    return 1.959963984540054
-
-
-@dataclass(frozen=True, eq=False)
-class SimulationResult:
-    """Outcome of a batch of episodes from one parameter point.
-
-    Attributes
-    ----------
-    steps : ndarray of int64, shape (n_episodes,)
-        Steps to success; ``horizon`` for a censored episode.
-    success : ndarray of bool, shape (n_episodes,)
-        Whether the episode reached the goal within the horizon.
-    horizon : int
-        The step limit.
-    chunk_size, n_chunks : int
-        The chunking (fixed by ``n_episodes`` and ``chunk_size`` only).
-    entropy : int or None
-        Root seed entropy, when it can be recovered.
-    episode_steps : int
-        Episode-steps actually simulated (for throughput figures).
-    params : Any
-        The parameter point.
-    """
-
-    steps: np.ndarray
-    success: np.ndarray
-    horizon: int
-    chunk_size: int
-    n_chunks: int
-    entropy: int | None
-    episode_steps: int
-    params: Any = None
-
-    def __post_init__(self) -> None:
-        steps = np.ascontiguousarray(self.steps, dtype=np.int64)
-        success = np.ascontiguousarray(self.success, dtype=bool)
-        if steps.shape != success.shape or steps.ndim != 1 or steps.size == 0:
-            raise ParameterError("steps and success must be non-empty 1-D arrays of equal length")
-        steps.setflags(write=False)
-        success.setflags(write=False)
-        object.__setattr__(self, "steps", steps)
-        object.__setattr__(self, "success", success)
-
-    def __repr__(self) -> str:
-        return (f"SimulationResult(n_episodes={self.n_episodes}, mean={self.mean:.6g}, "
-                f"n_censored={self.n_censored}, horizon={self.horizon})")
-
-    @property
-    def n_episodes(self) -> int:
-        """Number of episodes."""
-        return int(self.steps.size)
-
-    @property
-    def n_censored(self) -> int:
-        """Episodes cut off by the horizon."""
-        return int(self.n_episodes - np.count_nonzero(self.success))
-
-    @property
-    def success_rate(self) -> float:
-        """Fraction of episodes that reached the goal within the horizon."""
-        return float(np.count_nonzero(self.success)) / self.n_episodes
-
-    @property
-    def mean_is_lower_bound(self) -> bool:
-        """True when some episode was censored: :attr:`mean` then only bounds E[T] from below."""
-        return self.n_censored > 0
-
-    @property
-    def mean(self) -> float:
-        """Mean steps, censored episodes counted at the horizon (a lower bound if any)."""
-        return float(self.steps.mean(dtype=np.float64))
-
-    @property
-    def std(self) -> float:
-        """Sample standard deviation of the steps (ddof=1; 0 for one episode)."""
-        if self.n_episodes < 2:
-            return 0.0
-        return float(self.steps.astype(np.float64).std(ddof=1))
-
-    @property
-    def ci95(self) -> tuple[float, float]:
-        """Normal-approximation 95% confidence interval for the mean (CLT, ``n`` large)."""
-        half = _z95() * self.std / math.sqrt(self.n_episodes)
-        return (self.mean - half, self.mean + half)
-
-    def quantiles(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
-        """Empirical quantiles of the time to success (inverted-CDF rule).
-
-        A quantile that falls among censored episodes is ``inf`` (it lies beyond the horizon).
-        """
-        qs = np.asarray(q, dtype=np.float64)
-        if np.any((qs < 0) | (qs > 1)):
-            raise ParameterError(f"q={q!r}: expected probabilities in [0, 1]")
-        t = np.where(self.success, self.steps, np.iinfo(np.int64).max)
-        vals = np.quantile(t, qs, method="inverted_cdf")
-        return np.where(vals == np.iinfo(np.int64).max, np.inf, vals.astype(np.float64))
-
-    def cdf(self) -> tuple[np.ndarray, np.ndarray]:
-        """The empirical distribution: ``(k, P[T <= k])`` for k = 1..horizon at success steps."""
-        k, counts = np.unique(self.steps[self.success], return_counts=True)
-        return k, np.cumsum(counts) / self.n_episodes
-
-    def summary(self) -> dict[str, Any]:
-        """JSON-ready summary (no per-episode arrays)."""
-        q = self.quantiles([0.1, 0.25, 0.5, 0.75, 0.9, 0.99])
-        return {
-            "n_episodes": self.n_episodes,
-            "mean": self.mean,
-            "ci95": list(self.ci95),
-            "std": self.std,
-            "quantiles": {"0.1": q[0], "0.25": q[1], "0.5": q[2], "0.75": q[3], "0.9": q[4],
-                          "0.99": q[5]},
-            "n_censored": self.n_censored,
-            "mean_is_lower_bound": self.mean_is_lower_bound,
-            "horizon": self.horizon,
-            "chunk_size": self.chunk_size,
-            "n_chunks": self.n_chunks,
-            "entropy": self.entropy,
-        }
-
-    def to_dict(self, *, arrays: bool = False) -> dict[str, Any]:
-        """JSON-ready dictionary; with ``arrays`` the per-episode steps and success too."""
-        d = self.summary()
-        to_d = getattr(self.params, "to_dict", None)
-        d["params"] = to_d() if callable(to_d) else repr(self.params)
-        if arrays:
-            d["steps"] = self.steps.tolist()
-            d["success"] = self.success.tolist()
-        return d
-
-
-@dataclass(frozen=True, eq=False)
-class SweepResult:
-    """Results of a sweep: one :class:`SimulationResult` per parameter point, in point order."""
-
-    results: tuple[SimulationResult, ...]
-    entropy: int | None
-    n_computed: int = 0
-    n_loaded: int = 0
-    backend: str = "serial"
-    labels: tuple[Any, ...] = field(default=())
-
-    def __len__(self) -> int:
-        return len(self.results)
-
-    def __getitem__(self, i: int) -> SimulationResult:
-        return self.results[i]
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary."""
-        return {"entropy": self.entropy, "backend": self.backend, "n_computed": self.n_computed,
-                "n_loaded": self.n_loaded, "points": [r.to_dict() for r in self.results],
-                "labels": list(self.labels)}
+                       episode_steps=simulated,
+                       final=None if final is None else tuple(final))
 
 
 class ChunkStore:
@@ -364,7 +248,14 @@ class ChunkStore:
         manifest = self.path / "sweep.json"
         digest = hashlib.sha256(json.dumps(fingerprint, sort_keys=True).encode()).hexdigest()
         if manifest.exists():
-            old = json.loads(manifest.read_text())
+            try:
+                old = json.loads(manifest.read_text())
+                if not isinstance(old, dict):
+                    raise ValueError("not a JSON object")
+            except (OSError, ValueError) as exc:  # a corrupt manifest: one line, not a traceback
+                raise ParameterError(
+                    f"store {str(self.path)!r}: its sweep.json is unreadable ({exc}); delete "
+                    "the folder or use another") from None
             if old.get("digest") != digest:
                 raise ParameterError(
                     f"store {str(self.path)!r} holds chunks of a different sweep "
@@ -388,7 +279,7 @@ class ChunkStore:
             res = ChunkResult.from_file(f)
         except (OSError, ValueError, KeyError):
             return None
-        if res.steps.size != unit.n_episodes:
+        if res.steps.size != unit.n_episodes or (unit.keep_final and res.final is None):
             return None
         return res
 
@@ -398,27 +289,54 @@ class ChunkStore:
 
 
 def _fingerprint(step: Any, init: Any, points: Sequence[Any], n_episodes: int, horizon: int,
-                 chunk_size: int, root: np.random.SeedSequence) -> dict[str, Any]:
+                 chunk_size: int, root: np.random.SeedSequence, keep_final: bool,
+                 inputs: tuple[np.ndarray, ...] | None) -> dict[str, Any]:
     def name(f: Any) -> str:
         return f"{getattr(f, '__module__', '?')}.{getattr(f, '__qualname__', repr(f))}"
 
-    return {
+    out: dict[str, Any] = {
         "step": name(step), "init": name(init), "points": [repr(p) for p in points],
         "n_episodes": n_episodes, "horizon": horizon, "chunk_size": chunk_size,
         "entropy": str(root.entropy), "spawn_key": list(root.spawn_key),
     }
+    if keep_final:  # only when set, so that stores written before the option keep their digest
+        out["keep_final"] = True
+    if inputs is not None:
+        h = hashlib.sha256()
+        for a in inputs:
+            h.update(str((a.dtype.str, a.shape)).encode())
+            h.update(np.ascontiguousarray(a).tobytes())
+        out["inputs"] = h.hexdigest()
+    return out
+
+
+def _check_inputs(inputs: Sequence[Any] | None, n_episodes: int) -> tuple[np.ndarray, ...] | None:
+    if inputs is None:
+        return None
+    arrays = tuple(np.asarray(a) for a in inputs)
+    for a in arrays:
+        if a.shape[:1] != (n_episodes,):
+            raise ParameterError(
+                f"inputs: an array of shape {a.shape}; expected a leading axis of "
+                f"n_episodes={n_episodes}"
+            )
+    return arrays
 
 
 def _units(step: Any, init: Any, points: Sequence[Any], n_episodes: int, horizon: int,
-           chunk_size: int, root: np.random.SeedSequence, single: bool) -> list[WorkUnit]:
+           chunk_size: int, root: np.random.SeedSequence, single: bool, keep_final: bool,
+           inputs: tuple[np.ndarray, ...] | None) -> list[WorkUnit]:
     n_chunks = math.ceil(n_episodes / chunk_size)
     point_seeds = [root] if single else root.spawn(len(points))
     units = []
     for p, (params, pseed) in enumerate(zip(points, point_seeds)):
         for c, cseed in enumerate(pseed.spawn(n_chunks)):
-            n = min(chunk_size, n_episodes - c * chunk_size)
+            lo = c * chunk_size
+            n = min(chunk_size, n_episodes - lo)
+            part = None if inputs is None else tuple(a[lo:lo + n] for a in inputs)
             units.append(WorkUnit(point=p, chunk=c, n_episodes=n, seed=cseed, step=step,
-                                  init=init, params=params, horizon=horizon))
+                                  init=init, params=params, horizon=horizon,
+                                  keep_final=keep_final, inputs=part))
     return units
 
 
@@ -437,6 +355,8 @@ def sweep(
     store: str | Path | None = None,
     progress: bool | None = None,
     labels: Sequence[Any] = (),
+    keep_final: bool = False,
+    inputs: Sequence[Any] | None = None,
     _single: bool = False,
 ) -> SweepResult:
     """Run ``n_episodes`` episodes at every parameter point, chunk by chunk.
@@ -469,6 +389,11 @@ def sweep(
         Show a progress bar on stderr (default: only when stderr is a terminal).
     labels : sequence
         Optional labels of the points, kept in the result.
+    keep_final : bool
+        Keep every episode's final state (:attr:`SimulationResult.final`).
+    inputs : sequence of array_like, optional
+        Per-episode inputs, each with a leading axis of ``n_episodes`` (the same for every
+        point); chunk ``i`` hands its slice to ``init(params, n, rng, inputs=...)``.
 
     Returns
     -------
@@ -482,9 +407,9 @@ def sweep(
     from jostle._progress import progress as _progress
     from jostle.mc.backends import get_backend
 
-    n_episodes = _positive_int("n_episodes", n_episodes)
-    horizon = _positive_int("horizon", horizon)
-    chunk_size = _positive_int("chunk_size", chunk_size)
+    n_episodes = check_int("n_episodes", n_episodes, minimum=1)
+    horizon = check_int("horizon", horizon, minimum=1)
+    chunk_size = check_int("chunk_size", chunk_size, minimum=1)
     points = list(points)
     if not points:
         raise ParameterError("points=[]: expected at least one parameter point")
@@ -492,11 +417,15 @@ def sweep(
     entropy = entropy_of(rng) if not isinstance(rng, np.random.Generator) else None
     if entropy is None and isinstance(root.entropy, int):
         entropy = int(root.entropy)
-    units = _units(step, init, points, n_episodes, horizon, chunk_size, root, _single)
+    keep_final = bool(keep_final)
+    arrays = _check_inputs(inputs, n_episodes)
+    units = _units(step, init, points, n_episodes, horizon, chunk_size, root, _single,
+                   keep_final, arrays)
     chunk_store = None
     if store is not None:
         chunk_store = ChunkStore(store)
-        chunk_store.open(_fingerprint(step, init, points, n_episodes, horizon, chunk_size, root))
+        chunk_store.open(_fingerprint(step, init, points, n_episodes, horizon, chunk_size, root,
+                                      keep_final, arrays))
     done: dict[tuple[int, int], ChunkResult] = {}
     todo: list[WorkUnit] = []
     for u in units:
@@ -520,11 +449,17 @@ def sweep(
     out = []
     for p, params in enumerate(points):
         parts = [done[(p, c)] for c in range(n_chunks)]
+        final = None
+        if keep_final:
+            finals = [r.final for r in parts]
+            if any(f is None for f in finals):
+                raise ParameterError(f"point {p}: a chunk came back without its final states")
+            final = tuple(np.concatenate(cols) for cols in zip(*finals))
         out.append(SimulationResult(
             steps=np.concatenate([r.steps for r in parts]),
             success=np.concatenate([r.success for r in parts]),
             horizon=horizon, chunk_size=chunk_size, n_chunks=n_chunks, entropy=entropy,
-            episode_steps=int(sum(r.episode_steps for r in parts)), params=params,
+            episode_steps=int(sum(r.episode_steps for r in parts)), params=params, final=final,
         ))
     return SweepResult(results=tuple(out), entropy=entropy, n_computed=len(todo),
                        n_loaded=n_loaded, backend=be.name, labels=tuple(labels))
@@ -544,6 +479,8 @@ def simulate(
     n_workers: int | None = None,
     store: str | Path | None = None,
     progress: bool | None = None,
+    keep_final: bool = False,
+    inputs: Sequence[Any] | None = None,
 ) -> SimulationResult:
     """Run ``n_episodes`` episodes at one parameter point (chunk ``i`` uses child ``i`` of ``rng``).
 
@@ -573,6 +510,11 @@ def simulate(
         Folder of finished chunks (resumable runs).
     progress : bool, optional
         Progress bar on stderr (default: only on a terminal).
+    keep_final : bool
+        Keep every episode's final state (:attr:`SimulationResult.final`).
+    inputs : sequence of array_like, optional
+        Per-episode inputs (leading axis ``n_episodes``), sliced by chunk and handed to
+        ``init(params, n, rng, inputs=...)``.
 
     Returns
     -------
@@ -591,7 +533,8 @@ def simulate(
     """
     return sweep(step, init, [params], n_episodes=n_episodes, horizon=horizon, rng=rng,
                  chunk_size=chunk_size, backend=backend, scheduler=scheduler,
-                 n_workers=n_workers, store=store, progress=progress, _single=True)[0]
+                 n_workers=n_workers, store=store, progress=progress, keep_final=keep_final,
+                 inputs=inputs, _single=True)[0]
 
 
 @dataclass(frozen=True)

@@ -239,6 +239,19 @@ class SparseModel:
             return lo + k
         raise KeyError((s, a))
 
+    def pair_indices(self, s: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Pair index of each (s, a), vectorised; -1 where ``a`` does not apply in ``s``.
+
+        Pairs are sorted by state and, within a state, by action (``STAY_ACTION`` = -1 first),
+        so the key ``state * (n_actions + 1) + action + 1`` increases along the pairs and one
+        ``searchsorted`` finds them all.
+        """
+        width = self.n_actions + 1
+        keys = self.pair_state * width + (self.pair_action.astype(np.int64) + 1)
+        q = np.asarray(s).astype(np.int64) * width + (np.asarray(a).astype(np.int64) + 1)
+        pos = np.minimum(np.searchsorted(keys, q), len(keys) - 1)
+        return np.where(keys[pos] == q, pos, -1)
+
     def row_entries(self, r: int) -> tuple[np.ndarray, np.ndarray]:
         """(next states, probabilities) of row ``r``."""
         lo, hi = int(self.row_ptr[r]), int(self.row_ptr[r + 1])

@@ -156,8 +156,11 @@ def evaluate(ind: InducedModel, *, tol: float = 1e-9, p95: bool = True) -> PlanF
 
 # -- the table rows --------------------------------------------------------------------------------
 class _Row(Mapping[str, Any]):
-    """Read-only mapping view of a row's :meth:`to_dict` (for text renderers that still index rows
-    by key, such as ``jostle plan``'s table; new code reads the attributes)."""
+    """Read-only mapping view of a row's :meth:`to_dict`, kept for backwards compatibility only.
+
+    No jostle code reads rows by key any more (``jostle plan`` dispatches on the row type); read
+    the attributes.  ``tests/planning/test_andor.py`` still pins ``row["action"]`` and ``dict(row)``.
+    """
 
     def to_dict(self) -> dict[str, Any]:  # pragma: no cover - every row overrides it
         raise NotImplementedError

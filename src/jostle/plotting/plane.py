@@ -82,17 +82,17 @@ def plot_convergence_times(grid: Any, *, ax: Any = None, bias: float = 0.0,
     PlotHandles
     """
     fig, ax = new_axes(ax, figsize=(6.4, 4.0))
-    rows = [r for r in grid.rows if r["bias"] == bias]
+    rows = [r for r in grid.rows if r.bias == bias]
     arts = []
-    for k, s in enumerate(sorted({r["start"] for r in rows})):
-        sel = sorted((r for r in rows if r["start"] == s), key=lambda r: r["goal_radius"])
-        g = np.array([r["goal_radius"] for r in sel])
-        m = np.array([r["simulated"]["mean"] for r in sel])
-        lo = np.array([r["simulated"]["ci95"][0] for r in sel])
-        hi = np.array([r["simulated"]["ci95"][1] for r in sel])
+    for k, s in enumerate(sorted({r.start for r in rows})):
+        sel = sorted((r for r in rows if r.start == s), key=lambda r: r.goal_radius)
+        g = np.array([r.goal_radius for r in sel])
+        m = np.array([r.simulated.mean for r in sel])
+        lo = np.array([r.simulated.ci95[0] for r in sel])
+        hi = np.array([r.simulated.ci95[1] for r in sel])
         arts.append(ax.errorbar(g, m, yerr=[m - lo, hi - m], fmt="o", ms=4, color=f"C{k}",
                                 label=f"simulated, start {s:g}", **style))
-        d = np.array([r["diffusion"] for r in sel], dtype=float)
+        d = np.array([r.diffusion for r in sel], dtype=float)
         if np.any(np.isfinite(d)):
             arts.append(ax.plot(g, d, "-", color=f"C{k}", label=f"diffusion, start {s:g}")[0])
     ax.set_xscale("log")

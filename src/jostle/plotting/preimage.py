@@ -15,6 +15,8 @@ from jostle.plotting import PlotHandles, new_axes
 
 __all__ = [
     "plot_backchain",
+    "plot_gear_backlash",
+    "plot_gear_outlines",
     "plot_gear_stripes",
     "plot_probability_field",
     "plot_scene",
@@ -104,17 +106,79 @@ def plot_probability_field(field: Any, *, ax: Any = None, **style: Any) -> PlotH
     return PlotHandles(fig, ax, [im])
 
 
-def plot_gear_stripes(result: Any, *, ax: Any = None, **style: Any) -> PlotHandles:
-    """The successful initial orientations of two gears in ``[0, 2pi]^2`` (figure 1.11)."""
-    fig, ax = new_axes(ax, figsize=style.pop("figsize", (5.0, 5.0)))
-    im = ax.imshow(result.mask, origin="lower", extent=(0, 2 * math.pi, 0, 2 * math.pi),
-                   cmap="Greys", vmin=0, vmax=1.4, interpolation="nearest")
+def plot_gear_stripes(result: Any, *, ax: Any = None, max_pixels: int = 1024, **style: Any
+                      ) -> PlotHandles:
+    """The computed success region of two gears on the torus ``[0, 2π)²`` (figure 1.11).
+
+    The period cell of :func:`~jostle.continuous.preimage.gears.analyse_gears` is repeated
+    ``n1 × n2`` times (subsampled to at most ``max_pixels`` per axis); one period cell is outlined.
+    """
+    fig, ax = new_axes(ax, figsize=style.pop("figsize", (5.2, 5.0)))
     n, m = result.model.teeth
-    ax.set_xlabel(f"orientation of gear 1 (n = {n} teeth)")
-    ax.set_ylabel(f"orientation of gear 2 (m = {m} teeth)")
-    ax.set_title(f"meshing set: p = {result.p:.3f}, {result.stripes} stripes, "
-                 f"slope {result.slope:.3g}", fontsize=9)
-    return PlotHandles(fig, ax, [im])
+    cell = np.asarray(result.mask)
+    step = max(1, math.ceil(max(n, m) * cell.shape[0] / max_pixels))
+    tiled = np.tile(cell[::step, ::step], (m, n))
+    im = ax.imshow(tiled, origin="lower", extent=(0, 2 * math.pi, 0, 2 * math.pi),
+                   cmap=style.pop("cmap", "Greys"), vmin=0, vmax=1.3, interpolation="nearest",
+                   aspect="auto")
+    cw, ch = 2 * math.pi / n, 2 * math.pi / m
+    arts: list[Any] = [im]
+    arts += ax.plot([0, cw, cw, 0, 0], [0, 0, ch, ch, 0], color="tab:red", lw=1.0,
+                    label="period cell (computed)")
+    ax.set_xlim(0, 2 * math.pi)
+    ax.set_ylim(0, 2 * math.pi)
+    ax.set_xlabel(f"α, orientation of gear 1 ({n} teeth)")
+    ax.set_ylabel(f"β, orientation of gear 2 ({m} teeth)")
+    mod = result.model
+    ax.set_title(f"{mod.profile} teeth, backlash {mod.backlash:g} m: p = {result.p:.4f}, "
+                 f"{result.stripes} stripes, slope {result.slope:.3g}", fontsize=9)
+    ax.legend(loc="upper right", fontsize=7)
+    return PlotHandles(fig, ax, arts)
+
+
+def plot_gear_backlash(curves: Any, *, ax: Any = None, **style: Any) -> PlotHandles:
+    """Computed ``p`` against the backlash, one curve per profile, with ``b / (π m)``.
+
+    Parameters
+    ----------
+    curves : mapping of str to (backlash, p, p_se) arrays
+        Label → computed points (:func:`~jostle.continuous.preimage.gears.analyse_gears`).
+    """
+    fig, ax = new_axes(ax, figsize=style.pop("figsize", (5.6, 4.0)))
+    arts: list[Any] = []
+    bmax = 0.0
+    for label, (b, p, se) in curves.items():
+        b, p, se = (np.asarray(v, dtype=float) for v in (b, p, se))
+        bmax = max(bmax, float(b.max()))
+        arts.append(ax.errorbar(b, p, yerr=2 * se, marker="o", ms=3, lw=1, capsize=2,
+                                label=label))
+    xs = np.linspace(0.0, bmax, 50)
+    arts += ax.plot(xs, xs / math.pi, color="0.3", ls="--", lw=1,
+                    label="b/(π m): involute conjugate action = 1 − 2·tip")
+    ax.set_xlabel("backlash b (modules)")
+    ax.set_ylabel("p (success area, collision geometry)")
+    ax.set_title("meshing probability per attempt against backlash", fontsize=9)
+    ax.legend(fontsize=7)
+    return PlotHandles(fig, ax, arts)
+
+
+def plot_gear_outlines(model: Any, alpha: float, beta: float, *, ax: Any = None, **style: Any
+                       ) -> PlotHandles:
+    """Both gears' outlines in the meshing zone at the working distance, orientations (α, β)."""
+    fig, ax = new_axes(ax, figsize=style.pop("figsize", (5.0, 4.0)))
+    a = model.centre_distance
+    y = model.zone_half_height()
+    g1 = model.outline(0, alpha, teeth=model.zone_teeth(0))
+    g2 = model.outline(1, beta, centre=(a, 0.0), teeth=model.zone_teeth(1))
+    arts = _fill(ax, g1, color="tab:blue", alpha=0.5, lw=0, label="gear 1")
+    arts += _fill(ax, g2, color="tab:orange", alpha=0.5, lw=0, label="gear 2")
+    r1 = model.pitch_radius(0)
+    ax.set_xlim(r1 - 2.5 * model.module - y / 3, r1 + 2.5 * model.module + y / 3)
+    ax.set_ylim(-y, y)
+    ax.set_aspect("equal")
+    ax.set_title(f"α = {alpha:.3g}, β = {beta:.3g} at the working distance {a:g}", fontsize=9)
+    ax.legend(loc="upper right", fontsize=7)
+    return PlotHandles(fig, ax, arts)
 
 
 def plot_backchain(result: Any, *, ax: Any = None, max_regions: int = 8, **style: Any

@@ -4,7 +4,10 @@ A *section* reproduces one thesis result: it states the claim, the thesis's figu
 gives one, our computed figure, the model and the command that produced it, optional PNG figures,
 and a list of *checks* (computed value against the thesis's value with a stated tolerance).  The
 thesis's numbers live in :class:`Claim` objects and are used for comparison only: no result is ever
-taken from a claim.
+taken from a claim.  The one exception is declared: a *calibrated* parameter
+(:class:`jostle.calibration.Calibrated`, listed in ``Section.calibrated``) is fitted so that one
+model output meets one claim; that claim's check is labelled ``kind="calibration"`` and every
+other check ``kind="prediction"``, and the report's headline counts the two apart.
 
 Each topic contributes a provider ``build(ctx) -> list[Section]`` in ``jostle.report.sections``.
 """
@@ -20,8 +23,15 @@ from pathlib import Path
 from typing import Any
 
 from jostle._atomic import json_safe
+from jostle.calibration import Calibrated
+from jostle.errors import ParameterError
 
-__all__ = ["Check", "Claim", "ReportContext", "Section", "SectionProvider"]
+__all__ = ["KINDS", "ROLES", "Check", "Claim", "ReportContext", "Section", "SectionProvider"]
+
+#: The two kinds of check: a calibration (the figure a fit targets) or a prediction.
+KINDS: tuple[str, ...] = ("prediction", "calibration")
+#: Optional refinements of a check's kind.
+ROLES: tuple[str, ...] = ("", "solver-check", "derivation", "consistency")
 
 
 @dataclass(frozen=True)
@@ -49,10 +59,16 @@ class Claim:
     rel_tol: float = 0.0
     abs_tol: float = 0.0
 
-    def check(self, computed: float, *, name: str | None = None, note: str = "") -> Check:
-        """Compare ``computed`` with the claim's value and return a :class:`Check`."""
+    def check(self, computed: float, *, name: str | None = None, note: str = "",
+              kind: str = "prediction", role: str = "") -> Check:
+        """Compare ``computed`` with the claim's value and return a :class:`Check`.
+
+        ``kind`` is ``"calibration"`` when a fit targets this figure (then the check shows the
+        fit worked, and is no evidence for the model), ``"prediction"`` otherwise; ``role``
+        refines it (e.g. ``"solver-check"``, ``"derivation"``).
+        """
         if self.value is None:
-            raise ValueError(f"claim {self.key!r} states no number to check against")
+            raise ParameterError(f"claim {self.key!r} states no number to check against")
         tol = max(self.abs_tol, self.rel_tol * abs(self.value))
         ok = bool(math.isfinite(computed) and abs(computed - self.value) <= tol) or (
             math.isinf(self.value) and computed == self.value
@@ -65,12 +81,31 @@ class Claim:
             passed=ok,
             where=self.where,
             note=note,
+            kind=kind,
+            role=role,
+            claim=self.key,
         )
 
 
 @dataclass(frozen=True)
 class Check:
-    """One comparison of a computed figure against a stated or closed-form value."""
+    """One comparison of a computed figure against a stated or closed-form value.
+
+    Parameters
+    ----------
+    name, computed, expected, tolerance, passed, where, note
+        What is compared, the two numbers, the tolerance, the outcome, the source of the
+        expected value and a remark.
+    kind : {"prediction", "calibration"}
+        ``"calibration"``: the figure a fit targets (it passes by construction of the fit);
+        ``"prediction"``: everything else.
+    role : str
+        Optional refinement of the kind: ``"solver-check"`` (the expected value is typed into
+        the model, so the check tests the solver, not the model), ``"derivation"`` (the
+        figure is derived by a planner on its own), ``"consistency"``; "" when plain.
+    claim : str
+        Key of the :class:`Claim` the expected value comes from ("" when none).
+    """
 
     name: str
     computed: float
@@ -79,6 +114,24 @@ class Check:
     passed: bool
     where: str = ""
     note: str = ""
+    kind: str = "prediction"
+    role: str = ""
+    claim: str = ""
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ParameterError(f"check {self.name!r}: kind={self.kind!r}; expected one of "
+                                 f"{', '.join(map(repr, KINDS))}")
+        if self.role not in ROLES:
+            raise ParameterError(f"check {self.name!r}: role={self.role!r}; expected one of "
+                                 f"{', '.join(map(repr, ROLES))}")
+
+    @property
+    def deviation(self) -> float | None:
+        """``computed - expected`` (how far the figure lands), None without an expected value."""
+        if self.expected is None or not math.isfinite(self.expected):
+            return None
+        return self.computed - self.expected
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary."""
@@ -91,6 +144,10 @@ class Check:
                 "passed": self.passed,
                 "where": self.where,
                 "note": self.note,
+                "kind": self.kind,
+                "role": self.role,
+                "claim": self.claim,
+                "deviation": self.deviation,
             }
         )
 
@@ -100,7 +157,10 @@ class Section:
     """One section of the report: a thesis result reproduced.
 
     ``ours`` holds the computed figures (JSON-ready); ``table`` optional rows for an HTML table
-    (first row the header); ``figures`` PNG file names relative to the report folder.
+    (first row the header); ``figures`` PNG file names relative to the report folder;
+    ``calibrated`` the parameters of the section's model fitted to a thesis figure
+    (:class:`jostle.calibration.Calibrated`, empty when none is), whose targeted checks are
+    labelled ``kind="calibration"``.
     """
 
     id: str
@@ -116,6 +176,7 @@ class Section:
     notes: str = ""
     seconds: float = 0.0
     error: str | None = None
+    calibrated: list[Calibrated] = field(default_factory=list)
 
     @property
     def passed(self) -> bool:
@@ -134,6 +195,7 @@ class Section:
                 "model": self.model,
                 "command": self.command,
                 "checks": [c.to_dict() for c in self.checks],
+                "calibrated": [c.to_dict() for c in self.calibrated],
                 "figures": self.figures,
                 "table": self.table,
                 "notes": self.notes,
@@ -148,6 +210,9 @@ class Section:
 class ReportContext:
     """What a section provider gets: where to write figures, the quick flag, the seed.
 
+    ``refit``: run every calibration fit again in this run and use its result, instead of the
+    cached value declared in the model (fits that are cheap run in every report anyway).
+
     Providers must write figures only through :meth:`figure_path` and keep ``--quick`` runs of all
     providers together under a minute on 2 cores (full runs: a few minutes).
     """
@@ -156,6 +221,7 @@ class ReportContext:
     quick: bool = False
     seed: int = 20261213
     log: Callable[[str], None] = field(default=lambda msg: None)
+    refit: bool = False
 
     def figure_path(self, name: str) -> Path:
         """Path for a PNG figure named ``name`` (``.png`` appended when missing)."""

@@ -166,10 +166,10 @@ _EXP = __import__("re").compile(r"[eE]\s*([+-]?\d+)")
 
 
 def _check_number_text(x: str, where: str) -> None:
-    """Reject number strings whose exponent would make Fraction build a gigantic integer."""
-    m = _EXP.search(x)
-    if len(x) > 200 or (m is not None and abs(int(m.group(1)[:12])) > 400):
-        raise ModelValidationError(f"{where}: number {x[:40]!r} is out of range")
+    """Reject number strings outside jostle's strict grammar (ASCII digits, bounded exponent)."""
+    from jostle._validate import parse_number_text
+
+    parse_number_text(x, where, what="fraction")
 
 
 def _parse_weight(x: object, where: str) -> Fraction:
@@ -244,7 +244,12 @@ def strategy_from_table(
                 raise ModelValidationError(f"{where}: unknown action {a!r}")
             if w < 0:
                 raise ModelValidationError(f"{where}, action {a!r}: negative weight {w}")
-        if total != 1 and abs(total - 1) > Fraction(1, 10**9):
+        from jostle._validate import is_decimal_text  # decimals within 1e-9; fractions exactly 1
+
+        decimal = isinstance(spec, Mapping) and any(
+            isinstance(w, float) or (isinstance(w, str) and is_decimal_text(w))
+            for w in spec.values())
+        if total != 1 and (not decimal or abs(total - 1) > Fraction(1, 10**9)):
             shown = float(total) if abs(total) < 10**300 else "a huge number"
             raise ModelValidationError(f"{where}: weights sum to {shown!r}; expected 1")
         for a, w in dist.items():

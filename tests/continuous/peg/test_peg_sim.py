@@ -84,6 +84,55 @@ def test_same_runs_as_the_mc_engine() -> None:
                                   mine.motions[mine.outcome == 0])
 
 
+def _reference_run_trials(params: PegParams, n: int, horizon: int, rng: int, chunk: int
+                          ) -> list[np.ndarray]:
+    """The peg's own chunk runner before it moved onto the engine (kept as the reference)."""
+    from jostle.continuous.peg import sim as ps
+
+    seeds = np.random.SeedSequence(rng).spawn(math.ceil(n / chunk))
+    parts = []
+    for i, seed in enumerate(seeds):
+        m = min(chunk, n - i * chunk)
+        gen = np.random.default_rng(seed)
+        state = tuple(np.asarray(a, dtype=np.float64) for a in peg_init(params, m, gen))
+        final = [np.array(a, copy=True) for a in state]
+        ids, live = np.arange(m), np.ones(m, dtype=bool)
+        for _ in range(horizon):
+            if not live.any():
+                break
+            state, done = peg_step(params, state, gen)
+            ended = live & (state[ps._STATUS] != ps._RUNNING)
+            for j in range(ps._N_STATE):
+                final[j][ids[ended]] = state[j][ended]
+            new = done & live
+            if new.any():
+                live &= ~new
+                if live.sum() <= 0.75 * live.size:
+                    keep = np.flatnonzero(live)
+                    state = tuple(a[keep] for a in state)
+                    ids, live = ids[keep], np.ones(keep.size, dtype=bool)
+        for j in range(ps._N_STATE):
+            final[j][ids[live]] = state[j][live]
+        parts.append(final)
+    return [np.concatenate([p[j] for p in parts]) for j in range(ps._N_STATE)]
+
+
+@pytest.mark.parametrize("strategy", ["randomized", "deterministic"])
+def test_engine_runs_are_the_old_chunk_runners_bit_for_bit(strategy: str) -> None:
+    # moving the peg onto the engine kept its random stream: same seed, same chunking, same bytes
+    from jostle.continuous.peg import sim as ps
+
+    p = PegParams(strategy=strategy)
+    ref = _reference_run_trials(p, 600, 150, 11, 256)
+    t = run_trials(p, n_episodes=600, horizon=150, rng=11, chunk_size=256)
+    np.testing.assert_array_equal(t.final, np.column_stack([ref[ps._X], ref[ps._Y], ref[ps._TH]]))
+    np.testing.assert_array_equal(t.calibration, ref[ps._CAL])
+    np.testing.assert_array_equal(t.transitions, ref[ps._TRANS].sum(axis=0).reshape(4, 5))
+    inserted = ref[ps._STATUS] == ps._SUCCESS
+    np.testing.assert_array_equal(t.motions[inserted], ref[ps._MOTIONS][inserted])
+    assert t.inserted.sum() == inserted.sum() > 0
+
+
 def test_peg_never_counts_an_insertion_it_did_not_make() -> None:
     tr = run_trials(PegParams(), n_episodes=800, rng=3)
     from jostle.continuous.peg.geometry import fits
@@ -144,11 +193,19 @@ def test_structure_fast_quadrant_opposite_the_camera() -> None:
 def test_markov_chain_from_the_transition_counts() -> None:
     tr = run_trials(PegParams(), n_episodes=1500, rng=4)
     task, prob = markov_chain_task(tr)
-    assert task["format"] == "jostle-task/1" and task["goal"] == ["IN"]
+    assert task.state_names == ("Q1", "Q2", "Q3", "Q4", "IN") and task.action_names == ("move",)
+    assert task.goal.tolist() == [False, False, False, False, True]
+    started = np.bincount(tr.start_quadrant - 1, minlength=4) > 0
+    assert task.start.tolist() == [*started.tolist(), False]
     np.testing.assert_allclose(prob.sum(axis=1), 1.0)
     np.testing.assert_allclose(prob, tr.transitions / tr.transitions.sum(axis=1, keepdims=True))
-    for q, row in task["actions"]["move"].items():
-        assert sum(row.values()) == pytest.approx(1.0, abs=1e-12), q
+    # the task's rows are the observed frequencies: counts / total, correctly rounded
+    m = task.model
+    for i in range(4):
+        lo, hi = int(m.row_ptr[i]), int(m.row_ptr[i + 1])
+        row = tr.transitions[i]
+        assert m.succ[lo:hi].tolist() == np.flatnonzero(row).tolist()
+        assert m.prob[lo:hi].tolist() == [int(c) / int(row.sum()) for c in row[row > 0]]
     # any solver can be plugged in; here the direct linear solve (the CLI uses the foundation's)
     mk = markov_estimate(tr, lambda d: _solve_chain_linear(prob), solver_name="linear")
     np.testing.assert_allclose(mk.expected, _solve_chain_linear(prob) + 1.0)

@@ -103,10 +103,10 @@ def test_diffusion_vs_simulation() -> None:
     # 2000 episodes per cell; the CI half-widths are 1-4% of the means.
     rows = {L: time_grid(FeedbackLoop(step=L), [0.5, 8.0], [10.0], n_episodes=2000, rng=7).rows
             for L in (0.25, 1.0)}
-    ratio = {L: [r["simulated"]["mean"] / r["diffusion"] for r in rs] for L, rs in rows.items()}
+    ratio = {L: [r.simulated.mean / r.diffusion for r in rs] for L, rs in rows.items()}
     for L in (0.25, 1.0):
         for r in rows[L]:
-            assert r["simulated"]["n_censored"] == 0
+            assert r.simulated.n_censored == 0
     assert all(0.97 < x < 1.2 for x in ratio[0.25])
     assert ratio[1.0][0] > ratio[0.25][0]  # goal 0.5: bigger gap for L = 1
 
@@ -114,13 +114,17 @@ def test_diffusion_vs_simulation() -> None:
 def test_time_grid_with_bias_rows() -> None:
     tg = time_grid(FeedbackLoop(step=1.0), [3.0], [10.0], biases=[0.0, 2.0], n_episodes=200,
                    rng=3)
-    assert [(r["goal_radius"], r["start"], r["bias"]) for r in tg.rows] == [
+    assert [(r.goal_radius, r.start, r.bias) for r in tg.rows] == [
         (3.0, 10.0, 0.0), (3.0, 10.0, 2.0)]
-    assert math.isfinite(tg.rows[0]["diffusion"]) and math.isnan(tg.rows[1]["diffusion"])
+    assert math.isfinite(tg.rows[0].diffusion) and math.isnan(tg.rows[1].diffusion)
     # the random motions keep the goal reachable under a bias: every run finished
-    assert tg.rows[1]["simulated"]["n_censored"] == 0
+    assert tg.rows[1].simulated.n_censored == 0
+    assert all(r.simulated is res for r, res in zip(tg.rows, tg.results))
     d = tg.to_dict()
+    assert d["rows"][0]["simulated"] == tg.results[0].summary()
     assert d["rows"][0]["simulated"]["n_episodes"] == 200
+    assert set(d["rows"][1]) == {"goal_radius", "start", "bias", "diffusion", "drift_bound",
+                                 "simulated"}
 
 
 def test_bad_inputs() -> None:

@@ -24,9 +24,9 @@ from jostle.continuous.preimage import (
     simulate_motion,
     strong_preimage,
     success_probability,
-    wilson_interval,
 )
 from jostle.errors import ModelValidationError, ParameterError
+from jostle.mc import Proportion, wilson_interval
 
 DOWN = np.array([0.0, -1.0])
 
@@ -122,12 +122,23 @@ def test_simulation_outcomes() -> None:
     np.testing.assert_allclose(res.final[1], [2.0, 1.0])
 
 
-def test_wilson_interval_contains_p() -> None:
-    lo, hi = wilson_interval(25, 100)
-    assert lo < 0.25 < hi
-    assert wilson_interval(0, 10)[0] == 0.0
-    with pytest.raises(ParameterError):
+def test_wilson_interval_against_scipy() -> None:
+    # golden values: scipy.stats.binomtest(k, n).proportion_ci(method="wilson"), another
+    # implementation of the same score interval
+    from scipy.stats import binomtest
+
+    for k, n in ((25, 100), (0, 10), (10, 10), (3, 7), (4999, 10000)):
+        ref = binomtest(k, n).proportion_ci(method="wilson")
+        lo, hi = wilson_interval(k, n)
+        assert lo == pytest.approx(ref.low, abs=1e-12) and hi == pytest.approx(ref.high, abs=1e-12)
+    with pytest.raises(ParameterError, match=re.escape("n=0: expected an integer >= 1")):
         wilson_interval(1, 0)
+    with pytest.raises(ParameterError, match=re.escape("successes=11: expected an integer <= 10")):
+        wilson_interval(11, 10)
+    est = Proportion(successes=3, n=7, entropy=5)
+    assert est.p == 3 / 7 and est.ci95 == wilson_interval(3, 7)
+    assert est.to_dict() == {"p": 3 / 7, "ci95": list(wilson_interval(3, 7)), "n": 7,
+                             "successes": 3, "entropy": 5}
 
 
 def test_strong_preimage_floor_slot_triangle() -> None:

@@ -282,7 +282,7 @@ def builtin_world(name: str) -> GridWorld:
     --------
     >>> w = builtin_world("u-trap")
     >>> w.shape, w.start_cell
-    ((64, 64), (32, 32))
+    ((64, 64), (27, 32))
     """
     if not isinstance(name, str) or len(name) > 64:
         raise ParameterError(f"world={str(name)[:64]!r}: expected a built-in name or a world file")

@@ -16,6 +16,8 @@ from jostle.continuous.peg.model import (
     PegParams,
 )
 from jostle.continuous.peg.sim import DEFAULT_CHUNK_SIZE, QUADRANTS, PegTrials, _readonly, run_trials
+from jostle.model.builders import from_coo
+from jostle.model.task import Task
 
 __all__ = [
     "MarkovEstimate",
@@ -104,8 +106,8 @@ class MarkovEstimate:
         where the chain does not reach the hole with probability 1).
     overall : float
         ``expected`` averaged over the runs' start quadrants.
-    task : dict
-        The chain in the task-file shape (``jostle-task/1``) handed to the solver.
+    task : Task
+        The chain handed to the solver (:func:`markov_chain_task`).
     solver : str
         The solver's name (``"jostle.analysis.expected_steps"`` for the foundation's).
     """
@@ -114,7 +116,7 @@ class MarkovEstimate:
     counts: np.ndarray
     expected: np.ndarray
     overall: float
-    task: dict[str, Any]
+    task: Task
     solver: str
 
     def to_dict(self) -> dict[str, Any]:
@@ -124,17 +126,22 @@ class MarkovEstimate:
                 "overall": self.overall, "solver": self.solver}
 
 
-#: ``solver(task_dict) -> values``: expected steps to ``IN`` from Q1, Q2, Q3, Q4 (``inf`` where
-#: not reached with probability 1) for a task dict in the ``jostle-task/1`` shape.
-MarkovSolver = Callable[[dict[str, Any]], np.ndarray]
+#: ``solver(task) -> values``: expected steps to ``IN`` from Q1, Q2, Q3, Q4 (``inf`` where not
+#: reached with probability 1) for the chain :class:`~jostle.model.Task` of
+#: :func:`markov_chain_task` (the foundation's: :func:`jostle.solvers.foundation_solver`).
+MarkovSolver = Callable[[Task], np.ndarray]
 
 
-def markov_chain_task(trials: PegTrials) -> tuple[dict[str, Any], np.ndarray]:
-    """The quadrant-level chain of ``trials`` as a task dict, and its ``(4, 5)`` probabilities.
+def markov_chain_task(trials: PegTrials) -> tuple[Task, np.ndarray]:
+    """The quadrant-level chain of ``trials`` as a :class:`~jostle.model.Task`, and its ``(4, 5)``
+    probabilities (the bridge from the peg's simulation to the foundation's engine, design §1.8).
 
-    States ``Q1..Q4`` (the peg's quadrant at a picture) and ``IN`` (the goal); one action
-    ``move`` whose row from ``Qi`` is the observed frequency of each successor over every motion
-    made from ``Qi``; a quadrant never left gets a self-loop (never reaches ``IN``).
+    States ``Q1..Q4`` (the peg's quadrant at a picture) and ``IN`` (the goal, recognised by the
+    default goal sensor); one action ``move`` whose row from ``Qi`` is the observed frequency of
+    each successor over every motion made from ``Qi`` (compiled by
+    :func:`jostle.model.builders.from_coo`); a quadrant never left gets a self-loop (never
+    reaches ``IN``).  The initial knowledge state is the set of quadrants some run started in
+    (all four when there is none).
 
     Parameters
     ----------
@@ -143,13 +150,23 @@ def markov_chain_task(trials: PegTrials) -> tuple[dict[str, Any], np.ndarray]:
     Returns
     -------
     (task, probabilities) : tuple
-        The ``jostle-task/1`` dict and the ``(4, 5)`` array of row probabilities.
+        The :class:`~jostle.model.Task` ``"peg-markov"`` and the ``(4, 5)`` array of row
+        probabilities (columns ``Q1..Q4, IN``).
+
+    Examples
+    --------
+    >>> from jostle.continuous.peg import PegParams, run_trials
+    >>> task, prob = markov_chain_task(run_trials(PegParams(), n_episodes=20, rng=1))
+    >>> task.state_names, task.action_names, [bool(g) for g in task.goal]
+    (('Q1', 'Q2', 'Q3', 'Q4', 'IN'), ('move',), [False, False, False, False, True])
+    >>> prob.shape, bool(np.allclose(prob.sum(axis=1), 1.0))
+    ((4, 5), True)
     """
     weights = np.bincount(trials.start_quadrant - 1, minlength=4).astype(np.float64)
     return _chain_task(trials.transitions, weights)
 
 
-def _chain_task(counts: np.ndarray, start_weights: np.ndarray) -> tuple[dict[str, Any], np.ndarray]:
+def _chain_task(counts: np.ndarray, start_weights: np.ndarray) -> tuple[Task, np.ndarray]:
     counts = np.asarray(counts, dtype=np.float64)
     tot = counts.sum(axis=1)
     prob = np.zeros((4, 5))
@@ -158,16 +175,18 @@ def _chain_task(counts: np.ndarray, start_weights: np.ndarray) -> tuple[dict[str
             prob[i] = counts[i] / tot[i]
         else:
             prob[i, i] = 1.0
-    labels = [*QUADRANTS, "IN"]
-    move: dict[str, dict[str, float]] = {}
-    for i in range(4):
-        row = {labels[j]: float(prob[i, j]) for j in range(5) if prob[i, j] > 0.0}
-        s = sum(row.values())
-        move[QUADRANTS[i]] = {k: v / s for k, v in row.items()}
-    start = [QUADRANTS[i] for i in range(4) if start_weights[i] > 0] or list(QUADRANTS)
-    task = {"format": "jostle-task/1", "name": "peg-markov", "states": labels, "goal": ["IN"],
-            "start": start, "actions": {"move": move}}
-    return task, prob
+    labels = (*QUADRANTS, "IN")
+    src, nxt = np.nonzero(prob)  # row-major: sorted by (state, next state), as from_coo wants
+    zeros = np.zeros(src.size, dtype=np.int64)
+    model = from_coo(5, 1, src, zeros, zeros, nxt, prob[src, nxt], state_names=labels,
+                     action_names=("move",))
+    goal = np.zeros(5, dtype=bool)
+    goal[4] = True
+    start = np.zeros(5, dtype=bool)
+    start[:4] = start_weights > 0
+    if not start.any():
+        start[:4] = True
+    return Task("peg-markov", model, goal, start), prob
 
 
 def markov_estimate(trials: PegTrials, solver: MarkovSolver, *,
@@ -175,7 +194,7 @@ def markov_estimate(trials: PegTrials, solver: MarkovSolver, *,
     """Build the quadrant-level chain from ``trials.transitions`` and solve it with ``solver``.
 
     The chain's states are the peg's quadrant at each picture and ``IN``; each motion is one
-    step.  With :func:`jostle.commands.peg.foundation_solver` the expected steps to ``IN`` come
+    step.  With :func:`jostle.solvers.foundation_solver` the expected steps to ``IN`` come
     from the foundation's engine (``expected_steps(induce(task, uniform(task)),
     adversary="worst")``; the task has one action and no adversary choice, so "worst" is the
     plain expectation).  One pass is added for the recognition, as in the thesis's count
@@ -185,7 +204,8 @@ def markov_estimate(trials: PegTrials, solver: MarkovSolver, *,
     ----------
     trials : PegTrials
     solver : callable
-        ``solver(task_dict) -> values`` for Q1..Q4 (see :data:`MarkovSolver`).
+        ``solver(task) -> values`` for Q1..Q4, ``task`` from :func:`markov_chain_task` (see
+        :data:`MarkovSolver`).
     solver_name : str
         Recorded in the result.
 
@@ -194,15 +214,15 @@ def markov_estimate(trials: PegTrials, solver: MarkovSolver, *,
     MarkovEstimate
     """
     weights = np.bincount(trials.start_quadrant - 1, minlength=4).astype(np.float64)
-    task_dict, prob = _chain_task(trials.transitions, weights)
-    values = np.asarray(solver(task_dict), dtype=np.float64).reshape(4)
+    task, prob = _chain_task(trials.transitions, weights)
+    values = np.asarray(solver(task), dtype=np.float64).reshape(4)
     expected = values + 1.0
     w = weights / max(weights.sum(), 1.0)
     finite = w > 0
     overall = float(np.sum(w[finite] * expected[finite]))
     return MarkovEstimate(probabilities=_readonly(prob),
                           counts=_readonly(np.asarray(trials.transitions)),
-                          expected=_readonly(expected), overall=overall, task=task_dict,
+                          expected=_readonly(expected), overall=overall, task=task,
                           solver=solver_name)
 
 
@@ -307,7 +327,7 @@ def experiment(params: PegParams | None = None, *, n_episodes: int = 10_000, hor
         As for :func:`run_trials`.
     markov_solver : callable, optional
         Solver of the quadrant-level Markov chain (:data:`MarkovSolver`), e.g.
-        :func:`jostle.commands.peg.foundation_solver`; without one there is no Markov estimate
+        :func:`jostle.solvers.foundation_solver`; without one there is no Markov estimate
         (``markov_estimate`` is NaN in :meth:`PegExperiment.to_dict`).
 
     Returns

@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from jostle._validate import check_real
 from jostle.errors import ParameterError
 
 __all__ = [
@@ -56,16 +57,6 @@ __all__ = [
 #: Hole-side / peg-side order: +x, +y, -x, -y (outward normals at 0, 90, 180, 270 degrees).
 SIDE_NAMES: tuple[str, ...] = ("+x", "+y", "-x", "-y")
 _EPS = 1e-12
-
-
-def _pos(name: str, value: float) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name}={value!r}: expected a positive real number") from None
-    if not math.isfinite(x) or x <= 0:
-        raise ParameterError(f"{name}={value!r}: expected a positive finite number")
-    return x
 
 
 @dataclass(frozen=True)
@@ -92,7 +83,7 @@ class Rectangles:
 
     def __post_init__(self) -> None:
         for name in ("hole_w", "hole_h", "peg_w", "peg_h"):
-            object.__setattr__(self, name, _pos(name, getattr(self, name)))
+            object.__setattr__(self, name, check_real(name, getattr(self, name), positive=True))
         if not (self.peg_w < self.hole_w and self.peg_h < self.hole_h):
             raise ParameterError(
                 f"peg {self.peg_w} x {self.peg_h} mm in hole {self.hole_w} x {self.hole_h} mm: "

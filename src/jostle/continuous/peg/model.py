@@ -5,6 +5,9 @@ comment saying where it comes from: the thesis (sizes, random-motion size, start
 thesis-ch1.txt L732-745) or, where the thesis is silent, a choice of ours (camera placement, edge
 noise, blooming, matching thresholds, calibration-bias distribution, control error, false-positive
 rate).  Nothing is fitted per start quadrant: the quadrant structure must come out of the model.
+One parameter is *calibrated*, i.e. fitted to a thesis figure: the sensed gain
+(:data:`SENSED_GAIN`), fitted to the fast quadrant's "about 3" motions; the report labels that
+figure a calibration and the slower quadrants and the Markov estimate predictions.
 
 The camera model (:func:`camera_reading`)
 -----------------------------------------
@@ -52,10 +55,14 @@ from typing import Any
 
 import numpy as np
 
+from jostle._validate import check_real
+from jostle.calibration import Calibrated, Fit
 from jostle.continuous.peg.geometry import Rectangles, extract_edges, quadrant_of
 from jostle.errors import ParameterError
 
 __all__ = [
+    "CALIBRATED",
+    "SENSED_GAIN",
     "STRATEGIES",
     "CameraReading",
     "PegParams",
@@ -69,21 +76,26 @@ __all__ = [
 #: Strategies the simulator runs on one footing.
 STRATEGIES: tuple[str, ...] = ("randomized", "deterministic", "spiral")
 
-
-def _real(name: str, value: Any, *, lo: float | None = None, hi: float | None = None,
-          lo_open: bool = False) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name}={value!r}: expected a real number") from None
-    if not math.isfinite(x):
-        raise ParameterError(f"{name}={value!r}: expected a finite number")
-    if lo is not None and (x < lo or (lo_open and x == lo)):
-        rel = ">" if lo_open else ">="
-        raise ParameterError(f"{name}={value!r}: expected a number {rel} {lo}")
-    if hi is not None and x > hi:
-        raise ParameterError(f"{name}={value!r}: expected a number <= {hi}")
-    return x
+#: The sensed gain, a calibrated parameter (design §1.8): the fraction of the camera's suggested
+#: motion the loop commands.  The thesis does not give it; it is fitted by
+#: :func:`jostle.report.calibration.fit_sensed_gain` (the experiment at gains 0.60, 0.65, ...,
+#: 1.00 with common random numbers, 20000 runs each, objective (fast-quadrant mean - 3)^2, the
+#: vertex of the parabola through the best gain and its neighbours, rounded to 0.05).  This is
+#: its cached output; the full ``jostle reproduce`` runs the same search and checks that it gives
+#: the same value (``--refit`` uses the fresh one).
+SENSED_GAIN: Calibrated = Calibrated(
+    name="sensed_gain", value=0.8, target="ch1.1/fast-quadrant-motions",
+    fit=Fit(method="grid of 9 points on [0.6, 1], then the vertex of the parabola through the "
+                   "best point and its neighbours (common random numbers across gains)",
+            range=(0.6, 1.0), objective="(mean motions from the fast quadrant - 3)^2",
+            objective_value=0.06939599519729697, evaluations=9, optimum=0.80822,
+            resolution=0.05, seed=20261213, budget="20000 runs per gain"),
+    fitter="jostle.report.calibration:fit_sensed_gain",
+    model="jostle.continuous.peg.model.PegParams.sensed_gain",
+    note="the fast quadrant's mean has its minimum (3.26) near 0.8: the thesis's 3 lies just "
+         "below what the model reaches, so the fit goes to the minimum")
+#: The calibrated parameters of this model.
+CALIBRATED: tuple[Calibrated, ...] = (SENSED_GAIN,)
 
 
 @dataclass(frozen=True)
@@ -115,10 +127,11 @@ class PegParams:
     align_tol, align_tol_deg : float
         A suggested motion below both means "aligned, insert" (ours).
     sensed_gain : float
-        Fraction of the suggested motion that is commanded (ours).  A conservative gain below 1
-        keeps a biased first motion from overshooting past the hole into the blind band on the
-        camera's side; with 1 (the full alignment, L657-660) the fast quadrant's mean roughly
-        doubles (docs/peg.md gives the measurement).
+        Fraction of the suggested motion that is commanded: CALIBRATED (:data:`SENSED_GAIN`,
+        fitted to the fast quadrant's "about 3" motions; default 0.8).  A conservative gain
+        below 1 keeps a biased first motion from overshooting past the hole into the blind band
+        on the camera's side; with 1 (the full alignment, L657-660) the fast quadrant's mean
+        more than doubles (the report's section peg-calibration draws every figure against it).
     calib_rot_deg, calib_scale, calib_offset : float
         Standard deviations of the per-run calibration bias: rotation (degrees), relative scale,
         and the rotation axis's offset from the peg centre per axis (mm); Gaussian (ours; the
@@ -168,7 +181,7 @@ class PegParams:
     gap_max: float = 12.0
     align_tol: float = 0.1
     align_tol_deg: float = 0.2
-    sensed_gain: float = 0.85
+    sensed_gain: float = SENSED_GAIN.value
     calib_rot_deg: float = 3.0
     calib_scale: float = 0.06
     calib_offset: float = 1.0
@@ -197,9 +210,9 @@ class PegParams:
         for f in fields(self):
             if f.name in ("strategy", "rect"):
                 continue
-            v = _real(f.name, getattr(self, f.name),
-                      lo=0.0 if (f.name in positive or f.name in nonneg) else None,
-                      lo_open=f.name in positive)
+            v = check_real(f.name, getattr(self, f.name),
+                           minimum=0.0 if (f.name in positive or f.name in nonneg) else None,
+                           open_minimum=f.name in positive)
             object.__setattr__(self, f.name, v)
         if self.false_positive < 0.0 or self.false_positive >= 1.0:
             raise ParameterError(

@@ -1,6 +1,8 @@
-"""The randomized peg-in-hole's batched step function, trial runner and trajectories (thesis ch. 1.1).
+"""The randomized peg-in-hole's batched step function on :mod:`jostle.mc`, and trajectories (thesis ch. 1.1).
 
-See :mod:`jostle.continuous.peg` for the model's description and the thesis references.
+:func:`run_trials` runs :func:`peg_step` on the engine (any backend, the same numbers for the
+same seed), keeping each run's final state, from which :class:`PegTrials` reads its per-run
+records.  See :mod:`jostle.continuous.peg` for the model's description and the thesis references.
 """
 
 from __future__ import annotations
@@ -11,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from jostle._progress import progress as _progress
-from jostle._rng import RNGLike, as_seed_sequence, entropy_of
+from jostle._rng import RNGLike, as_seed_sequence
+from jostle._validate import check_int
 from jostle.continuous.peg.geometry import fits, quadrant_of
 from jostle.continuous.peg.model import (
     PegParams,
@@ -22,7 +24,7 @@ from jostle.continuous.peg.model import (
     random_motion,
     spiral_offset,
 )
-from jostle.errors import ParameterError
+from jostle.mc.engine import simulate
 
 __all__ = [
     "DEFAULT_CHUNK_SIZE",
@@ -37,7 +39,8 @@ __all__ = [
 
 #: Quadrant labels, counter-clockwise from +x,+y about the hole's centre.
 QUADRANTS: tuple[str, ...] = ("Q1", "Q2", "Q3", "Q4")
-#: Episodes per chunk (chunk i draws from child i of the root SeedSequence).
+#: Episodes per chunk for the peg (chunk i draws from child i of the root SeedSequence); smaller
+#: than the engine's default, as a peg run's state is 13 arrays, three of them rows of 3 to 20.
 DEFAULT_CHUNK_SIZE: int = 4096
 
 # --- state layout: a tuple of float64 arrays with a leading episode axis -------------------------
@@ -187,12 +190,6 @@ def peg_step(params: PegParams, state: tuple[np.ndarray, ...],
     return tuple(st), done
 
 
-def _positive_int(name: str, value: Any, *, minimum: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or int(value) < minimum:
-        raise ParameterError(f"{name}={value!r}: expected an integer of at least {minimum}")
-    return int(value)
-
-
 def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.ascontiguousarray(a)
     a.setflags(write=False)
@@ -263,42 +260,10 @@ class PegTrials:
                 "seed": self.entropy}
 
 
-def _run_chunk(params: PegParams, n: int, horizon: int, seed: np.random.SeedSequence,
-               compact_fraction: float = 0.25) -> tuple[np.ndarray, ...]:
-    """One chunk, as :func:`jostle.mc.engine.run_chunk` runs it, keeping the final states."""
-    rng = np.random.default_rng(seed)
-    state = tuple(np.asarray(a, dtype=np.float64) for a in peg_init(params, n, rng))
-    final = [np.array(a, copy=True) for a in state]
-    ids = np.arange(n)
-    live = np.ones(n, dtype=bool)
-    n_live = n
-    for _ in range(1, horizon + 1):
-        if n_live == 0:
-            break
-        state, done = peg_step(params, state, rng)
-        ended = live & (state[_STATUS] != _RUNNING)
-        if ended.any():
-            rows = np.flatnonzero(ended)
-            for j in range(_N_STATE):
-                final[j][ids[rows]] = state[j][rows]
-        new = np.asarray(done, dtype=bool) & live
-        if new.any():
-            live &= ~new
-            n_live = int(np.count_nonzero(live))
-            if n_live <= (1.0 - compact_fraction) * live.size:
-                keep = np.flatnonzero(live)
-                state = tuple(a[keep] for a in state)
-                ids = ids[keep]
-                live = np.ones(keep.size, dtype=bool)
-    rows = np.flatnonzero(live)
-    for j in range(_N_STATE):
-        final[j][ids[rows]] = state[j][rows]
-    return tuple(final)
-
-
 def run_trials(params: PegParams, *, n_episodes: int, horizon: int = 300, rng: RNGLike = None,
-               chunk_size: int = DEFAULT_CHUNK_SIZE, progress: bool | None = None) -> PegTrials:
-    """Run ``n_episodes`` peg-in-hole runs in chunks with child seeds.
+               chunk_size: int = DEFAULT_CHUNK_SIZE, backend: Any = "serial",
+               progress: bool | None = None) -> PegTrials:
+    """Run ``n_episodes`` peg-in-hole runs on the Monte-Carlo engine, keeping their final states.
 
     Parameters
     ----------
@@ -307,10 +272,12 @@ def run_trials(params: PegParams, *, n_episodes: int, horizon: int = 300, rng: R
     horizon : int
         Largest number of motions per run; longer runs are censored.
     rng : Generator, SeedSequence, int or None
-        Chunk ``i`` draws from child ``i`` of ``SeedSequence(rng).spawn(n_chunks)``, as in
-        :mod:`jostle.mc.engine`, so the same seed gives the same runs as
-        ``jostle.mc.engine.simulate(peg_step, peg_init, params, ...)`` with the same chunk size.
+        Chunk ``i`` draws from child ``i`` of ``SeedSequence(rng).spawn(n_chunks)``: this is
+        ``jostle.mc.engine.simulate(peg_step, peg_init, params, keep_final=True, ...)``.
     chunk_size : int
+        Runs per chunk (the numbers depend on it, never on the backend or the worker count).
+    backend : {"serial", "dask"} or a backend object
+        Where the chunks run (see :mod:`jostle.mc.backends`).
     progress : bool or None
         Progress bar on stderr (default: only on a terminal).
 
@@ -323,18 +290,13 @@ def run_trials(params: PegParams, *, n_episodes: int, horizon: int = 300, rng: R
     ParameterError
         If ``n_episodes``, ``horizon`` or ``chunk_size`` is not a positive integer.
     """
-    n_episodes = _positive_int("n_episodes", n_episodes)
-    horizon = _positive_int("horizon", horizon)
-    chunk_size = _positive_int("chunk_size", chunk_size)
-    root = as_seed_sequence(rng)
-    n_chunks = math.ceil(n_episodes / chunk_size)
-    seeds = root.spawn(n_chunks)
-    parts: list[tuple[np.ndarray, ...]] = []
-    for i in _progress(range(n_chunks), total=n_chunks, desc=f"peg {params.strategy}",
-                       enabled=progress):
-        m = min(chunk_size, n_episodes - i * chunk_size)
-        parts.append(_run_chunk(params, m, horizon, seeds[i]))
-    cat = [np.concatenate([p[j] for p in parts]) for j in range(_N_STATE)]
+    n_episodes = check_int("n_episodes", n_episodes, minimum=1)
+    horizon = check_int("horizon", horizon, minimum=1)
+    chunk_size = check_int("chunk_size", chunk_size, minimum=1)
+    res = simulate(peg_step, peg_init, params, n_episodes=n_episodes, horizon=horizon, rng=rng,
+                   chunk_size=chunk_size, backend=backend, progress=progress, keep_final=True)
+    assert res.final is not None
+    cat = res.final
     status = cat[_STATUS]
     outcome = np.where(status == _SUCCESS, 0, np.where(status == _FALSE, 2, 1)).astype(np.int64)
     motions = np.where(outcome == 1, horizon, cat[_MOTIONS]).astype(np.int64)
@@ -344,7 +306,7 @@ def run_trials(params: PegParams, *, n_episodes: int, horizon: int = 300, rng: R
         final=np.column_stack([cat[_X], cat[_Y], cat[_TH]]), calibration=cat[_CAL],
         n_sensed=cat[_NSENSED].astype(np.int64), n_other=cat[_NOTHER].astype(np.int64),
         transitions=cat[_TRANS].sum(axis=0).reshape(4, 5).astype(np.int64),
-        entropy=entropy_of(rng) if not isinstance(rng, np.random.Generator) else None)
+        entropy=res.entropy)
 
 
 # --- trajectories for figures and the CLI's ``run`` -------------------------------------------
@@ -400,8 +362,8 @@ def trajectories(params: PegParams | None = None, *, n_episodes: int = 8, horizo
     list of Trajectory
     """
     params = PegParams() if params is None else params
-    n_episodes = _positive_int("n_episodes", n_episodes)
-    horizon = _positive_int("horizon", horizon)
+    n_episodes = check_int("n_episodes", n_episodes, minimum=1)
+    horizon = check_int("horizon", horizon, minimum=1)
     gen = np.random.default_rng(as_seed_sequence(rng))
     state = peg_init(params, n_episodes, gen)
     if start is not None:

@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 
 from jostle._rng import RNGLike
-from jostle.continuous.plane.model import MOTIONS, FeedbackLoop, PlaneEpisodes, _option, _real
+from jostle._validate import check_real
+from jostle.continuous.plane.model import MOTIONS, FeedbackLoop, PlaneEpisodes, _option
 from jostle.continuous.plane.sim import _displacement, feedback_init
 from jostle.errors import ParameterError
 
@@ -274,7 +275,7 @@ def step_for_zero(target: float = 3.0, *, motion: str = "direction",
     """
     from scipy.optimize import brentq
 
-    target = _real("target", target, positive=True)
+    target = check_real("target", target, positive=True)
     base = (loop or FeedbackLoop()).replace(motion=_option("motion", motion, MOTIONS))
 
     def f(L: float) -> float:

@@ -21,21 +21,24 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from jostle._rng import RNGLike
+from jostle._validate import check_real
 from jostle.continuous.plane.analysis import radial_moments
 from jostle.continuous.plane.model import FeedbackLoop, PlaneEpisodes
 from jostle.continuous.plane.sim import feedback_init, feedback_step
 from jostle.errors import ParameterError
+from jostle.mc.results import SimulationResult
 
 __all__ = [
     "DEFAULT_OUTER",
     "RadialDiffusion",
     "TimeGrid",
+    "TimeGridRow",
     "bessel_time",
     "brownian_interval_time",
     "drift_bound",
@@ -47,16 +50,6 @@ __all__ = [
 #: Reflecting outer radius of the loop's diffusion (thesis-notes §5.4.2: R = 80, where the drift
 #: is strongly inward; ours, exposed as ``outer``).
 DEFAULT_OUTER: float = 80.0
-
-
-def _pos(name: str, x: Any) -> float:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name}={x!r}: expected a real number") from None
-    if not math.isfinite(v) or v <= 0:
-        raise ParameterError(f"{name}={x!r}: expected a positive finite number")
-    return v
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,7 +119,8 @@ class RadialDiffusion:
         -------
         RadialDiffusion
         """
-        r = _grid(_pos("r_min", r_min), _pos("r_max", r_max), n_grid)
+        r = _grid(check_real("r_min", r_min, positive=True),
+                  check_real("r_max", r_max, positive=True), n_grid)
         return cls(r=r, drift=np.broadcast_to(drift(r), r.shape),
                    variance=np.broadcast_to(variance(r), r.shape), label=label)
 
@@ -208,8 +202,8 @@ def passage_time(diffusion: RadialDiffusion, goal_radius: float, start: float | 
     >>> round(float(passage_time(bm, 1.0, 11.0)), 4)  # about distance / speed
     10.0
     """
-    rg = _pos("goal_radius", goal_radius)
-    R = float(diffusion.r[-1]) if outer is None else _pos("outer", outer)
+    rg = check_real("goal_radius", goal_radius, positive=True)
+    R = float(diffusion.r[-1]) if outer is None else check_real("outer", outer, positive=True)
     starts = np.atleast_1d(np.asarray(start, dtype=np.float64))
     if np.any(~np.isfinite(starts)) or np.any(starts < rg) or np.any(starts > R):
         raise ParameterError(
@@ -281,8 +275,8 @@ def brownian_interval_time(x: Any, *, mu: float, sigma2: float, b: float,
     ----------
     .. [1] M. Erdmann, On Probabilistic Strategies for Robot Tasks, MIT, 1989, §5.1.3.
     """
-    s2 = _pos("sigma2", sigma2)
-    b = _pos("b", b)
+    s2 = check_real("sigma2", sigma2, positive=True)
+    b = check_real("b", b, positive=True)
     if boundary not in ("reflecting", "absorbing"):
         raise ParameterError(f"boundary={boundary!r}: expected 'reflecting' or 'absorbing'")
     xs = np.asarray(x, dtype=np.float64)
@@ -336,9 +330,9 @@ def bessel_time(start: Any, *, goal_radius: float, outer: float, dim: int = 2,
     ----------
     .. [1] M. Erdmann, On Probabilistic Strategies for Robot Tasks, MIT, 1989, §5.1.4.
     """
-    rg = _pos("goal_radius", goal_radius)
-    R = _pos("outer", outer)
-    s2 = _pos("sigma2", sigma2)
+    rg = check_real("goal_radius", goal_radius, positive=True)
+    R = check_real("outer", outer, positive=True)
+    s2 = check_real("sigma2", sigma2, positive=True)
     if isinstance(dim, bool) or not isinstance(dim, int) or dim < 2:
         raise ParameterError(f"dim={dim!r}: expected an integer of at least 2")
     r0 = np.asarray(start, dtype=np.float64)
@@ -377,8 +371,8 @@ def loop_diffusion(loop: FeedbackLoop, *, r_min: float | None = None,
     ----------
     .. [1] M. Erdmann, On Probabilistic Strategies for Robot Tasks, MIT, 1989, §5.4.1-5.4.2.
     """
-    lo = loop.goal_radius if r_min is None else _pos("r_min", r_min)
-    r = _grid(lo, _pos("outer", outer), n_grid)
+    lo = loop.goal_radius if r_min is None else check_real("r_min", r_min, positive=True)
+    r = _grid(lo, check_real("outer", outer, positive=True), n_grid)
     m = radial_moments(loop, r, variance=variance)
     return RadialDiffusion(r=r, drift=m.drift, variance=m.variance,
                            label=f"feedback loop L={loop.step} motion={loop.motion}")
@@ -409,8 +403,8 @@ def drift_bound(diffusion: RadialDiffusion, goal_radius: float, start: float) ->
     .. [1] M. Erdmann, On Probabilistic Strategies for Robot Tasks, MIT, 1989, §3.5, §5.1.2;
        thesis-ch1.txt L177-179.
     """
-    rg = _pos("goal_radius", goal_radius)
-    r0 = _pos("start", start)
+    rg = check_real("goal_radius", goal_radius, positive=True)
+    r0 = check_real("start", start, positive=True)
     sel = diffusion.r >= rg
     rr = np.concatenate([[rg], diffusion.r[sel]])
     mu, _ = diffusion.coefficients(rr)
@@ -421,22 +415,68 @@ def drift_bound(diffusion: RadialDiffusion, goal_radius: float, start: float) ->
 
 
 @dataclass(frozen=True, eq=False)
+class TimeGridRow:
+    """One point of a :class:`TimeGrid`: simulated and diffusion-predicted convergence times.
+
+    Attributes
+    ----------
+    goal_radius, start, bias : float
+        The point (``bias`` is the magnitude along the first axis, 0 for none).
+    diffusion : float
+        The diffusion's expected passage time (NaN with a bias, or a start beyond ``outer``).
+    drift_bound : float
+        The expected-progress bound ``(start - goal_radius) / v`` (:func:`drift_bound`; inf where
+        the drift is not inward throughout, NaN where the diffusion does not apply).
+    simulated : SimulationResult
+        The point's simulation.
+
+    Examples
+    --------
+    >>> from jostle.mc.results import SimulationResult
+    >>> res = SimulationResult(steps=[3, 5], success=[True, True], horizon=10, chunk_size=2,
+    ...                        n_chunks=1, entropy=1, episode_steps=8)
+    >>> row = TimeGridRow(goal_radius=1.0, start=4.0, bias=0.0, diffusion=3.5,
+    ...                   drift_bound=6.0, simulated=res)
+    >>> row.simulated.mean, row.to_dict()["simulated"]["n_censored"]
+    (4.0, 0)
+    """
+
+    goal_radius: float
+    start: float
+    bias: float
+    diffusion: float
+    drift_bound: float
+    simulated: SimulationResult = field(repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary; ``simulated`` is the simulation's summary (no episode arrays)."""
+        return {"goal_radius": self.goal_radius, "start": self.start, "bias": self.bias,
+                "diffusion": self.diffusion, "drift_bound": self.drift_bound,
+                "simulated": self.simulated.summary()}
+
+
+@dataclass(frozen=True, eq=False)
 class TimeGrid:
     """Convergence times over goal radii × starts × biases: simulation and diffusion.
 
     Attributes
     ----------
-    rows : tuple of dict
-        One per point: ``goal_radius``, ``start``, ``bias``, ``diffusion`` (NaN with a bias),
-        ``drift_bound`` (inf where it does not apply), ``simulated`` (a summary dict).
+    rows : tuple of TimeGridRow
+        One per point, ordered by bias, goal radius, start.
     results : tuple of SimulationResult
-        The simulations, in row order.
+        The simulations, in row order (``rows[i].simulated is results[i]``).
     loop : FeedbackLoop
         The loop (its goal radius is replaced per row).
+    outer : float
+        Reflecting radius of the diffusion.
+    n_computed, n_loaded : int
+        Chunks simulated and chunks read from the store.
+    backend : str
+        The Monte-Carlo backend that ran the sweep.
     """
 
-    rows: tuple[dict[str, Any], ...]
-    results: tuple[Any, ...]
+    rows: tuple[TimeGridRow, ...]
+    results: tuple[SimulationResult, ...]
     loop: FeedbackLoop
     outer: float
     n_computed: int
@@ -447,7 +487,7 @@ class TimeGrid:
         """JSON-ready dictionary."""
         return {"loop": self.loop.to_dict(), "outer": self.outer, "backend": self.backend,
                 "n_computed": self.n_computed, "n_loaded": self.n_loaded,
-                "rows": list(self.rows)}
+                "rows": [r.to_dict() for r in self.rows]}
 
 
 def time_grid(
@@ -496,8 +536,8 @@ def time_grid(
     """
     from jostle.mc.engine import DEFAULT_CHUNK_SIZE, sweep
 
-    gr = sorted({_pos("goal_radius", g) for g in goal_radii})
-    st = sorted({_pos("start", s) for s in starts})
+    gr = sorted({check_real("goal_radius", g, positive=True) for g in goal_radii})
+    st = sorted({check_real("start", s, positive=True) for s in starts})
     bs = []
     for b in biases:
         try:
@@ -538,7 +578,7 @@ def time_grid(
             bound = drift_bound(diff, g, s)
         else:
             t_diff, bound = math.nan, math.nan
-        rows.append({"goal_radius": g, "start": s, "bias": b, "diffusion": t_diff,
-                     "drift_bound": bound, "simulated": res.summary()})
+        rows.append(TimeGridRow(goal_radius=g, start=s, bias=b, diffusion=t_diff,
+                                drift_bound=bound, simulated=res))
     return TimeGrid(rows=tuple(rows), results=sw.results, loop=loop, outer=float(outer),
                     n_computed=sw.n_computed, n_loaded=sw.n_loaded, backend=sw.backend)

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from jostle._validate import check_real
+from jostle.calibration import Calibrated, Fit
 from jostle.continuous.noise import (
     THESIS_SIGMA_SENSE,
     THESIS_SIGMA_VEL,
@@ -20,10 +21,12 @@ from jostle.continuous.noise import (
 from jostle.errors import ParameterError
 
 __all__ = [
+    "CALIBRATED",
     "DEFAULT_STEP",
     "HIT_RULES",
     "MOTIONS",
     "START_LAWS",
+    "STEP",
     "FeedbackLoop",
     "PlaneEpisodes",
 ]
@@ -34,9 +37,26 @@ MOTIONS: tuple[str, ...] = ("direction", "disk")
 HIT_RULES: tuple[str, ...] = ("segment", "endpoint")
 #: Start laws: on the first axis at distance ``start``, or uniform on the sphere of that radius.
 START_LAWS: tuple[str, ...] = ("axis", "sphere")
-#: Default step length (ours: with it and ``motion="direction"`` the zero a0 of the expected radial
-#: velocity is about 3, as in thesis figure 1.9; see :func:`zero_velocity_radius`).
-DEFAULT_STEP: float = 0.25
+#: The step length ``L``, a calibrated parameter (design §1.8): the thesis gives neither the step
+#: nor the random-motion law, and ``L`` is what puts the zero a0 of the expected radial velocity
+#: near the thesis's "approximately 3" (figure 1.9; L = 1 gives 4.1).  The fit is
+#: :func:`jostle.report.calibration.fit_plane_step` (Brent's method on a0(L) - 3 with the
+#: direction law, the root 0.2679 rounded to 0.05); this is its cached output, which every
+#: ``jostle reproduce`` runs again and compares.  a0 is then the calibration target, not a
+#: prediction; the thresholds, the times and the 3-D extension are predictions.
+STEP: Calibrated = Calibrated(
+    name="step", value=0.25, target="fig1.9/a0",
+    fit=Fit(method="Brent's method (scipy.optimize.brentq) on a0(L) - target",
+            range=(0.01, 10.0), objective="a0(L) - 3", objective_value=-6.787948509945352e-07,
+            evaluations=11, optimum=0.267858, resolution=0.05, seed=None,
+            budget="semi-analytic (deterministic)"),
+    fitter="jostle.report.calibration:fit_plane_step",
+    model="jostle.continuous.plane.model.DEFAULT_STEP",
+    note="random-motion law 'direction'; a0 at the raw root 3")
+#: Default step length: the calibrated :data:`STEP` (a0 = 2.948 at 0.25, 3 at the raw root).
+DEFAULT_STEP: float = STEP.value
+#: The calibrated parameters of this model.
+CALIBRATED: tuple[Calibrated, ...] = (STEP,)
 
 
 def _option(name: str, value: Any, valid: tuple[str, ...]) -> str:
@@ -45,7 +65,6 @@ def _option(name: str, value: Any, valid: tuple[str, ...]) -> str:
     return str(value)
 
 
-_real = check_real  # shared with the rest of jostle (jostle._validate)
 
 
 @dataclass(frozen=True)
@@ -57,7 +76,8 @@ class FeedbackLoop:
     goal_radius : float
         Radius of the goal disk about the origin, positive.
     step : float
-        Commanded displacement per iteration (``L``; ours, default :data:`DEFAULT_STEP`).
+        Commanded displacement per iteration (``L``; calibrated, default :data:`DEFAULT_STEP`,
+        fitted so that a0 is about 3 as in thesis figure 1.9: see :data:`STEP`).
     motion : {"direction", "disk"}
         Random-motion law (ours; the thesis's is NOT FOUND).
     sigma_sense : float
@@ -104,9 +124,9 @@ class FeedbackLoop:
     threshold: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "goal_radius", _real("goal_radius", self.goal_radius,
+        object.__setattr__(self, "goal_radius", check_real("goal_radius", self.goal_radius,
                                                       positive=True))
-        object.__setattr__(self, "step", _real("step", self.step, positive=True))
+        object.__setattr__(self, "step", check_real("step", self.step, positive=True))
         object.__setattr__(self, "motion", _option("motion", self.motion, MOTIONS))
         object.__setattr__(self, "hit", _option("hit", self.hit, HIT_RULES))
         sensing = GaussianSensing(sigma=self.sigma_sense, dim=self.dim, bias=self.bias)
@@ -177,7 +197,7 @@ class PlaneEpisodes:
     def __post_init__(self) -> None:
         if not isinstance(self.loop, FeedbackLoop):
             raise ParameterError(f"loop={self.loop!r}: expected a FeedbackLoop")
-        start = _real("start", self.start, nonneg=True)
+        start = check_real("start", self.start, nonneg=True)
         if start <= self.loop.goal_radius:
             raise ParameterError(
                 f"start={self.start!r}: expected a start outside the goal disk of radius "

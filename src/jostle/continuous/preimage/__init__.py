@@ -33,14 +33,16 @@ from jostle.continuous.preimage.gears import (
     simulate_twirl_loop,
 )
 from jostle.continuous.preimage.motion import (
+    MotionParams,
     MotionResult,
     ProbabilityField,
-    SuccessEstimate,
     monte_carlo_estimate,
+    motion_init,
+    motion_step,
     probability_field,
+    run_motions,
     simulate_motion,
     success_probability,
-    wilson_interval,
 )
 from jostle.continuous.preimage.scene import (
     Scene,
@@ -69,6 +71,7 @@ __all__ = [
     "GearModel",
     "GearResult",
     "GuessingLoopResult",
+    "MotionParams",
     "MotionResult",
     "NonuniformSieveResult",
     "ProbabilityField",
@@ -76,7 +79,6 @@ __all__ = [
     "SelectResult",
     "SieveResult",
     "StrongPreimage",
-    "SuccessEstimate",
     "VelocityCone",
     "analyse_gears",
     "analyse_nonuniform_sieve",
@@ -88,8 +90,11 @@ __all__ = [
     "flat_sieve_scene",
     "minkowski_sum",
     "monte_carlo_estimate",
+    "motion_init",
+    "motion_step",
     "nonuniform_sieve_scene",
     "probability_field",
+    "run_motions",
     "scene_window",
     "select_probabilities",
     "simulate_guessing_loop",
@@ -100,5 +105,4 @@ __all__ = [
     "success_probability",
     "trapezoid_sieve_scene",
     "triangle_area_closed_form",
-    "wilson_interval",
 ]

@@ -1,4 +1,11 @@
 """Simulation of one generalised-damper motion and its Monte-Carlo success probability (thesis §4.2).
+
+:func:`simulate_motion` is the deterministic mechanics (a batch of starts, each with its actual
+velocity).  The Monte Carlo over velocity errors and random starts runs on :mod:`jostle.mc`: a
+motion is a one-shot episode (horizon 1) whose :func:`motion_init` draws the start and the actual
+velocity and whose :func:`motion_step` moves it, so every estimate here runs on the serial or the
+Dask backend with the same numbers for the same seed, and success frequencies are
+:class:`jostle.mc.Proportion` values (Wilson intervals).
 """
 
 from __future__ import annotations
@@ -10,7 +17,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from jostle._rng import RNGLike, as_generator, entropy_of
+from jostle._rng import RNGLike
+from jostle._validate import check_choice, check_int
 from jostle.continuous.preimage._shapes import (
     _EPS,
     _ESCAPED,
@@ -25,16 +33,20 @@ from jostle.continuous.preimage._shapes import (
 from jostle.continuous.preimage.cones import VelocityCone
 from jostle.continuous.preimage.scene import Scene
 from jostle.errors import ParameterError
+from jostle.mc.engine import DEFAULT_CHUNK_SIZE, simulate
+from jostle.mc.results import Proportion, SimulationResult
 
 __all__ = [
+    "MotionParams",
     "MotionResult",
     "ProbabilityField",
-    "SuccessEstimate",
     "monte_carlo_estimate",
+    "motion_init",
+    "motion_step",
     "probability_field",
+    "run_motions",
     "simulate_motion",
     "success_probability",
-    "wilson_interval",
 ]
 
 # ------------------------------------------------------------------------------------------------
@@ -252,42 +264,145 @@ def _simulate_chunk(scene: Scene, pos: NDArray[np.float64], vel: NDArray[np.floa
     return status, pos, events
 
 
-def wilson_interval(successes: int, n: int, *, z: float = 1.959963984540054) -> tuple[float, float]:
-    """Wilson score interval for a binomial proportion (default 95%)."""
-    if n <= 0:
-        raise ParameterError(f"n={n}: expected a positive number of trials")
-    phat = successes / n
-    den = 1 + z * z / n
-    centre = (phat + z * z / (2 * n)) / den
-    half = z * math.sqrt(phat * (1 - phat) / n + z * z / (4 * n * n)) / den
-    return max(0.0, centre - half), min(1.0, centre + half)
+@dataclass(frozen=True, eq=False)
+class MotionParams:
+    """One commanded motion with random velocity error: the parameter point of :func:`motion_step`.
 
+    Attributes
+    ----------
+    scene : Scene
+        Configuration space, goal and friction.
+    cone : VelocityCone
+        Commanded velocity and error cone.
+    error_law : {"uniform", "normal"}
+        Law of the velocity error inside the cone (see :meth:`VelocityCone.sample`).
+    region : (x0, y0, x1, y1) or None
+        Starts uniform in ``[x0, x1] × (y0, y1]`` (a start on the bottom edge, e.g. a sieve's
+        top, is not a start above it); None when the starts are given as per-episode inputs.
+    max_events : int
+        Passed to :func:`simulate_motion`.
+    """
 
-@dataclass(frozen=True)
-class SuccessEstimate:
-    """A Monte-Carlo probability with its 95% Wilson interval and the seed entropy."""
-
-    p: float
-    ci95: tuple[float, float]
-    n: int
-    successes: int
-    entropy: int | None = None
+    scene: Scene
+    cone: VelocityCone
+    error_law: str = "uniform"
+    region: tuple[float, float, float, float] | None = None
+    max_events: int = 64
 
     def __post_init__(self) -> None:
-        if self.n <= 0 or not (0 <= self.successes <= self.n):
-            raise ParameterError(f"successes={self.successes}, n={self.n}: expected "
-                                 f"0 <= successes <= n and n > 0")
+        check_choice("error_law", self.error_law, ("uniform", "normal"))
+        check_int("max_events", self.max_events, minimum=0)
+        if self.region is not None:
+            x0, y0, x1, y1 = (float(v) for v in self.region)
+            if not (x1 > x0 and y1 >= y0):
+                raise ParameterError(f"region={self.region!r}: expected x0 < x1 and y0 <= y1")
+            object.__setattr__(self, "region", (x0, y0, x1, y1))
 
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary ``{"p", "ci95", "n", "successes", "entropy"}``."""
-        return {"p": self.p, "ci95": list(self.ci95), "n": self.n, "successes": self.successes,
-                "entropy": self.entropy}
+
+def _uniform_in(region: tuple[float, float, float, float], n: int,
+                gen: np.random.Generator) -> NDArray[np.float64]:
+    x0, y0, x1, y1 = region
+    # y in (y0, y1]: a start exactly on the slab top is not a start above the sieve
+    y = y1 - gen.uniform(0.0, y1 - y0, size=n)
+    return np.stack([gen.uniform(x0, x1, size=n), y], axis=1)
+
+
+def motion_init(params: MotionParams, n: int, rng: np.random.Generator, *,
+                inputs: tuple[np.ndarray, ...] | None = None) -> tuple[np.ndarray, ...]:
+    """Starts and actual velocities of ``n`` motions.
+
+    Parameters
+    ----------
+    params : MotionParams
+    n : int
+    rng : numpy.random.Generator
+        Draws the starts (when not given) and then one velocity error per motion.
+    inputs : (ndarray of shape (n, 2),), optional
+        Given starts (required when ``params.region`` is None).
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(x, y, vx, vy, outcome)``, the outcome code -1 (not yet moved).
+    """
+    if inputs is not None:
+        starts = np.asarray(inputs[0], dtype=np.float64).reshape(n, 2)
+    elif params.region is not None:
+        starts = _uniform_in(params.region, n, rng)
+    else:
+        raise ParameterError("motion_init: expected a start region or given starts (inputs)")
+    vel = params.cone.sample(n, rng=rng, error_law=params.error_law)
+    return (starts[:, 0].copy(), starts[:, 1].copy(), vel[:, 0].copy(), vel[:, 1].copy(),
+            np.full(n, -1.0))
+
+
+def motion_step(params: MotionParams, state: tuple[np.ndarray, ...], rng: np.random.Generator
+                ) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """Execute the motions of a batch (the whole motion is one step): ``done`` where they reach the goal.
+
+    Parameters
+    ----------
+    params : MotionParams
+    state : tuple of ndarray
+        From :func:`motion_init`.
+    rng : numpy.random.Generator
+        Unused (the mechanics are deterministic given the velocity).
+
+    Returns
+    -------
+    (state, done)
+        Final positions and outcome codes (indices into :data:`OUTCOMES`), and the successes.
+    """
+    x, y, vx, vy, _ = state
+    res = simulate_motion(params.scene, np.column_stack([x, y]), np.column_stack([vx, vy]),
+                          max_events=params.max_events)
+    out = (res.final[:, 0].copy(), res.final[:, 1].copy(), vx, vy,
+           res.outcome.astype(np.float64))
+    return out, res.success
+
+
+def run_motions(params: MotionParams, *, n_episodes: int, rng: RNGLike = None,
+                starts: ArrayLike | None = None, chunk_size: int = DEFAULT_CHUNK_SIZE,
+                backend: Any = "serial", keep_final: bool = False) -> SimulationResult:
+    """Run ``n_episodes`` one-shot motions on the Monte-Carlo engine.
+
+    Parameters
+    ----------
+    params : MotionParams
+    n_episodes : int
+    rng : Generator, int, SeedSequence or None
+        Chunk ``i`` draws its starts and velocities from child ``i`` of the root.
+    starts : array_like, shape (n_episodes, 2), optional
+        Given starts (else drawn uniformly in ``params.region``).
+    chunk_size : int
+        Motions per chunk (the numbers depend on it, never on the backend or the worker count).
+    backend : {"serial", "dask"} or a backend object
+        Where the chunks run.
+    keep_final : bool
+        Keep the final positions and outcome codes (``final`` = ``(x, y, vx, vy, outcome)``).
+
+    Returns
+    -------
+    SimulationResult
+        Horizon 1: ``success`` marks the motions that reached the goal, and
+        :attr:`SimulationResult.proportion` is the success frequency with its Wilson interval.
+    """
+    inputs = None
+    if starts is not None:
+        pts = np.asarray(starts, dtype=np.float64).reshape(-1, 2)
+        if pts.shape[0] != n_episodes:
+            raise ParameterError(f"starts: {pts.shape[0]} starts; expected n_episodes="
+                                 f"{n_episodes}")
+        inputs = (pts,)
+    return simulate(motion_step, motion_init, params, n_episodes=n_episodes, horizon=1, rng=rng,
+                    chunk_size=chunk_size, backend=backend, keep_final=keep_final, inputs=inputs)
 
 
 def success_probability(scene: Scene, cone: VelocityCone, starts: ArrayLike, *,
                         n_samples: int = 1, rng: RNGLike = None,
                         error_law: Literal["uniform", "normal"] = "uniform",
-                        max_events: int = 64) -> NDArray[np.float64]:
+                        max_events: int = 64, chunk_size: int = DEFAULT_CHUNK_SIZE,
+                        backend: Any = "serial") -> NDArray[np.float64]:
     """Monte-Carlo probability of reaching the goal from each start under random velocity error.
 
     Parameters
@@ -298,39 +413,60 @@ def success_probability(scene: Scene, cone: VelocityCone, starts: ArrayLike, *,
     n_samples : int
         Velocity draws per start.
     rng : Generator, int, SeedSequence or None
+        Root randomness of the motions (see :func:`run_motions`).
     error_law : {"uniform", "normal"}
         See :meth:`VelocityCone.sample`.
     max_events : int
         Passed to :func:`simulate_motion`.
+    chunk_size : int
+        Motions per engine chunk.
+    backend : {"serial", "dask"} or a backend object
+        Where the chunks run.
 
     Returns
     -------
     ndarray, shape (n,)
         Fraction of the ``n_samples`` motions from each start that reached the goal.
     """
-    if n_samples <= 0:
-        raise ParameterError(f"n_samples={n_samples}: expected a positive integer")
+    n_samples = check_int("n_samples", n_samples, minimum=1)
     pts = np.asarray(starts, dtype=np.float64).reshape(-1, 2)
-    vel = cone.sample(pts.shape[0] * n_samples, rng=rng, error_law=error_law)
+    if pts.shape[0] == 0:
+        return np.zeros(0)
     rep = np.repeat(pts, n_samples, axis=0)
-    res = simulate_motion(scene, rep, vel, max_events=max_events)
+    res = run_motions(MotionParams(scene, cone, error_law, max_events=max_events),
+                      n_episodes=rep.shape[0], rng=rng, starts=rep, chunk_size=chunk_size,
+                      backend=backend)
     return res.success.reshape(-1, n_samples).mean(axis=1)
 
 
 def monte_carlo_estimate(scene: Scene, cone: VelocityCone, starts: ArrayLike, *,
                          rng: RNGLike = None, error_law: Literal["uniform", "normal"] = "uniform",
-                         max_events: int = 64) -> SuccessEstimate:
-    """Success fraction of one random-velocity motion from each of the given starts."""
+                         max_events: int = 64, chunk_size: int = DEFAULT_CHUNK_SIZE,
+                         backend: Any = "serial") -> Proportion:
+    """Success frequency of one random-velocity motion from each of the given starts.
+
+    Parameters
+    ----------
+    scene, cone, starts, rng, error_law, max_events, chunk_size, backend
+        As for :func:`success_probability` (one motion per start).
+
+    Returns
+    -------
+    Proportion
+        Successes among the motions, with the Wilson interval and the seed entropy.
+
+    Raises
+    ------
+    ParameterError
+        If no start is given.
+    """
     pts = np.asarray(starts, dtype=np.float64).reshape(-1, 2)
     if pts.shape[0] == 0:
         raise ParameterError("starts: expected at least one start, got none")
-    ent = entropy_of(rng)
-    gen = as_generator(rng)
-    p = success_probability(scene, cone, pts, rng=gen, error_law=error_law, max_events=max_events)
-    k = int(np.count_nonzero(p > 0.5))
-    return SuccessEstimate(k / pts.shape[0], wilson_interval(k, pts.shape[0]), pts.shape[0], k, ent)
-
-
+    res = run_motions(MotionParams(scene, cone, error_law, max_events=max_events),
+                      n_episodes=pts.shape[0], rng=rng, starts=pts, chunk_size=chunk_size,
+                      backend=backend)
+    return res.proportion
 
 
 @dataclass(frozen=True, eq=False)
@@ -364,7 +500,8 @@ def probability_field(scene: Scene, cone: VelocityCone, *,
                       bounds: tuple[float, float, float, float],
                       shape: tuple[int, int] = (60, 120), n_samples: int = 64,
                       rng: RNGLike = None,
-                      error_law: Literal["uniform", "normal"] = "uniform") -> ProbabilityField:
+                      error_law: Literal["uniform", "normal"] = "uniform",
+                      backend: Any = "serial") -> ProbabilityField:
     """Success probability from each start of a grid, by Monte Carlo over velocity errors.
 
     Parameters
@@ -377,7 +514,7 @@ def probability_field(scene: Scene, cone: VelocityCone, *,
         Rows (y) and columns (x).
     n_samples : int
         Random velocities per start.
-    rng, error_law
+    rng, error_law, backend
         See :func:`success_probability`.
 
     Returns
@@ -396,7 +533,7 @@ def probability_field(scene: Scene, cone: VelocityCone, *,
     p = np.full(pts.shape[0], np.nan)
     if free.any():
         p[free] = success_probability(scene, cone, pts[free], n_samples=n_samples, rng=rng,
-                                      error_law=error_law)
+                                      error_law=error_law, backend=backend)
     return ProbabilityField(xs, ys, p.reshape(ny, nx), n_samples, scene, cone)
 
 

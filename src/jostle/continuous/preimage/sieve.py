@@ -13,7 +13,8 @@ Three constructions, all analysed by the general machinery of :mod:`jostle.conti
 :func:`analyse_sieve` computes, for uniform starts in a strip of height ``H`` above one period,
 the perfect-control probability (the strong preimage for a zero cone), the strong-preimage lower
 bound for a velocity error cone (the triangles of figure 1.16) and the Monte-Carlo probability
-with random velocity errors.
+with random velocity errors (one-shot motions on :mod:`jostle.mc`, any backend, the same numbers
+for the same seed; success frequencies are :class:`jostle.mc.Proportion` values).
 
 Modelling choices (ours; the thesis gives the pictures, not the dimensions): the slab thickness,
 the trapezoid dimensions, the friction coefficient, and the law of the random velocity error
@@ -33,15 +34,17 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from numpy.typing import NDArray
 
-from jostle._rng import RNGLike, as_generator, entropy_of
+from jostle._rng import RNGLike
+from jostle._validate import check_int, check_real
 from jostle.continuous.preimage.cones import VelocityCone
 from jostle.continuous.preimage.cspace import c_obstacles
-from jostle.continuous.preimage.motion import SuccessEstimate, simulate_motion, wilson_interval
+from jostle.continuous.preimage.motion import MotionParams, motion_init, motion_step, run_motions
 from jostle.continuous.preimage.scene import Scene
 from jostle.continuous.preimage.strong import StrongPreimage, scene_window, strong_preimage
 from jostle.errors import ParameterError
+from jostle.mc.engine import DEFAULT_CHUNK_SIZE, sweep
+from jostle.mc.results import Proportion
 
 __all__ = [
     "NonuniformSieveResult",
@@ -54,14 +57,6 @@ __all__ = [
     "trapezoid_sieve_scene",
     "triangle_area_closed_form",
 ]
-
-
-def _check_pos(name: str, value: float, *, allow_zero: bool = False) -> float:
-    v = float(value)
-    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        kind = "non-negative" if allow_zero else "positive"
-        raise ParameterError(f"{name}={value!r}: expected a {kind} finite number")
-    return v
 
 
 def triangle_area_closed_form(hole: float, half_angle: float) -> float:
@@ -116,12 +111,12 @@ def flat_sieve_scene(*, hole: float, period: float, height: float, thickness: fl
     -------
     Scene
     """
-    b = _check_pos("period", period)
-    a = _check_pos("hole", hole, allow_zero=True)
+    b = check_real("period", period, positive=True)
+    a = check_real("hole", hole, nonneg=True)
     if a > b:
         raise ParameterError(f"hole={hole!r}: expected a hole no longer than the period {period!r}")
-    h = _check_pos("height", height)
-    t = b / 10 if thickness is None else _check_pos("thickness", thickness)
+    h = check_real("height", height, positive=True)
+    t = b / 10 if thickness is None else check_real("thickness", thickness, positive=True)
     k = _periods_needed(b, h, half_angle) if n_side is None else int(n_side)
     x0, x1 = -k * b, (k + 1) * b
     obstacles = []
@@ -167,10 +162,10 @@ def trapezoid_sieve_scene(*, period: float = 4.0, bottom: float = 2.4, top: floa
         The C-space hole length ``a = b − bottom − side`` measured on the C-obstacles (``<= 0``:
         the part is too large and the C-space sieve is a solid slab).
     """
-    b = _check_pos("period", period)
-    wb, wt = _check_pos("bottom", bottom), _check_pos("top", top, allow_zero=True)
-    d = _check_pos("depth", depth)
-    s = _check_pos("side", side)
+    b = check_real("period", period, positive=True)
+    wb, wt = check_real("bottom", bottom, positive=True), check_real("top", top, nonneg=True)
+    d = check_real("depth", depth, positive=True)
+    s = check_real("side", side, positive=True)
     if wb > b or wt > wb:
         raise ParameterError(f"bottom={bottom!r}, top={top!r}: expected top <= bottom <= period")
     elements = [[(j * b - wb / 2, 0.0), (j * b + wb / 2, 0.0), (j * b + wt / 2, d),
@@ -206,16 +201,16 @@ def nonuniform_sieve_scene(*, hole: float, period: float, eps: float, n_each: in
     Type One periods are ``[−n b, 0]``, Type Two ``[0, n b]``; each hole is centred in its period.
     The thesis requires ``0 < e < min(a, b − a)`` (thesis-ch1.txt L1169-1188).
     """
-    b = _check_pos("period", period)
-    a = _check_pos("hole", hole)
-    e = _check_pos("eps", eps)
+    b = check_real("period", period, positive=True)
+    a = check_real("hole", hole, positive=True)
+    e = check_real("eps", eps, positive=True)
     if not e < min(a, b - a):
         raise ParameterError(f"eps={eps!r}: expected 0 < eps < min(hole, period - hole) = "
                              f"{min(a, b - a)!r} (thesis §1.2.3)")
     if n_each < 1:
         raise ParameterError(f"n_each={n_each!r}: expected at least one period of each type")
-    h = _check_pos("height", height)
-    t = b / 10 if thickness is None else _check_pos("thickness", thickness)
+    h = check_real("height", height, positive=True)
+    t = b / 10 if thickness is None else check_real("thickness", thickness, positive=True)
     x0, x1 = -n_each * b, n_each * b
     # holes, one per period, centred in it
     holes = []
@@ -244,7 +239,7 @@ class SieveResult:
         Success probability with perfect control (strong preimage of a zero cone; figure 1.15).
     strong_preimage_bound : float
         Fraction of the strip inside the strong preimage for the cone (figure 1.16).
-    monte_carlo : SuccessEstimate or None
+    monte_carlo : Proportion or None
         Success frequency with random velocity errors (``None`` when ``trials == 0``).
     preimage : StrongPreimage
         The strong preimage for the cone.
@@ -258,7 +253,7 @@ class SieveResult:
 
     perfect: float
     strong_preimage_bound: float
-    monte_carlo: SuccessEstimate | None
+    monte_carlo: Proportion | None
     preimage: StrongPreimage
     perfect_preimage: StrongPreimage
     start_region: Any
@@ -283,18 +278,11 @@ class SieveResult:
         return out
 
 
-def _uniform_in(region_bounds: tuple[float, float, float, float], n: int,
-                gen: np.random.Generator) -> NDArray[np.float64]:
-    x0, y0, x1, y1 = region_bounds
-    # y in (y0, y1]: a start exactly on the slab top is not a start above the sieve
-    y = y1 - gen.uniform(0.0, y1 - y0, size=n)
-    return np.stack([gen.uniform(x0, x1, size=n), y], axis=1)
-
-
 def analyse_sieve(scene: Scene, cone: VelocityCone, *, window: tuple[float, float],
                   height: float, trials: int = 20000, rng: RNGLike = None,
                   error_law: Literal["uniform", "normal"] = "uniform",
-                  params: dict[str, Any] | None = None) -> SieveResult:
+                  params: dict[str, Any] | None = None, chunk_size: int = DEFAULT_CHUNK_SIZE,
+                  backend: Any = "serial") -> SieveResult:
     """Perfect, strong-preimage and Monte-Carlo probabilities of passing a sieve.
 
     Parameters
@@ -310,10 +298,15 @@ def analyse_sieve(scene: Scene, cone: VelocityCone, *, window: tuple[float, floa
     trials : int
         Monte-Carlo motions (0 skips the simulation).
     rng : Generator, int, SeedSequence or None
+        Root randomness of the motions (chunk ``i`` uses child ``i``).
     error_law : {"uniform", "normal"}
         Law of the random velocity error inside the cone.
     params : dict, optional
         Recorded in the result.
+    chunk_size : int
+        Motions per engine chunk (the numbers depend on it, not on the backend).
+    backend : {"serial", "dask"} or a backend object
+        Where the chunks run.
 
     Returns
     -------
@@ -329,9 +322,8 @@ def analyse_sieve(scene: Scene, cone: VelocityCone, *, window: tuple[float, floa
     ----------
     .. [1] M. Erdmann, 1989, §1.2.3, figures 1.15, 1.16.
     """
-    h = _check_pos("height", height)
-    if trials < 0:
-        raise ParameterError(f"trials={trials!r}: expected a non-negative number of motions")
+    h = check_real("height", height, positive=True)
+    trials = check_int("trials", trials, minimum=0)
     x0, x1 = float(window[0]), float(window[1])
     if not x1 > x0:
         raise ParameterError(f"window={window!r}: expected x0 < x1")
@@ -342,13 +334,9 @@ def analyse_sieve(scene: Scene, cone: VelocityCone, *, window: tuple[float, floa
     bound = sp.fraction_of(start)
     mc = None
     if trials:
-        ent = entropy_of(rng)
-        gen = as_generator(rng)
-        starts = _uniform_in((x0, 0.0, x1, h), trials, gen)
-        vel = cone.sample(trials, rng=gen, error_law=error_law)
-        res = simulate_motion(scene, starts, vel)
-        k = int(np.count_nonzero(res.success))
-        mc = SuccessEstimate(k / trials, wilson_interval(k, trials), trials, k, ent)
+        mp = MotionParams(scene, cone, error_law, region=(x0, 0.0, x1, h))
+        mc = run_motions(mp, n_episodes=trials, rng=rng, chunk_size=chunk_size,
+                         backend=backend).proportion
     rec = {"window": [x0, x1], "height": h, "trials": trials, "error_law": error_law,
            "cone": cone.to_dict(), "friction": scene.friction, **(params or {})}
     return SieveResult(perfect, bound, mc, sp, perfect_sp, start, scene, rec)
@@ -364,7 +352,7 @@ class NonuniformSieveResult:
         Perfect-control probability for a start uniform over a Type One (resp. Two) region.
     randomized : float
         The same for a start uniform over the whole sieve (both regions).
-    monte_carlo : dict of SuccessEstimate
+    monte_carlo : dict of Proportion
         Simulated frequencies for the three start laws (keys ``type_one``, ``type_two``,
         ``randomized``).
     """
@@ -372,7 +360,7 @@ class NonuniformSieveResult:
     local_type_one: float
     local_type_two: float
     randomized: float
-    monte_carlo: dict[str, SuccessEstimate]
+    monte_carlo: dict[str, Proportion]
     scene: Scene
     params: dict[str, Any]
 
@@ -386,7 +374,8 @@ class NonuniformSieveResult:
 
 def analyse_nonuniform_sieve(*, hole: float, period: float, eps: float, n_each: int = 4,
                              height: float = 1.0, trials: int = 20000,
-                             rng: RNGLike = None) -> NonuniformSieveResult:
+                             rng: RNGLike = None, chunk_size: int = DEFAULT_CHUNK_SIZE,
+                             backend: Any = "serial") -> NonuniformSieveResult:
     """Perfect-control success on a non-uniform sieve: local starts against a randomized start.
 
     A start uniform in a region of Type Two sections passes with probability ``(a − e)/b``, one in
@@ -405,6 +394,12 @@ def analyse_nonuniform_sieve(*, hole: float, period: float, eps: float, n_each: 
     trials : int
         Simulated motions per start law (0 skips the simulation).
     rng : Generator, int, SeedSequence or None
+        Root randomness: start law ``j`` (in the order type_one, type_two, randomized) is point
+        ``j`` of one engine sweep.
+    chunk_size : int
+        Motions per engine chunk.
+    backend : {"serial", "dask"} or a backend object
+        Where the chunks run.
 
     Returns
     -------
@@ -412,23 +407,20 @@ def analyse_nonuniform_sieve(*, hole: float, period: float, eps: float, n_each: 
     """
     scene = nonuniform_sieve_scene(hole=hole, period=period, eps=eps, n_each=n_each,
                                    height=height)
-    if trials < 0:
-        raise ParameterError(f"trials={trials!r}: expected a non-negative number of motions")
+    trials = check_int("trials", trials, minimum=0)
     down = VelocityCone(-math.pi / 2, 0.0)
     sp = strong_preimage(scene, down)
     L = n_each * period
     regions = {"type_one": (-L, 0.0), "type_two": (0.0, L), "randomized": (-L, L)}
     fr = {k: sp.fraction_of(scene_window(scene, lo, hi, 0.0, height))
           for k, (lo, hi) in regions.items()}
-    mc: dict[str, SuccessEstimate] = {}
+    mc: dict[str, Proportion] = {}
     if trials:
-        ent = entropy_of(rng)
-        gen = as_generator(rng)
-        for key, (lo, hi) in regions.items():
-            starts = _uniform_in((lo, 0.0, hi, height), trials, gen)
-            res = simulate_motion(scene, starts, down.commanded)
-            k = int(np.count_nonzero(res.success))
-            mc[key] = SuccessEstimate(k / trials, wilson_interval(k, trials), trials, k, ent)
+        points = [MotionParams(scene, down, region=(lo, 0.0, hi, height))
+                  for lo, hi in regions.values()]
+        sw = sweep(motion_step, motion_init, points, n_episodes=trials, horizon=1, rng=rng,
+                   chunk_size=chunk_size, backend=backend, labels=tuple(regions))
+        mc = {key: res.proportion for key, res in zip(regions, sw.results)}
     params = {"hole": hole, "period": period, "eps": eps, "n_each": n_each, "height": height,
               "trials": trials}
     return NonuniformSieveResult(fr["type_one"], fr["type_two"], fr["randomized"], mc, scene,

@@ -203,8 +203,15 @@ def _keys(ctx: ReportContext) -> Section:
             got = e.start_exact
             res[variant] = float(e.start)
             row.append(str(got))
-            checks.append(Check(f"n={n}, k={k}, {variant}", float(e.start), float(expect), 0.0,
-                                got == expect, where, f"exact {got} vs {expect}"))
+            typed = variant != "arrangements"
+            checks.append(Check(
+                f"n={n}, k={k}, {variant}", float(e.start), float(expect), 0.0, got == expect,
+                where, f"exact {got} vs {expect}; "
+                + ("the chain's structure and per-try probabilities are typed in from the same "
+                   "formula, so this checks the solver, not the result" if typed else
+                   "derived: the engine finds n/k from the placements and the uniform choice "
+                   "of key, with no per-try probability typed in"),
+                role="solver-check" if typed else "derivation"))
         ours[f"n={n},k={k}"] = res
         table.append(row)
     return Section(
@@ -218,9 +225,13 @@ def _keys(ctx: ReportContext) -> Section:
                          "examples/tasks/keys-*.toml",
         command="jostle analyze examples/tasks/keys-with-replacement.toml --exact",
         checks=checks, table=table,
-        notes="'arrangements' models the adversary's placement of the good keys as the unknown "
+        notes="The fixed-order, with- and without-replacement chains have the per-try "
+              "probabilities k/n and k/(n-i) (and the fixed order's length) typed in, so their "
+              "checks are solver checks: they test the engine, not the thesis's result.  "
+              "'arrangements' models the adversary's placement of the good keys as the unknown "
               "start state (C(n,k) states) and the robot trying a uniformly random key each step: "
-              "n/k against every placement.")
+              "n/k against every placement, derived.  The belief planner's (n+1)/(k+1) = 11/4 "
+              "(section planning-belief) is the derivation of the without-replacement figure.")
 
 
 def _grid(ctx: ReportContext) -> Section:
@@ -242,10 +253,10 @@ def _grid(ctx: ReportContext) -> Section:
         i = N * N - 1
         n_ep = 2000 if ctx.quick else 5000
         sim = simulate(ind, e.policy, n_episodes=n_ep, horizon=100 * N, rng=ctx.seed + N)
-        lo, hi = sim.ci95()
+        lo, hi = sim.ci95
         # a 99.99% normal interval: false failure ~1e-4 per size
         half = 3.89 * sim.sem
-        ok = abs(sim.mean - e.values[i]) <= half and not sim.censored.any()
+        ok = abs(sim.mean - e.values[i]) <= half and sim.n_censored == 0
         checks.append(Check(f"G({N}): Monte Carlo under the extremal adversary agrees (3.89 s.e.)",
                             sim.mean, float(e.values[i]), half, bool(ok), "simulation",
                             f"{n_ep} episodes"))

@@ -4,15 +4,22 @@ Sections: the guaranteed-progress thresholds 8.1 and 15.1; figure 1.9 and its ze
 convergence times of figures 5.8-5.10 (diffusion against simulation); guaranteed against
 randomized; constant sensor biases; the 3-D extension.  The thesis's numbers live only in the
 :class:`Claim` objects below and are used for comparison.
+
+One parameter is calibrated: the step ``L`` (:data:`jostle.continuous.plane.model.STEP`), fitted
+in every run by :func:`jostle.report.calibration.fit_plane_step` so that a0 = 3 (figure 1.9).
+The a0 check is therefore a calibration; the thresholds, the convergence times and the 3-D
+extension are predictions.
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from jostle.calibration import Calibrated
 from jostle.report.framework import Check, Claim, ReportContext, Section
 
 __all__ = ["CLAIMS", "build"]
@@ -37,13 +44,18 @@ CLAIMS: dict[str, Claim] = {
 
 _MODEL = ("Goal disk at the origin; Gaussian sensing sd {ss:.4g} per axis; velocity error sd "
           "{sv:.4g} x commanded speed; 3-sigma bounds give the guaranteed threshold; step L = "
-          "{L:g} per iteration; random motion '{m}' (ours: the thesis's law and step are not "
-          "known); a step reaches the goal when its straight segment meets the disk "
+          "{L:g} per iteration ({Lsrc}); random motion '{m}' (ours: the thesis's law and step "
+          "are not known); a step reaches the goal when its straight segment meets the disk "
           "(docs/plane.md).")
 
 
 def _model(loop: Any) -> str:
-    return _MODEL.format(ss=loop.sigma_sense, sv=loop.sigma_vel, L=loop.step, m=loop.motion)
+    from jostle.continuous.plane.model import STEP
+
+    src = ("calibrated: fitted so that a0 = 3, figure 1.9" if loop.step == STEP.value
+           and loop.motion == "direction" else "ours, not calibrated")
+    return _MODEL.format(ss=loop.sigma_sense, sv=loop.sigma_vel, L=loop.step, m=loop.motion,
+                         Lsrc=src)
 
 
 def _fig(ctx: ReportContext, handles: Any, name: str) -> str:
@@ -54,7 +66,7 @@ def _fig(ctx: ReportContext, handles: Any, name: str) -> str:
     return ctx.rel(path)
 
 
-def _thresholds(ctx: ReportContext) -> Section:
+def _thresholds(ctx: ReportContext, cal: _Calibration) -> Section:
     from jostle.continuous.noise import guaranteed_thresholds, worst_case_thresholds
 
     t0 = time.perf_counter()
@@ -81,12 +93,37 @@ def _thresholds(ctx: ReportContext) -> Section:
               "true = eps_s + sensed.",
         command="jostle plane thresholds --json",
         checks=checks, seconds=time.perf_counter() - t0,
+        notes="Predictions: the thresholds follow from the stated error bounds alone (no "
+              "parameter of ours or calibrated one enters).",
         table=[["method", "sensed", "true"], ["closed form", closed.sensed, closed.true],
                ["worst-case search", num.sensed, num.true]],
     )
 
 
-def _velocity(ctx: ReportContext) -> Section:
+@dataclass(frozen=True)
+class _Calibration:
+    """The step used by this run's sections, the record listed, and this run's fit."""
+
+    step: float
+    record: Calibrated
+    fresh: Calibrated
+    seconds: float
+
+
+def _calibrate(ctx: ReportContext) -> _Calibration:
+    """Run the step's fit (cheap: semi-analytic) and choose the value the sections use."""
+    from jostle.continuous.plane.model import STEP
+    from jostle.report.calibration import fit_plane_step
+
+    t0 = time.perf_counter()
+    with ctx.timed("plane calibration: fit L to a0 = 3"):
+        fresh = fit_plane_step(target=CLAIMS["a0"].value)
+    use = fresh if ctx.refit else STEP
+    return _Calibration(step=use.value, record=use, fresh=fresh,
+                        seconds=time.perf_counter() - t0)
+
+
+def _velocity(ctx: ReportContext, cal: _Calibration) -> Section:
     from jostle.continuous.plane import (
         MOTIONS,
         FeedbackLoop,
@@ -95,10 +132,13 @@ def _velocity(ctx: ReportContext) -> Section:
         step_for_zero,
         zero_velocity_radius,
     )
+    from jostle.continuous.plane.model import STEP
+    from jostle.plotting.calibration import plot_plane_sensitivity
     from jostle.plotting.plane import plot_radial_velocity
+    from jostle.report.calibration import plane_step_sweep
 
     t0 = time.perf_counter()
-    loop = FeedbackLoop()
+    loop = FeedbackLoop(step=cal.step)
     a = np.linspace(0.05, 20.0, 200)
     m = radial_moments(loop, a)
     a0 = zero_velocity_radius(loop)
@@ -108,20 +148,43 @@ def _velocity(ctx: ReportContext) -> Section:
         est = estimate_radial_moments(loop, a_mc, n_samples=n_mc, rng=ctx.seed)
     semi = radial_moments(loop, a_mc)
     z = np.abs(est.drift - semi.drift) / est.drift_se
-    steps = (0.1, 0.25, 0.5, 1.0, 2.0)
-    table: list[list[Any]] = [["step L", *[f"a0 ({mo})" for mo in MOTIONS]]]
+    steps = (0.1, 0.25, 0.5, 1.0, 2.0) if ctx.quick else (
+        0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.7, 1.0, 1.5, 2.0)
+    with ctx.timed(f"plane sensitivity to L ({len(steps)} steps)"):
+        sweep = plane_step_sweep(steps, loop=loop, n_grid=300 if ctx.quick else 1500)
+    table: list[list[Any]] = [["step L", *[f"a0 ({mo})" for mo in MOTIONS],
+                               *[f"diffusion time {sweep.start:g} -> goal {g:g}"
+                                 for g in sweep.goals]]]
     a0_grid: dict[str, dict[str, float]] = {mo: {} for mo in MOTIONS}
-    for L in steps:
+    for i, L in enumerate(sweep.steps.tolist()):
         row: list[Any] = [L]
         for mo in MOTIONS:
-            v = zero_velocity_radius(loop.replace(step=L, motion=mo))
-            a0_grid[mo][str(L)] = v
+            v = float(sweep.a0[mo][i])
+            a0_grid[mo][f"{L:g}"] = v
             row.append(v)
+        row.extend(float(t) for t in sweep.diffusion_time[i])
         table.append(row)
-    exact_step = {mo: step_for_zero(3.0, motion=mo) for mo in MOTIONS}
+    exact_step = {"direction": cal.fresh.fit.optimum,
+                  "disk": step_for_zero(CLAIMS["a0"].value or 3.0, motion="disk", tol=1e-6)}
     fig = _fig(ctx, plot_radial_velocity(m, estimate=est, a0=a0), "plane_fig1_9_velocity")
+    sens = _fig(ctx, plot_plane_sensitivity(sweep, step=cal.step,
+                                            target=float(CLAIMS["a0"].value or 3.0),
+                                            target_tol=CLAIMS["a0"].abs_tol,
+                                            optimum=cal.fresh.fit.optimum),
+                "plane_sensitivity_step")
+    fresh_ok = (cal.fresh.value == STEP.value
+                and abs(cal.fresh.fit.optimum - STEP.fit.optimum) <= 1e-5)
     checks = [
-        CLAIMS["a0"].check(a0, name="a0 (default: L = 0.25, direction law)"),
+        CLAIMS["a0"].check(a0, name=f"a0 at the calibrated step L = {cal.step:g} (direction law)",
+                           kind="calibration",
+                           note=f"L was fitted to this figure (raw root {cal.fresh.fit.optimum:.4f}"
+                                f", rounded to {STEP.fit.resolution:g}): passes by construction"),
+        Check(name="cached calibration is current: this run's fit gives the declared L",
+              computed=cal.fresh.fit.optimum, expected=STEP.fit.optimum, tolerance=1e-5,
+              passed=fresh_ok, where="jostle.continuous.plane.model.STEP",
+              note=f"rounded: {cal.fresh.value:g} (fit) vs {STEP.value:g} (declared); "
+                   f"{cal.fresh.fit.evaluations} evaluations of a0",
+              kind="calibration", role="consistency"),
         Check(name="semi-analytic drift within Monte-Carlo CI", computed=float(z.max()),
               expected=0.0, tolerance=4.5, passed=bool(z.max() <= 4.5),
               where="thesis-notes §5.4.1",
@@ -132,25 +195,32 @@ def _velocity(ctx: ReportContext) -> Section:
         id="plane/fig1.9", title="Figure 1.9: expected radial velocity and its zero a0",
         claim=CLAIMS["a0"].text, thesis="a0 ≈ 3",
         ours={"a0": a0, "a0_by_step_and_motion": a0_grid, "step_giving_a0_3": exact_step,
+              "sensitivity": sweep.to_dict(),
               "curve": [[float(x), float(y)] for x, y in zip(m.a[::10], m.drift[::10])],
               "monte_carlo": est.to_dict(), "thresholds": loop.thresholds.to_dict()},
         model=_model(loop) + " a0 depends on L and the random-motion law: the thesis's figure is "
               f"reproduced by L ≈ {exact_step['direction']:.3f} (direction law) or "
-              f"L ≈ {exact_step['disk']:.3f} (disk law).",
+              f"L ≈ {exact_step['disk']:.3f} (disk law); the model uses the direction law "
+              f"with L = {cal.step:g}, so a0 is a calibration, not a prediction.",
         command="jostle plane velocity --step 0.25 --motion direction --json "
                 "--mc-samples 200000 --plot fig1_9.png",
-        checks=checks, figures=[fig], table=table, seconds=time.perf_counter() - t0,
+        checks=checks, figures=[fig, sens], table=table, seconds=time.perf_counter() - t0,
+        calibrated=[cal.record],
+        notes="Sensitivity: a0 (the calibration target) and the diffusion's expected passage "
+              f"times (predictions) for L in [{steps[0]:g}, {steps[-1]:g}]; the guaranteed "
+              f"thresholds {sweep.thresholds[0]:.2f} and {sweep.thresholds[1]:.2f} do not "
+              "depend on L.",
     )
 
 
-def _times(ctx: ReportContext) -> Section:
+def _times(ctx: ReportContext, cal: _Calibration) -> Section:
+    from jostle.continuous.plane import FeedbackLoop
     from jostle.continuous.plane.diffusion import RadialDiffusion as RD
     from jostle.continuous.plane.diffusion import bessel_time, passage_time, time_grid
-    from jostle.continuous.plane import FeedbackLoop
     from jostle.plotting.plane import plot_convergence_times, plot_time_distribution
 
     t0 = time.perf_counter()
-    loop = FeedbackLoop()
+    loop = FeedbackLoop(step=cal.step)
     goals = [0.5, 1.0, 3.0, 5.0, 8.0]
     starts = [10.0, 20.0]
     n = 300 if ctx.quick else 2000
@@ -159,14 +229,14 @@ def _times(ctx: ReportContext) -> Section:
     table: list[list[Any]] = [["goal", "start", "diffusion", "drift bound", "sim mean",
                                "ci95 lo", "ci95 hi", "median", "q90", "censored"]]
     for r in tg.rows:
-        s = r["simulated"]
-        table.append([r["goal_radius"], r["start"], r["diffusion"], r["drift_bound"], s["mean"],
-                      s["ci95"][0], s["ci95"][1], s["quantiles"]["0.5"], s["quantiles"]["0.9"],
-                      s["n_censored"]])
+        s = r.simulated
+        q50, q90 = s.quantiles([0.5, 0.9])
+        table.append([r.goal_radius, r.start, r.diffusion, r.drift_bound, s.mean,
+                      s.ci95[0], s.ci95[1], q50, q90, s.n_censored])
     figs = [_fig(ctx, plot_convergence_times(tg), "plane_fig5_8_times")]
-    sel = [i for i, r in enumerate(tg.rows) if r["start"] == 10.0]
+    sel = [i for i, r in enumerate(tg.rows) if r.start == 10.0]
     figs.append(_fig(ctx, plot_time_distribution([tg.results[i] for i in sel],
-                                                 [f"goal {tg.rows[i]['goal_radius']:g}"
+                                                 [f"goal {tg.rows[i].goal_radius:g}"
                                                   for i in sel]), "plane_fig5_10_cdf"))
     # the solver against the 2-D Bessel closed form (same code path as the loop's times)
     s2 = 0.5
@@ -177,7 +247,7 @@ def _times(ctx: ReportContext) -> Section:
     checks = [Check(name="passage-time solver vs 2-D Bessel closed form",
                     computed=float(num), expected=float(exact), tolerance=1e-7 * exact,
                     passed=abs(num - exact) <= 1e-7 * exact, where="thesis-notes §5.1.4")]
-    censored = sum(r["simulated"]["n_censored"] for r in tg.rows)
+    censored = sum(r.simulated.n_censored for r in tg.rows)
     checks.append(Check(name="every simulated run reached the goal", computed=float(censored),
                         expected=0.0, tolerance=0.0, passed=censored == 0,
                         where="thesis-ch1.txt L916-921 (converges for goals of any size)"))
@@ -193,17 +263,20 @@ def _times(ctx: ReportContext) -> Section:
         command=f"jostle plane sweep --goal-radii 0.5,1,3,5,8 --starts 10,20 --trials {n} "
                 f"--seed {ctx.seed} --json",
         checks=checks, figures=figs, table=table, seconds=time.perf_counter() - t0,
-        notes="The diffusion under-estimates the chain's times, most for the smallest goals "
+        calibrated=[cal.record],
+        notes="Predictions at the calibrated step (their dependence on L is drawn in the "
+              "figure-1.9 section's sensitivity figure).  The diffusion under-estimates the "
+              "chain's times, most for the smallest goals "
               "(a step is then comparable to the goal); the drift bound applies only beyond a0.",
     )
 
 
-def _guaranteed(ctx: ReportContext) -> Section:
-    from jostle.continuous.plane.diffusion import loop_diffusion, passage_time, time_grid
+def _guaranteed(ctx: ReportContext, cal: _Calibration) -> Section:
     from jostle.continuous.plane import FeedbackLoop, zero_velocity_radius
+    from jostle.continuous.plane.diffusion import loop_diffusion, passage_time, time_grid
 
     t0 = time.perf_counter()
-    loop = FeedbackLoop()
+    loop = FeedbackLoop(step=cal.step)
     th = loop.thresholds
     goals = [0.25, 1.0, 3.0, 8.0, th.true, 16.0]
     start = 25.0
@@ -214,12 +287,12 @@ def _guaranteed(ctx: ReportContext) -> Section:
     table: list[list[Any]] = [["goal radius", "guaranteed plan exists", "randomized: sim mean",
                                "ci95 lo", "ci95 hi", "diffusion", "censored"]]
     for r in tg.rows:
-        g = r["goal_radius"]
-        s = r["simulated"]
-        table.append([g, "yes" if g >= th.true else "no", s["mean"], s["ci95"][0],
-                      s["ci95"][1], passage_time(diff, g, start), s["n_censored"]])
+        g = r.goal_radius
+        s = r.simulated
+        table.append([g, "yes" if g >= th.true else "no", s.mean, s.ci95[0],
+                      s.ci95[1], passage_time(diff, g, start), s.n_censored])
     a0 = zero_velocity_radius(loop)
-    censored = sum(r["simulated"]["n_censored"] for r in tg.rows)
+    censored = sum(r.simulated.n_censored for r in tg.rows)
     from jostle.continuous.plane import sample_trajectories
     from jostle.plotting.plane import plot_trajectories
 
@@ -228,7 +301,6 @@ def _guaranteed(ctx: ReportContext) -> Section:
     fig = _fig(ctx, plot_trajectories(tr), "plane_trajectories")
     checks = [
         CLAIMS["true"].check(th.true, name="guaranteed plans need goal radius >= 15.1"),
-        CLAIMS["a0"].check(a0, name="randomized loop fast beyond a0 ≈ 3"),
         Check(name="randomized loop reaches goals of every radius tried", computed=float(censored),
               expected=0.0, tolerance=0.0, passed=censored == 0, where="thesis-ch1.txt L934-940"),
     ]
@@ -239,19 +311,22 @@ def _guaranteed(ctx: ReportContext) -> Section:
               "radii larger than 15.1; the randomized feedback strategy converges to goals of "
               "arbitrary size, and quickly for radii as small as 3.",
         thesis="15.1; a0 ≈ 3",
-        ours={"threshold_true": th.true, "a0": a0, "start": start, "rows": list(tg.rows)},
+        ours={"threshold_true": th.true, "a0": a0, "start": start, "rows": [r.to_dict() for r in tg.rows]},
         model=_model(loop),
         command=f"jostle plane sweep --goal-radii 0.25,1,3,8,15.083,16 --starts {start:g} "
                 f"--trials {n} --seed {ctx.seed} --json",
         checks=checks, table=table, figures=[fig], seconds=time.perf_counter() - t0,
-        notes="Sample trajectories (goal radius 1, step 1, start 12): directed steps outside the "
+        calibrated=[cal.record],
+        notes=f"a0 = {a0:.3f} is the figure L was fitted to (the figure-1.9 section), so it is "
+              "not counted again here.  Sample trajectories (goal radius 1, step 1, start 12): "
+              "directed steps outside the "
               "sensed threshold, a random walk with drift inside it.",
     )
 
 
-def _bias(ctx: ReportContext) -> Section:
-    from jostle.continuous.plane.diffusion import time_grid
+def _bias(ctx: ReportContext, cal: _Calibration) -> Section:
     from jostle.continuous.plane import FeedbackLoop
+    from jostle.continuous.plane.diffusion import time_grid
 
     t0 = time.perf_counter()
     loop = FeedbackLoop(step=1.0)
@@ -262,18 +337,18 @@ def _bias(ctx: ReportContext) -> Section:
                        rng=ctx.seed)
     table: list[list[Any]] = [["bias", "goal", "sim mean", "ci95 lo", "ci95 hi", "q90",
                                "censored"]]
-    for r in sorted(tg.rows, key=lambda r: (r["goal_radius"], r["bias"])):
-        s = r["simulated"]
-        table.append([r["bias"], r["goal_radius"], s["mean"], s["ci95"][0], s["ci95"][1],
-                      s["quantiles"]["0.9"], s["n_censored"]])
-    censored = sum(r["simulated"]["n_censored"] for r in tg.rows)
+    for r in sorted(tg.rows, key=lambda r: (r.goal_radius, r.bias)):
+        s = r.simulated
+        table.append([r.bias, r.goal_radius, s.mean, s.ci95[0], s.ci95[1],
+                      s.quantiles([0.9])[0], s.n_censored])
+    censored = sum(r.simulated.n_censored for r in tg.rows)
     return Section(
         id="plane/bias", title="Constant sensor biases: the random motions keep the goal reachable",
         claim="(Thesis section 5.4.3 'Biases'; its content is not available.)  Randomization "
               "helped where biases would defeat a purely sensed strategy (thesis-ch1.txt "
               "L780-785).",
         thesis="not available (thesis-notes §5.4.3: NOT FOUND)",
-        ours={"rows": list(tg.rows)},
+        ours={"rows": [r.to_dict() for r in tg.rows]},
         model=_model(loop) + " A constant bias of the stated magnitude along the x-axis is "
               "added to every reading; starts uniform on the circle of radius 10 (ours).",
         command=f"jostle plane sweep --step 1 --goal-radii 2,3,5 --starts 10 --biases 0,1,2,3,5 "
@@ -285,9 +360,9 @@ def _bias(ctx: ReportContext) -> Section:
     )
 
 
-def _three_d(ctx: ReportContext) -> Section:
-    from jostle.continuous.plane.diffusion import bessel_time, loop_diffusion, passage_time, time_grid
+def _three_d(ctx: ReportContext, cal: _Calibration) -> Section:
     from jostle.continuous.plane import FeedbackLoop, zero_velocity_radius
+    from jostle.continuous.plane.diffusion import bessel_time, loop_diffusion, passage_time, time_grid
 
     t0 = time.perf_counter()
     goals = [1.0, 3.0, 5.0]
@@ -302,11 +377,11 @@ def _three_d(ctx: ReportContext) -> Section:
         with ctx.timed(f"plane {dim}-D loop"):
             tg = time_grid(loop, goals, [start], n_episodes=n, rng=ctx.seed)
         diff = loop_diffusion(loop, r_min=goals[0])
-        ours[f"dim{dim}"] = {"a0": a0, "rows": list(tg.rows)}
+        ours[f"dim{dim}"] = {"a0": a0, "rows": [r.to_dict() for r in tg.rows]}
         for r in tg.rows:
-            s = r["simulated"]
-            table.append([dim, a0, r["goal_radius"], passage_time(diff, r["goal_radius"], start),
-                          s["mean"], s["ci95"][0], s["ci95"][1], s["n_censored"]])
+            s = r.simulated
+            table.append([dim, a0, r.goal_radius, passage_time(diff, r.goal_radius, start),
+                          s.mean, s.ci95[0], s.ci95[1], s.n_censored])
     # pure diffusion: the Bessel process, 2-D against 3-D (same per-axis variance, wall at 10)
     bes = {f"dim{d}": {str(g): bessel_time(start, goal_radius=g, outer=start, dim=d)
                        for g in (0.1, 0.5, 1.0)} for d in (2, 3)}
@@ -319,7 +394,9 @@ def _three_d(ctx: ReportContext) -> Section:
         ours=ours,
         model="Same loop and per-axis errors in 3-D (ours): the guaranteed threshold is "
               "unchanged (the worst case is planar), readings spread over a sphere, random "
-              "directions uniform on the sphere; step L = 1.",
+              "directions uniform on the sphere; step L = 1 (ours, not calibrated: the "
+              "comparison is between dimensions at one step).  Predictions: no number here "
+              "was fitted.",
         command=f"jostle plane sweep --dim 3 --step 1 --goal-radii 1,3,5 --starts 10 --trials {n}"
                 f" --seed {ctx.seed} --json",
         table=table, seconds=time.perf_counter() - t0,
@@ -331,15 +408,18 @@ def _three_d(ctx: ReportContext) -> Section:
 
 def build(ctx: ReportContext) -> list[Section]:
     """The plane sections of ``jostle reproduce`` (``ctx.quick``: fewer samples and episodes)."""
+    cal = _calibrate(ctx)
     out = []
     for make in (_thresholds, _velocity, _times, _guaranteed, _bias, _three_d):
         t0 = time.perf_counter()
         try:
-            sec = make(ctx)
+            sec = make(ctx, cal)
         except Exception as exc:  # a failed section is reported, not fatal to the report
             sec = Section(id=f"plane/{make.__name__.strip('_')}", title=make.__name__, claim="",
                           thesis="", ours={}, model="", command="",
                           error=f"{type(exc).__name__}: {exc}")
         sec.seconds = time.perf_counter() - t0
+        if make is _velocity:
+            sec.seconds += cal.seconds
         out.append(sec)
     return out

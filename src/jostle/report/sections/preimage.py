@@ -179,55 +179,156 @@ def _nonuniform(ctx: ReportContext) -> Section:
 
 
 def _gears(ctx: ReportContext) -> Section:
-    from jostle.continuous.preimage.gears import GearModel, analyse_gears, simulate_twirl_loop
-    from jostle.plotting.preimage import plot_gear_stripes
+    from jostle.continuous.preimage.gears import (
+        GearModel,
+        analyse_gears,
+        conjugate_p,
+        idealised_p,
+        simulate_twirl_loop,
+    )
+    from jostle.plotting.preimage import (
+        plot_gear_backlash,
+        plot_gear_outlines,
+        plot_gear_stripes,
+    )
 
-    pairs = [(4, 4), (3, 5)] if ctx.quick else [(4, 4), (3, 5), (12, 20), (7, 11)]
-    n_loop = 2000 if ctx.quick else 20000
+    quick = ctx.quick
+    pairs = [(20, 30), (12, 20)] if quick else [(20, 30), (12, 20), (7, 11), (40, 40)]
+    grid = 96 if quick else 192
+    n_loop = 4000 if quick else 40000
+    backlash = 0.5
     checks: list[Check] = []
-    rows: list[list[Any]] = [["teeth", "p", "1/p", "stripes", "slope", "simulated attempts"]]
+    rows: list[list[Any]] = [["teeth", "p (geometry)", "b/(π m)", "1/p", "stripes (n1+n2)",
+                              "torus components (gcd)", "slope (−n1/n2)", "simulated attempts"]]
     ours: dict[str, Any] = {}
     figures = []
     where = "§1.2.3, fig. 1.11 (thesis-ch1.txt L994-1016)"
+    geo = "implied by involute conjugate action (module notes of continuous/preimage/gears.py)"
+
+    def p_tol(res: Any) -> float:
+        # 5 standard errors, plus the one-sided biases of the line spacing and of the flank chords
+        return 5 * res.p_se + (2 * res.dy + 4e-4) / res.model.circular_pitch
+
     for n, m in pairs:
-        model = GearModel((n, m))
-        res = analyse_gears(model, rng=ctx.seed)
-        loop = simulate_twirl_loop(model, n_episodes=n_loop, rng=ctx.seed)
+        model = GearModel((n, m), backlash=backlash)
+        res = analyse_gears(model, grid=grid, rng=ctx.seed)
+        loop = simulate_twirl_loop(res, n_episodes=n_loop, rng=ctx.seed)
+        cf = conjugate_p(model)
         ours[f"{n}x{m}"] = {**res.details(), "loop": loop.to_dict()}
-        rows.append([f"{n}x{m}", res.p, res.expected_attempts, res.stripes, res.slope,
-                     loop.mean_attempts])
-        checks.append(Check(name=f"{n}x{m}: stripes", computed=res.stripes, expected=n + m,
-                            tolerance=0, passed=res.stripes == n + m, where=where,
-                            note="count follows the teeth: n+m stripes cross the square (derived)"))
-        checks.append(Check(name=f"{n}x{m}: slope", computed=res.slope, expected=-n / m,
-                            tolerance=1e-9, passed=abs(res.slope + n / m) <= 1e-9, where=where,
-                            note="inclination follows the gear ratio: dβ/dα = -n/m (derived)"))
+        rows.append([f"{n}x{m}", res.p, "n/a" if cf is None else cf, res.expected_attempts,
+                     res.stripes, res.torus_components, res.slope, loop.mean_attempts])
+        g = math.gcd(n, m)
+        checks.append(Check(name=f"{n}x{m}: stripes in the square (observed)",
+                            computed=res.stripes, expected=n + m, tolerance=0,
+                            passed=res.stripes == n + m, where=where,
+                            note="components of the computed region; a band n1 α + n2 β ∈ I "
+                                 "crosses the square n1+n2 times (" + geo + ")"))
+        checks.append(Check(name=f"{n}x{m}: components on the torus (observed)",
+                            computed=res.torus_components, expected=g, tolerance=0,
+                            passed=res.torus_components == g, where=where,
+                            note="labelled with the cell's edges identified; a band closes up "
+                                 "into gcd(n1, n2) loops"))
+        checks.append(Check(name=f"{n}x{m}: stripe slope (observed)", computed=res.slope,
+                            expected=-n / m, tolerance=1e-9,
+                            passed=abs(res.slope + n / m) <= 1e-9, where=where,
+                            note="dominant Fourier mode of the computed cell; the gear ratio"))
+        if cf is not None:
+            tol = p_tol(res)
+            checks.append(Check(name=f"{n}x{m}: p vs b/(π m) = 1 − 2·tip", computed=res.p,
+                                expected=cf, tolerance=tol, passed=abs(res.p - cf) <= tol,
+                                where="old idealised phase model (tip = s/(π m) pitches)",
+                                note="closed form where it applies: involute, no interference, "
+                                     "contact ratio ≥ 1 (conjugate action); tolerance 5 se + "
+                                     "line-spacing and chord biases"))
         se = (loop.ci95[1] - loop.mean_attempts) / 1.959963984540054
         tol = 4.5 * se
         checks.append(Check(name=f"{n}x{m}: loop attempts vs 1/p", computed=loop.mean_attempts,
                             expected=res.expected_attempts, tolerance=tol,
                             passed=abs(loop.mean_attempts - res.expected_attempts) <= tol,
-                            where="thesis-ch1.txt L998-1000",
-                            note="expected attempts = 1/p; 4.5 standard errors of the loop mean"))
-        if (n, m) == (4, 4):
-            figures.append(_figure(ctx, "preimage_gears_4x4", plot_gear_stripes(res)))
-        if (n, m) == (12, 20):
-            figures.append(_figure(ctx, "preimage_gears_12x20", plot_gear_stripes(res)))
+                            where="thesis-ch1.txt L998-1000", role="consistency",
+                            note="the loop draws (α, β) against the computed region, so this "
+                                 "checks the loop (geometric law), not the geometry; 4.5 se"))
+        if (n, m) == (20, 30):
+            figures.append(_figure(ctx, "preimage_gears_20x30", plot_gear_stripes(res)))
+            figures.append(_figure(ctx, "preimage_gears_outlines",
+                                   plot_gear_outlines(model, math.pi / n, 0.0)))
+        if (n, m) == (7, 11):
+            figures.append(_figure(ctx, "preimage_gears_7x11", plot_gear_stripes(res)))
+    # p against backlash, both profiles (20 x 30)
+    bls = [0.0, 0.25, 0.5, 1.0] if quick else [0.0, 0.1, 0.25, 0.5, 0.75, 1.0]
+    curves: dict[str, tuple[list[float], list[float], list[float]]] = {}
+    sweep: dict[str, Any] = {}
+    for profile in ("involute", "trapezoid"):
+        ps, ses, prev, nested = [], [], None, True
+        res0 = None
+        for b in bls:
+            r = analyse_gears(GearModel((20, 30), backlash=b, profile=profile), grid=grid // 2,
+                              rng=ctx.seed)
+            nested = nested and (prev is None or not bool((prev & ~r.mask).any()))
+            prev = r.mask
+            ps.append(r.p)
+            ses.append(r.p_se)
+            res0 = r if b == 0.0 else res0
+        curves[f"{profile}, 20x30"] = (bls, ps, ses)
+        sweep[profile] = {"backlash": bls, "p": ps, "p_se": ses, "nested": nested}
+        viol = sum(int(ps[k + 1] < ps[k]) for k in range(len(ps) - 1))
+        checks.append(Check(name=f"{profile}: p monotone in backlash", computed=viol,
+                            expected=0, tolerance=0, passed=viol == 0 and nested,
+                            where="thinner teeth are subsets of thicker ones",
+                            note="decreases counted; the success sets at the same samples are "
+                                 f"nested: {nested}"))
+        if profile == "involute" and res0 is not None:
+            bound = 2 * res0.dy / math.pi + 1 / res0.grid ** 2
+            checks.append(Check(name="involute, zero backlash: p -> 0", computed=res0.p,
+                                expected=0.0, tolerance=bound, passed=res0.p <= bound,
+                                where="involute teeth with zero backlash mesh with zero "
+                                      "clearance: the region has measure zero",
+                                note="bound: line-spacing bias 2 dy/(π m) plus one cell"))
+    figures.append(_figure(ctx, "preimage_gears_backlash", plot_gear_backlash(curves)))
+    ours["backlash_sweep_20x30"] = sweep
+    # the old formula's other limit: straight-sided teeth as the gears grow into racks
+    ns = [40, 80] if quick else [40, 80, 160]
+    straight = []
+    for n in ns:
+        model = GearModel((n, n), backlash=backlash, profile="trapezoid", pressure_angle_deg=0.0)
+        r = analyse_gears(model, grid=grid // 2, rng=ctx.seed)
+        straight.append({"teeth": n, "p": r.p, "p_se": r.p_se,
+                         "deficit": idealised_p(model) - r.p})
+    ours["straight_sided_rack_limit"] = straight
+    defs = [d["deficit"] for d in straight]
+    conv = all(0 < defs[k + 1] < defs[k] for k in range(len(defs) - 1))
+    checks.append(Check(name="straight-sided teeth: p approaches 1 − 2·tip as n grows",
+                        computed=defs[-1], expected=0.0, tolerance=defs[0],
+                        passed=conv, where="old idealised phase model (rack limit)",
+                        note="passed when the deficit 1 − 2·tip − p falls at every doubling "
+                             f"of n = {ns} (measured deficits: "
+                             + ", ".join(f"{d:.4f}" for d in defs) + ")"))
     return Section(
         id="preimage-gears",
-        title="Twirling gears before meshing: diagonal stripes, p and 1/p attempts",
+        title="Twirling gears before meshing: the success region from the tooth outlines",
         claim="The successful initial orientations form diagonal stripes whose number follows the "
               "teeth and whose inclination follows the gear ratio; the twirl-and-try loop takes "
               "1/p attempts on average.",
         thesis="stripes (fig. 1.11, four teeth, schematic); E[attempts] = 1/p",
         ours=ours,
-        model="Rack approximation at the contact; trapezoidal teeth (base 0.48, tip 0.3, height "
-              "0.5 pitch), mu=0.3, perfect approach along the line of centres, compliant rotation "
-              "as sliding in the relative phase; meshed at half engagement (ours).",
-        command=f"jostle preimage gears --teeth 4 4 --loop {n_loop} --seed {ctx.seed}",
+        model=f"Polygonal spur gears, module 1: involute teeth (pressure angle 20°, addendum 1, "
+              f"dedendum 1.25, radial flank below the base circle, no undercut), backlash "
+              f"{backlash:g} (each tooth thinned by b/2 at the pitch circle), and trapezoidal "
+              f"teeth (straight flanks at 20° or 0°) for comparison.  Gear 2 approaches along "
+              f"the line of centres by pure translation; success when the working distance "
+              f"is reached without overlap (swept-region test, line spacing m/400).  The "
+              f"region is computed on a {grid}x{grid} grid of one period cell (2π/n1 x 2π/n2; "
+              f"the torus holds n1 x n2 copies); stripes, slope and p are observed on it.",
+        command=f"jostle preimage gears --teeth 20 30 --backlash {backlash:g} --grid {grid} "
+                f"--loop {n_loop} --seed {ctx.seed}",
         checks=checks,
         figures=figures,
         table=rows,
+        notes="p comes from the collision geometry and moves with backlash (and, for tapered "
+              "non-involute teeth or involute teeth with tip interference, with the tooth "
+              "counts); it is not written into the model.  No parameter is fitted: the backlash "
+              "0.5 m is ours (a loose mesh, so that the loop is short).  The loop check tests "
+              "the simulation, since its attempts draw against the computed region.",
     )
 
 
