@@ -205,8 +205,8 @@ def _velocity(args: argparse.Namespace) -> int:
 
 
 def _times(args: argparse.Namespace) -> int:
-    from jostle.continuous.plane.diffusion import loop_diffusion, passage_time
     from jostle.continuous.plane import convergence_times
+    from jostle.continuous.plane.diffusion import loop_diffusion, passage_time
 
     loop = _loop(args, args.goal_radius)
     res = convergence_times(loop, args.start, n_episodes=args.trials, horizon=args.horizon,

@@ -162,7 +162,7 @@ def _grid(lo: float, hi: float, n: int) -> np.ndarray:
     return g
 
 
-def passage_time(diffusion: RadialDiffusion, goal_radius: float, start: float | Sequence[float],
+def passage_time(diffusion: RadialDiffusion, goal_radius: float, start: float | Sequence[float] | np.ndarray,
                  *, outer: float | None = None, n_grid: int = 4000) -> Any:
     """Expected first-passage time to ``goal_radius`` from ``start``, reflecting at ``outer``.
 

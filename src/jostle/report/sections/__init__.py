@@ -9,4 +9,15 @@ __all__ = ["PROVIDERS"]
 
 #: Module names (under jostle.report.sections) in report order.  A module that is absent is
 #: skipped (a topic not built yet); one that fails is reported as a failed section.
-PROVIDERS: tuple[str, ...] = ("foundation", "planning", "plane", "preimage", "peg", "loops", "parts", "design", "navigation", "learning")
+PROVIDERS: tuple[str, ...] = (
+    "foundation",
+    "planning",
+    "plane",
+    "preimage",
+    "peg",
+    "loops",
+    "parts",
+    "navigation",
+    "learning",
+    "design",
+)

@@ -52,7 +52,7 @@ def build(ctx: ReportContext) -> list[Section]:
     from jostle.mc import simulate
 
     seeds = np.random.SeedSequence(ctx.seed).spawn(21)  # one child stream per simulation
-    trials = 200 if ctx.quick else 4000
+    trials = 150 if ctx.quick else 4000
     horizon = 20_000
     # the two lattice strategies are deterministic: a few runs show it, the analysis certifies it
     lattice_trials, lattice_horizon = 20, 2000
@@ -99,8 +99,8 @@ def build(ctx: ReportContext) -> list[Section]:
                 checks.append(_check(f"{name}: success within {hz} steps >= 99%", succ, 0.99,
                                      succ >= 0.99, "randomization escapes the trap"))
     # noise amplitude: too little is trapped, too much a random walk
-    etas = [1.0, 2.0, 4.0, 8.0, 16.0, 64.0]
-    eta_trials, eta_horizon = (100, 5000) if ctx.quick else (1000, horizon)
+    etas = [2.0, 8.0, 64.0] if ctx.quick else [1.0, 2.0, 4.0, 8.0, 16.0, 64.0]
+    eta_trials, eta_horizon = (60, 5000) if ctx.quick else (1000, horizon)
     means, los, his, succs, analysed = [], [], [], [], []
     with ctx.timed("navigation: noise amplitude"):
         for k, eta in enumerate(etas):
@@ -124,7 +124,7 @@ def build(ctx: ReportContext) -> list[Section]:
     subs = (1, 2) if ctx.quick else (1, 2, 4)  # nested sub-cell grids
     p8 = params_of["noise"]
     with ctx.timed("navigation: discretisation"):
-        ref = simulate(nav_step, nav_init, p8, n_episodes=1000 if ctx.quick else 20_000, horizon=50_000,
+        ref = simulate(nav_step, nav_init, p8, n_episodes=600 if ctx.quick else 20_000, horizon=50_000,
                        rng=seeds[20])
         disc = [_analyse(p8, sub=s)["expected_steps_worst"] for s in subs]
     gaps = [abs(d - ref.mean) / ref.mean for d in disc]

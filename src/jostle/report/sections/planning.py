@@ -16,6 +16,7 @@ import numpy as np
 from jostle.analysis import expected_steps
 from jostle.induced import induce
 from jostle.model.task import Task
+from jostle.planning.dispatch import make_plan
 from jostle.planning.families import (
     PRIMES,
     combination_lock,
@@ -26,7 +27,6 @@ from jostle.planning.families import (
 )
 from jostle.planning.guaranteed import plan_guaranteed
 from jostle.planning.progress import progress_check
-from jostle.planning.dispatch import make_plan
 from jostle.report.framework import Check, Claim, ReportContext, Section
 from jostle.sim import simulate
 from jostle.strategy import uniform
