@@ -11,7 +11,8 @@ import numpy as np
 
 from jostle.errors import ParameterError
 
-__all__ = ["RNGLike", "as_generator", "as_seed_sequence", "entropy_of", "spawn"]
+__all__ = ["RNGLike", "as_generator", "as_seed_sequence", "entropy_of", "root_and_entropy",
+           "spawn"]
 
 RNGLike: TypeAlias = np.random.Generator | np.random.SeedSequence | int | None
 
@@ -58,3 +59,16 @@ def entropy_of(rng: RNGLike) -> int | None:
         ent = rng.entropy
         return int(ent) if isinstance(ent, int) else None
     return None
+
+
+def root_and_entropy(rng: RNGLike) -> tuple[np.random.SeedSequence, int | None]:
+    """The root SeedSequence of a run and the entropy recorded for it.
+
+    The entropy is :func:`entropy_of` ``rng`` (None for a Generator), else the root's own integer
+    entropy (a fresh ``None`` seed, or a Generator's spawned child, records what it drew).
+    """
+    root = as_seed_sequence(rng)
+    entropy = entropy_of(rng) if not isinstance(rng, np.random.Generator) else None
+    if entropy is None and isinstance(root.entropy, int):
+        entropy = int(root.entropy)
+    return root, entropy

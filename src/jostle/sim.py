@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from jostle._rng import RNGLike, as_seed_sequence, entropy_of
+from jostle._rng import RNGLike, root_and_entropy
 from jostle._validate import check_int
 from jostle.analysis.expected import AdversaryPolicy, worst_adversary
 from jostle.errors import ParameterError
@@ -236,10 +236,7 @@ def simulate(
     if horizon == 0 or params.goal[params.start]:
         # nothing to simulate: every run is at the goal at step 0, or censored there
         n_chunks = -(-n_episodes // check_int("chunk_size", chunk_size, minimum=1))
-        root = as_seed_sequence(rng)
-        entropy = entropy_of(rng) if not isinstance(rng, np.random.Generator) else None
-        if entropy is None and isinstance(root.entropy, int):
-            entropy = int(root.entropy)
+        _, entropy = root_and_entropy(rng)
         return SimulationResult(
             steps=np.zeros(n_episodes, dtype=np.int64),
             success=np.full(n_episodes, bool(params.goal[params.start])), horizon=horizon,

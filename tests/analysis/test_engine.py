@@ -16,6 +16,7 @@ import pytest
 from _shapes import corridor, corridor_closed_form, gamblers_ruin, random_dag, task_of
 
 import jostle.analysis.expected as ex
+from jostle.analysis._policy import Evaluator, policy_iteration
 from jostle.analysis.expected import expected_steps, reach_probability
 from jostle.errors import ConvergenceError
 from jostle.induced import InducedModel, induce
@@ -55,7 +56,7 @@ def test_policy_iteration_stops_when_improvement_leaves_the_policy_unchanged(
     # not use, so the other row always looks better on the solved value) while the sweeps agree
     # that the rows tie.  The old driver re-evaluated the same policy until max_iter (1000
     # evaluations, then ConvergenceError); the driver now stops once improvement changes nothing.
-    real = ex._Evaluator.__call__
+    real = Evaluator.__call__
 
     def noisy(self: Any, ind: InducedModel, sc: np.ndarray, rows: np.ndarray,
               x0: np.ndarray | None) -> np.ndarray:
@@ -65,16 +66,16 @@ def test_policy_iteration_stops_when_improvement_leaves_the_policy_unchanged(
         v[unused] += 1e-12 * max(1.0, abs(v[unused]))
         return v
 
-    monkeypatch.setattr(ex._Evaluator, "__call__", noisy)
+    monkeypatch.setattr(Evaluator, "__call__", noisy)
     ind = _uniform(_tie_task())
     t0 = _cpu()
     rp = reach_probability(ind, max_iter=50)
     assert _cpu() - t0 < 1.0
     assert rp.values[0] == pytest.approx(0.5, abs=1e-9)
     assert rp.lower[0] <= 0.5 <= rp.upper[0]
-    h, _, it = ex._policy_iteration(ind, np.array([True, True, True, False, False]), 1.0,
-                                    np.zeros(5), maximize=True, sc0=ind.sc_ptr[:-1].copy(),
-                                    row0=ind.model.pair_ptr[:-1].copy(), max_iter=50)
+    h, _, it = policy_iteration(ind, np.array([True, True, True, False, False]), 1.0,
+                                np.zeros(5), maximize=True, sc0=ind.sc_ptr[:-1].copy(),
+                                row0=ind.model.pair_ptr[:-1].copy(), max_iter=50)
     assert it <= 3
     assert h[0] == pytest.approx(2.0, abs=1e-9)
 
@@ -162,13 +163,13 @@ def test_analyze_solves_each_figure_once(monkeypatch: pytest.MonkeyPatch) -> Non
     from jostle.analysis import analyze
 
     calls: list[bool] = []
-    real = ex._policy_iteration
+    real = ex.policy_iteration  # the name expected_steps and reach_probability call
 
     def counting(*args: Any, **kw: Any) -> Any:
         calls.append(kw["maximize"])
         return real(*args, **kw)
 
-    monkeypatch.setattr(ex, "_policy_iteration", counting)
+    monkeypatch.setattr(ex, "policy_iteration", counting)
     ind = _uniform(_tie_task())
     a = analyze(ind)
     a.time_to_success(horizon=5)

@@ -180,7 +180,7 @@ def test_geometric_closed_form_with_l1_ball() -> None:
 def _to_drn(im: IntervalModel, path: Path) -> None:
     """The interval model as a Storm DRN file (``@value_type: double-interval``); one action per
     state (so the adversary's rows are the MDP's choices)."""
-    ind, m, a = im.induced, im.induced.model, im.ambiguity
+    m, a = im.induced.model, im.ambiguity
     lines = ["@type: MDP", "@value_type: double-interval", "@parameters", "", "@reward_models",
              "steps", "@nr_states", str(m.n_states), "@nr_choices", str(m.n_rows), "@model"]
     for s in range(m.n_states):

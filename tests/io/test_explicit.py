@@ -132,7 +132,7 @@ def test_repeated_labels_become_distinct_actions(tmp_path: Path) -> None:
 
 def test_unsorted_and_chunked_drn(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Chunk boundaries anywhere (tiny chunks) and unsorted targets give the same model."""
-    import jostle.io.explicit as ex
+    import jostle.io.drn as ex
 
     ref = read_drn(DATA / "small.drn", goal="goal").task.model
     text = (DATA / "small.drn").read_text().replace("\t\t1 : 0.5\n\t\t2 : 0.5",
@@ -269,7 +269,7 @@ def _random_drn(path: Path, n: int, rng: np.random.Generator) -> tuple[list, lis
 
 
 def test_random_model_roundtrip(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    import jostle.io.explicit as ex
+    import jostle.io.drn as ex
 
     rng = np.random.default_rng(11)
     rows, states = _random_drn(tmp_path / "r.drn", 400, rng)

@@ -18,6 +18,8 @@ import numpy as np
 import pytest
 
 import jostle.io.export as export_mod
+import jostle.io.export._layout as layout_mod
+import jostle.io.export.prism as prism_mod
 import jostle.tasks
 from catalogue import cases, induced
 from jostle.analysis.expected import expected_steps, reach_probability
@@ -285,7 +287,7 @@ def test_streamed_chunks_equal_whole(monkeypatch: pytest.MonkeyPatch, tmp_path: 
     t = jostle.tasks.grid(6)
     ind = induce(t, uniform(t))
     whole_p, whole_d = to_prism(ind).model, to_drn(ind).text
-    monkeypatch.setattr(export_mod, "_CHUNK", 5)  # many chunk boundaries
+    monkeypatch.setattr(layout_mod, "_CHUNK", 5)  # many chunk boundaries
     assert to_prism(ind).model == whole_p
     assert to_drn(ind).text == whole_d
     ex = write_drn(ind, tmp_path / "g.drn")
@@ -350,8 +352,8 @@ def test_atomic_write_leaves_nothing_half_written(monkeypatch: pytest.MonkeyPatc
 
     # the failure strikes while the model file is being streamed, after the other temporaries
     # were opened: no target changes, no temporary remains
-    monkeypatch.setattr(export_mod, "_json_text", lambda obj: "{}\n")
-    orig = export_mod._write_all
+    monkeypatch.setattr(prism_mod, "_json_text", lambda obj: "{}\n")
+    orig = prism_mod._write_all
 
     def failing(items: list[tuple[Path, object]]) -> None:
         def bad_body() -> object:
@@ -359,7 +361,7 @@ def test_atomic_write_leaves_nothing_half_written(monkeypatch: pytest.MonkeyPatc
             raise RuntimeError("disk full")
         orig([(items[0][0], bad_body()), *items[1:]])  # type: ignore[list-item]
 
-    monkeypatch.setattr(export_mod, "_write_all", failing)
+    monkeypatch.setattr(prism_mod, "_write_all", failing)
     with pytest.raises(RuntimeError, match="disk full"):
         write_prism(_three(), path)
     assert path.read_text() == "old model\n"
@@ -417,5 +419,8 @@ def test_dot_refuses_large_unless_forced(tmp_path: Path) -> None:
 
 def test_exports_do_not_import_storm() -> None:
     # Storm and stormpy are GPL: nothing under src/jostle imports them
-    src = Path(export_mod.__file__).read_text()
-    assert "import stormpy" not in src and "from stormpy" not in src
+    files = sorted(Path(export_mod.__file__).parent.glob("*.py"))
+    assert len(files) >= 5  # the package and its writers
+    for f in files:
+        src = f.read_text()
+        assert "import stormpy" not in src and "from stormpy" not in src, f

@@ -112,3 +112,19 @@ def test_bad_options(kw: dict[str, object], msg: str) -> None:
         learn_task(c, ["G"], **kw)  # type: ignore[arg-type]
     with pytest.raises(ModelValidationError, match=re.escape("goal label(s) 'H' not in the log")):
         learn_task(c, ["H"])
+
+
+@pytest.mark.parametrize("bound", ["weissman", "clopper-pearson"])
+def test_observed_support_sets_are_nested_in_all_states(bound: str) -> None:
+    c = _chain_counts(400, 9)
+    full = learn_task(c, ["G"], bound=bound).expected_steps()
+    obs = learn_task(c, ["G"], bound=bound, support="observed")
+    band = obs.expected_steps()
+    assert full.lower <= band.lower <= band.point <= band.upper <= full.upper
+    assert band.upper < full.upper and band.lower > full.lower
+    assert "assuming successors never observed" in obs.statement
+    # b -> b is never observed (probability 0): no entry for it in the observed sets
+    a = obs.ambiguity
+    names = obs.task.state_names
+    rows = [(names[int(a.succ[k])]) for k in range(a.nnz)]
+    assert len(rows) == 5 + 1  # a: {a, b, G}, b: {a, G}, G: stay

@@ -7,6 +7,7 @@ the chunks really travel to different workers.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 from collections.abc import Callable
@@ -91,8 +92,39 @@ def _sieves(backend: Any) -> str:
     return repr((a.successes, sorted((k, v.successes) for k, v in b.items())))
 
 
+@functools.cache
+def _select_loop() -> Any:
+    # a wide start band no single chain covers: SELECT over three chains, t* = 1/3
+    from jostle.continuous.preimage.backchain import backchain, demo_scene
+
+    res = backchain(demo_scene(), (0.5, 4.0, 9.5, 5.0), directions_deg=[0.0, 90.0, 180.0, 270.0])
+    assert res.select is not None
+    return res
+
+
+def _guessing_params(start: str) -> Any:
+    from jostle.continuous.preimage.backchain import GuessingParams
+
+    res = _select_loop()
+    assert res.select is not None
+    return GuessingParams(res.select.q, tuple(res.nodes[i].region for i in res.candidates),
+                          res.start, res.select.worst_point if start == "worst" else None)
+
+
+def _guessing(backend: Any) -> str:
+    from jostle.continuous.preimage.backchain import guessing_init, guessing_step
+    from jostle.mc.engine import simulate
+
+    # uniform starts: the rejection sampler draws a data-dependent number of uniforms per chunk
+    res = simulate(guessing_step, guessing_init, _guessing_params("uniform"), n_episodes=700,
+                   horizon=200, rng=12, chunk_size=256, backend=backend)
+    assert res.n_chunks == 3
+    return _digest(res.steps, res.success)
+
+
 SIMULATORS: dict[str, Callable[[Any], str]] = {
     "chain": _chain, "plane": _plane, "peg": _peg, "motion": _motion, "sieves": _sieves,
+    "guessing": _guessing,
 }
 
 
@@ -135,3 +167,33 @@ def test_peg_final_states_are_the_engines() -> None:
     # at the horizon in the engine and are told apart by the recorded status
     np.testing.assert_array_equal(res.steps[t.outcome == 0], t.motions[t.outcome == 0])
     assert math.isclose(res.success_rate, float(np.mean(t.outcome == 0)))
+
+
+def test_guessing_loop_is_the_engine() -> None:
+    # simulate_guessing_loop is the engine over guessing_step/init: same mean and interval bits
+    from jostle.continuous.preimage.backchain import (
+        guessing_init,
+        guessing_step,
+        simulate_guessing_loop,
+    )
+    from jostle.mc.engine import simulate
+
+    for start in ("worst", "uniform"):
+        loop = simulate_guessing_loop(_select_loop(), n_episodes=600, start=start, rng=31,
+                                      chunk_size=256)
+        res = simulate(guessing_step, guessing_init, _guessing_params(start), n_episodes=600,
+                       horizon=10000, rng=31, chunk_size=256)
+        assert (loop.mean_trials, loop.ci95, loop.censored) == (res.mean, res.ci95,
+                                                                res.n_censored)
+        assert loop.entropy == 31
+
+
+def test_guessing_params_survive_pickling() -> None:
+    # Dask with processes pickles the parameter point: the shapely regions must come back equal
+    import pickle
+
+    p = _guessing_params("worst")
+    q = pickle.loads(pickle.dumps(p))
+    assert np.array_equal(q.q, p.q) and np.array_equal(q.worst_point, p.worst_point)
+    assert all(a.equals(b) for a, b in zip(q.regions, p.regions, strict=True))
+    assert q.start_region.equals(p.start_region)

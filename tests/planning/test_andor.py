@@ -56,7 +56,11 @@ def test_reachable_under_the_guaranteed_policy_is_a_plain_search() -> None:
     assert sorted(posts) == p.plan_posts().tolist()
     rows = p.table()
     assert all(isinstance(r, KnowledgeRow) for r in rows) and len(rows) == len(posts)
-    assert rows[0]["action"] == rows[0].action and dict(rows[0]) == rows[0].to_dict()
+    d = rows[0].to_dict()
+    assert d == {"knowledge": list(rows[0].knowledge), "action": rows[0].action,
+                 "label": rows[0].label}
+    task = near_sensorless(5)
+    assert rows[0].action in task.action_names and set(d["knowledge"]) <= set(task.state_names)
 
 
 def test_labels_and_mode_table_on_the_knowledge_graph() -> None:

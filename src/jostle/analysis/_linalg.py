@@ -129,7 +129,7 @@ class _PermutedLU:
         return x
 
 
-def triangular_lu(A: Any, *, min_size: int = 256) -> _PermutedLU | None:
+def triangular_lu(A: Any, *, min_size: int = 1000) -> _PermutedLU | None:
     """An LU without fill when ``A`` is acyclic (every strongly connected component one state).
 
     ``I - P`` of an acyclic chain is triangular in a topological order.  A fill-reducing ordering

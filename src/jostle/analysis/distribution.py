@@ -19,7 +19,8 @@ import scipy.sparse as sp
 
 from jostle._validate import check_nonnegative_int
 from jostle.analysis._linalg import solve_transient
-from jostle.analysis.expected import AdversaryPolicy, _sweep, expected_steps, worst_adversary
+from jostle.analysis._policy import sweep
+from jostle.analysis.expected import AdversaryPolicy, expected_steps, worst_adversary
 from jostle.analysis.qualitative import Qualitative, attractor, qualitative
 from jostle.errors import ParameterError
 from jostle.induced import InducedModel
@@ -146,7 +147,7 @@ def time_to_success(
         out = [f[s0]]
         kmax = horizon if horizon is not None else max_horizon
         for _ in range(kmax):
-            f = np.where(ind.goal, 1.0, _sweep(ind, f, maximize=False))
+            f = np.where(ind.goal, 1.0, sweep(ind, f, maximize=False))
             out.append(f[s0])
             if horizon is None and 1.0 - out[-1] <= tail_tol:
                 break

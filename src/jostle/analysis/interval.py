@@ -308,11 +308,17 @@ def _same(a: _Choice, b: _Choice) -> bool:
                 and np.array_equal(a.probs, b.probs))
 
 
-def _evaluate(im: IntervalModel, ch: _Choice, F: np.ndarray) -> np.ndarray | None:
-    """Expected steps of a fixed choice on ``F`` (None when some F state is not absorbed)."""
+def _evaluate(im: IntervalModel, ch: _Choice, F: np.ndarray, *, outside_ok: bool = True
+              ) -> np.ndarray | None:
+    """Expected steps of a fixed choice on ``F`` (None when some F state is not absorbed, or,
+    with ``outside_ok=False``, when it leaves ``F`` and the goal)."""
     P = _chain(im, ch)
     n = im.n_states
     idx = np.flatnonzero(F)
+    if not outside_ok:
+        out = ~(F | im.goal)
+        if (np.asarray(P[idx] @ out.astype(np.float64)) > 0).any():
+            return None
     # properness: every F state reaches the goal in the chain's graph
     reach = _reach_back(P, im.goal, np.zeros(n, dtype=bool))
     if not reach[idx].all():
@@ -329,6 +335,12 @@ def _evaluate(im: IntervalModel, ch: _Choice, F: np.ndarray) -> np.ndarray | Non
         if np.abs(r).max() <= 1e-13 * max(1.0, float(np.abs(x).max())):
             break
         x = x + lu.solve(r)
+    if not np.isfinite(x).all() or (x < 1.0 - 1e-6).any():
+        raise ConvergenceError(
+            f"policy evaluation on {len(idx)} states is numerically singular (values "
+            f"{float(np.min(x)):.3g} .. {float(np.max(x)):.3g}; expected finite values >= 1): the "
+            "adversary's expected times exceed what float64 solves resolve", n_iter=0,
+            gap=float("inf"), tol=0.0)
     v = np.full(n, np.inf)
     v[im.goal] = 0.0
     v[idx] = np.atleast_1d(x)
@@ -423,9 +435,11 @@ def interval_expected_steps(im: IntervalModel, *, adversary: str = "worst", tol:
     ``T(v / (1 - rho+)) <= v / (1 - rho+)`` and ``T(v / (1 + rho-)) >= v / (1 + rho-)``: as ``T``'s
     iterates converge to the value from any start (every worst-case choice is proper on Pmin = 1;
     improper best-case choices cost infinity), ``lower = v / (1 + rho-)`` and
-    ``upper = v / (1 - rho+)`` bracket it.  The best case's first proper choice is the greedy one
-    once value iteration from 0 has a residual below 1/2 (a greedy improper choice would need a
-    residual of at least 1 on its closed set).
+    ``upper = v / (1 - rho+)`` bracket it.  The best case needs a proper first choice: the sets'
+    centres (the nominal rows of a learned task) when their chain stays in the finite set and
+    reaches the goal (its values ``v`` have ``T v <= v``, so the greedy choice for them is
+    proper), else the greedy choice once value iteration from 0 has a residual below 1/2 (a greedy
+    improper choice would need a residual of at least 1 on its closed set).
 
     Examples
     --------
@@ -455,15 +469,26 @@ def interval_expected_steps(im: IntervalModel, *, adversary: str = "worst", tol:
     if not F.any():
         return IntervalSteps(v, v.copy(), v.copy(), adversary, "qualitative", 0, True, tol,
                              np.asarray(im.induced.start), names)
+    vc: np.ndarray | None = None
     if not maximize:
+        # a proper first choice without value iteration: the first sensor choice and row with
+        # each set's centre (the nominal point of a learned task); when its chain is proper, its
+        # values v satisfy T v <= v, so the greedy choice for v is proper too
+        m = im.induced.model
+        ctr = _Choice(sc=im.induced.sc_ptr[:-1].copy(), rows=m.pair_ptr[:-1].copy(),
+                      probs=np.asarray(im.ambiguity.center(), dtype=np.float64))
+        vc = _evaluate(im, ctr, F, outside_ok=False)
+        if vc is not None:
+            v = vc
+    if not maximize and vc is None:
         sweeps = 0
         while True:
             tv, _ = _bellman(im, v, maximize=False, fixed=fixed)
             sweeps += 1
             res = np.abs(tv[F] - v[F]).max()
-            v = tv
             if res < 0.5:
-                break
+                break  # keep v: its greedy choice is proper (see Notes)
+            v = tv
             if sweeps >= max_iter * 100:
                 raise ConvergenceError(
                     f"best-case value iteration: residual {res:g} after {sweeps} sweeps; expected "

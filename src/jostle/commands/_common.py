@@ -26,8 +26,8 @@ from jostle._validate import check_memory, shorten
 from jostle.errors import ParameterError
 
 __all__ = ["CHECK_FAILED", "ERROR", "OK", "USAGE", "check_output_path", "command_path",
-           "emit_json", "format_table", "harden_parser", "info", "strict_float", "strict_int",
-           "strict_path", "validate_args"]
+           "emit_json", "format_table", "harden_parser", "info", "print_usage", "save_plot",
+           "strict_float", "strict_int", "strict_path", "validate_args"]
 
 OK = 0
 ERROR = 1
@@ -43,6 +43,20 @@ def emit_json(obj: Any) -> None:
 def info(msg: str) -> None:
     """A progress or informational line on stderr."""
     sys.stderr.write(escape(msg) + "\n")
+
+
+def print_usage(parser: argparse.ArgumentParser) -> int:
+    """A topic group called without a subcommand: its help on stdout, exit code :data:`USAGE`."""
+    parser.print_help()
+    return USAGE
+
+
+def save_plot(handles: Any, path: str | os.PathLike[str]) -> None:
+    """Save a plotting function's figure (``handles.figure``) to ``path`` and say so on stderr."""
+    from jostle.plotting import save_figure
+
+    save_figure(handles.figure, path)
+    info(f"wrote {path}")
 
 
 def _fmt(x: Any) -> str:

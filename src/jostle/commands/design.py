@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from jostle.commands._common import OK, emit_json, format_table, info
+from jostle.commands._common import OK, emit_json, format_table, save_plot
 
 __all__ = ["register"]
 
@@ -76,10 +76,7 @@ def _design(args: argparse.Namespace) -> int:
               method=args.method, backend=args.backend, scheduler=args.scheduler,
               resume=args.resume)
     if args.plot:
-        from jostle.plotting import save_figure
-
-        save_figure(res.plot().figure, args.plot)
-        info(f"wrote {args.plot}")
+        save_plot(res.plot(), args.plot)
     if args.json:
         emit_json(res.to_dict())
         return OK

@@ -25,6 +25,9 @@ def register(sub: Any) -> None:
                    help="goal state label (repeat for several)")
     p.add_argument("--confidence", type=float, default=0.95, help="1 - delta (default 0.95)")
     p.add_argument("--bound", choices=("weissman", "clopper-pearson"), default="weissman")
+    p.add_argument("--support", choices=("states", "observed"), default="states",
+                   help="outcomes of each confidence set: every state of the log (no assumption) or "
+                   "only the observed successors (assumes unseen ones have probability 0)")
     p.add_argument("--discretise", action="append", default=None, metavar="FEATURE=E1,E2,...",
                    help="bin a continuous feature (columns FEATURE and next_FEATURE) by these edges")
     p.add_argument("-o", "--output", type=Path, default=None,
@@ -57,7 +60,8 @@ def _sets_dict(lt: Any) -> dict[str, Any]:
             row["intervals"] = {names[int(amb.succ[k])]: [float(amb.lower[k]), float(amb.upper[k])]
                                 for k in range(lo, hi)}
         rows.append(row)
-    return {"format": "jostle-confidence-sets/1", "bound": lt.bound, "confidence": lt.confidence,
+    return {"format": "jostle-confidence-sets/1", "bound": lt.bound, "support": lt.support,
+            "confidence": lt.confidence,
             "delta_per_pair": lt.delta_pair, "statement": lt.statement, "rows": rows}
 
 
@@ -68,13 +72,13 @@ def _learn(args: Any) -> int:
     disc = Discretiser.parse(args.discretise) if args.discretise else None
     counts = count_transitions(args.log, discretiser=disc)
     lt = learn_task(counts, args.goal, confidence=args.confidence, bound=args.bound,
-                    name=args.log.stem)
+                    support=args.support, name=args.log.stem)
     band = lt.expected_steps()
     m = lt.task.model
     out: dict[str, Any] = {"states": lt.task.n_states, "pairs": int((m.pair_action >= 0).sum()),
            "unvisited": [f"{s}/{a}" for s, a in lt.unvisited],
            "dead_ends": list(lt.dead_ends), "confidence": lt.confidence, "bound": lt.bound,
-           "steps_logged": counts.n_steps, "episodes": counts.n_episodes,
+           "support": lt.support, "steps_logged": counts.n_steps, "episodes": counts.n_episodes,
            "expected_steps": band.to_dict(), "statement": lt.statement}
     if args.output is not None:
         save_task(lt.task, args.output)

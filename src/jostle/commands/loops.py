@@ -12,7 +12,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from jostle.commands._common import OK, emit_json, format_table, info
+from jostle.commands._common import OK, emit_json, format_table, print_usage, save_plot
 
 __all__ = ["loop_report", "register"]
 
@@ -80,12 +80,7 @@ def register(sub: Any) -> None:
     k.add_argument("--t-per-amp", type=float, default=1.0, help="extra time per unit amplitude")
     _common(k)
     k.set_defaults(func=_key)
-    top.set_defaults(func=lambda args: _usage(top))
-
-
-def _usage(parser: argparse.ArgumentParser) -> int:
-    parser.print_help()
-    return 2
+    top.set_defaults(func=lambda args: print_usage(top))
 
 
 def _check_run(args: argparse.Namespace) -> None:
@@ -138,13 +133,6 @@ def _emit(args: argparse.Namespace, rec: dict[str, Any], rows: list[list[Any]]) 
     return OK
 
 
-def _save(handles: Any, path: Path) -> None:
-    from jostle.plotting import save_figure
-
-    save_figure(handles.figure, path)
-    info(f"wrote {path}")
-
-
 def _drawer(args: argparse.Namespace) -> int:
     from jostle.continuous.loops import Drawer, drawer_curve, drawer_step, loop_init, loop_task
 
@@ -158,7 +146,7 @@ def _drawer(args: argparse.Namespace) -> int:
     if args.figure is not None:
         from jostle.plotting.loops import plot_jamming
 
-        _save(plot_jamming(drawer, curve), args.figure)
+        save_plot(plot_jamming(drawer, curve), args.figure)
     rec = loop_report("drawer", p, exp, sim, drawer.to_dict(), {"jiggle_scale": curve.to_dict()})
     rows = [["p per attempt (quadrature)", p], ["expected attempts (certified)", exp],
             ["simulated mean attempts", sim.mean], ["simulated 95% CI", _ci(sim)],
@@ -179,7 +167,7 @@ def _tap(args: argparse.Namespace) -> int:
     if args.figure is not None:
         from jostle.plotting.loops import plot_curve
 
-        _save(plot_curve(curve, xlabel="largest tap impulse j_max"), args.figure)
+        save_plot(plot_curve(curve, xlabel="largest tap impulse j_max"), args.figure)
     rec = loop_report("tap", p, exp, sim, tap.to_dict(), {"j_max_curve": curve.to_dict()})
     rows = [["wedged (depth < mu d)", tap.slot.wedged], ["p per tap (quadrature)", p],
             ["expected taps (certified)", exp], ["simulated mean taps", sim.mean],
@@ -201,7 +189,7 @@ def _needle(args: argparse.Namespace) -> int:
     if args.figure is not None:
         from jostle.plotting.loops import plot_needle
 
-        _save(plot_needle(needle), args.figure)
+        save_plot(plot_needle(needle), args.figure)
     rec = loop_report("needle", p, exp, sim, needle.to_dict(),
                       {"guaranteed": needle.guaranteed(), "worst_offset": needle.worst_offset(needle.start),
                        "half_clearance": needle.half, "cells": args.cells})
@@ -224,7 +212,7 @@ def _key(args: argparse.Namespace) -> int:
     if args.figure is not None:
         from jostle.plotting.loops import plot_key
 
-        _save(plot_key(key), args.figure)
+        save_plot(plot_key(key), args.figure)
     straight = float(key.attempt_time(0.0) / key.p_attempt(0.0))
     rec = loop_report("key", p, exp, sim, {**key.to_dict(), "amplitude": amp},
                       {"best_amplitude": best_a, "best_expected_time": best_t,

@@ -12,7 +12,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from jostle.commands._common import OK, emit_json, format_table, info
+from jostle.commands._common import OK, emit_json, format_table, info, save_plot
 
 __all__ = ["register"]
 
@@ -95,12 +95,10 @@ def _navigate(args: argparse.Namespace) -> int:
     }
     if args.figure is not None:
         from jostle.continuous.navigation.sim import sample_paths
-        from jostle.plotting import save_figure
         from jostle.plotting.navigation import plot_world
 
         paths = sample_paths(params, n=6, horizon=min(args.horizon, 3000), rng=args.seed)
-        save_figure(plot_world(params, paths=paths).figure, args.figure)
-        info(f"wrote {args.figure}")
+        save_plot(plot_world(params, paths=paths), args.figure)
     if args.json:
         emit_json(rec)
         return OK

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from jostle.commands._common import OK, emit_json, format_table, info
+from jostle.commands._common import OK, emit_json, format_table, print_usage, save_plot
 from jostle.report.sections.parts import (
     jaw_error_analysis,
     orient_crosscheck,
@@ -89,19 +89,7 @@ def register(sub: Any) -> None:
     tilt.add_argument("--json", action="store_true")
     tilt.add_argument("--figure", type=Path, default=None)
     tilt.set_defaults(func=_tilt)
-    parts.set_defaults(func=lambda args: _usage(parts))
-
-
-def _usage(parser: argparse.ArgumentParser) -> int:
-    parser.print_help()
-    return 2
-
-
-def _save(handles: Any, path: Path) -> None:
-    from jostle.plotting import save_figure
-
-    save_figure(handles.figure, path)
-    info(f"wrote {path}")
+    parts.set_defaults(func=lambda args: print_usage(parts))
 
 
 _MESH_SUFFIXES = (".stl", ".obj", ".ply", ".off", ".glb")
@@ -154,7 +142,7 @@ def _rest(args: argparse.Namespace) -> int:
         if args.figure is not None:
             from jostle.plotting.parts import plot_rest_comparison
 
-            _save(plot_rest_comparison(phys), args.figure)
+            save_plot(plot_rest_comparison(phys), args.figure)
         if args.json:
             emit_json(phys.to_dict())
             return OK
@@ -170,7 +158,7 @@ def _rest(args: argparse.Namespace) -> int:
     if args.figure is not None:
         from jostle.plotting.parts import plot_resting
 
-        _save(plot_resting(dist), args.figure)
+        save_plot(plot_resting(dist), args.figure)
     if args.json:
         emit_json(dist.to_dict())
         return OK
@@ -196,7 +184,7 @@ def _orient(args: argparse.Namespace) -> int:
     if args.figure is not None:
         from jostle.plotting.parts import plot_squeeze
 
-        _save(plot_squeeze(plan), args.figure)
+        save_plot(plot_squeeze(plan), args.figure)
     if args.json:
         emit_json(d)
         return OK
@@ -235,7 +223,7 @@ def _shake(args: argparse.Namespace) -> int:
     if args.figure is not None:
         from jostle.plotting.parts import plot_time_to_success
 
-        _save(plot_time_to_success(res), args.figure)
+        save_plot(plot_time_to_success(res), args.figure)
     if args.json:
         emit_json(res)
         return OK
@@ -270,7 +258,7 @@ def _tilt(args: argparse.Namespace) -> int:
     if args.figure is not None:
         from jostle.plotting.parts import plot_tilt_storyboard
 
-        _save(plot_tilt_storyboard(res, part), args.figure)
+        save_plot(plot_tilt_storyboard(res, part), args.figure)
     if args.json:
         emit_json(res)
         return OK

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from jostle.commands._common import OK, emit_json, format_table, info
+from jostle.commands._common import OK, emit_json, format_table, print_usage, save_plot
 
 __all__ = ["foundation_solver", "register"]
 
@@ -98,19 +98,7 @@ def register(sub: Any) -> None:
     cmp_.add_argument("--figure", type=Path, default=None)
     _add_params(cmp_)
     cmp_.set_defaults(func=_compare)
-    peg.set_defaults(func=lambda args: _usage(peg))
-
-
-def _usage(parser: argparse.ArgumentParser) -> int:
-    parser.print_help()
-    return 2
-
-
-def _save(handles: Any, path: Path) -> None:
-    from jostle.plotting import save_figure
-
-    save_figure(handles.figure, path)
-    info(f"wrote {path}")
+    peg.set_defaults(func=lambda args: print_usage(peg))
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -124,9 +112,9 @@ def _run(args: argparse.Namespace) -> int:
     if args.figure is not None:
         from jostle.plotting.peg import plot_scene, plot_trajectories
 
-        _save(plot_trajectories([tr], params), args.figure)
+        save_plot(plot_trajectories([tr], params), args.figure)
         scene = args.figure.with_name(args.figure.stem + "-scene.png")
-        _save(plot_scene(params, tr.poses[0], rng=args.seed), scene)
+        save_plot(plot_scene(params, tr.poses[0], rng=args.seed), scene)
     if args.json:
         emit_json({"seed": args.seed, **tr.to_dict(), "params": params.to_dict()})
         return OK
@@ -177,12 +165,12 @@ def _experiment_figures(exp: Any, folder: Path, *, seed: int) -> None:
 
     params = exp.trials.params
     folder.mkdir(parents=True, exist_ok=True)
-    _save(plot_scene(params, (4.0, 3.0, 0.01), rng=seed), folder / "peg-scene-blind.png")
-    _save(plot_scene(params, (-4.0, -3.0, 0.01), rng=seed), folder / "peg-scene-clear.png")
+    save_plot(plot_scene(params, (4.0, 3.0, 0.01), rng=seed), folder / "peg-scene-blind.png")
+    save_plot(plot_scene(params, (-4.0, -3.0, 0.01), rng=seed), folder / "peg-scene-clear.png")
     trs = trajectories(params, n_episodes=6, rng=seed)
-    _save(plot_trajectories(trs, params), folder / "peg-trajectories.png")
-    _save(plot_start_plane(exp.trials), folder / "peg-start-plane.png")
-    _save(plot_histograms(exp), folder / "peg-histograms.png")
+    save_plot(plot_trajectories(trs, params), folder / "peg-trajectories.png")
+    save_plot(plot_start_plane(exp.trials), folder / "peg-start-plane.png")
+    save_plot(plot_histograms(exp), folder / "peg-histograms.png")
 
 
 def _compare(args: argparse.Namespace) -> int:
@@ -195,7 +183,7 @@ def _compare(args: argparse.Namespace) -> int:
     if args.figure is not None:
         from jostle.plotting.peg import plot_comparison
 
-        _save(plot_comparison(res), args.figure)
+        save_plot(plot_comparison(res), args.figure)
     d = res.to_dict()
     if args.json:
         emit_json({"seed": args.seed, "strategies": d})

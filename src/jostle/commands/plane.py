@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from jostle.commands._common import OK, emit_json, format_table, info
+from jostle.commands._common import OK, emit_json, format_table, info, print_usage, save_plot
 from jostle.errors import ParameterError
 
 __all__ = ["register"]
@@ -129,7 +129,7 @@ def register(sub: Any) -> None:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_simulate)
 
-    plane.set_defaults(func=lambda args: (plane.print_help(), 2)[1])
+    plane.set_defaults(func=lambda args: print_usage(plane))
 
 
 def _thresholds(args: argparse.Namespace) -> int:
@@ -175,12 +175,10 @@ def _velocity(args: argparse.Namespace) -> int:
         est = estimate_radial_moments(loop, a[:: max(1, args.points // 20)],
                                       n_samples=args.mc_samples, rng=args.seed)
     if args.plot:
-        from jostle.plotting import save_figure
         from jostle.plotting.plane import plot_radial_velocity
 
         h = plot_radial_velocity(m, estimate=est, a0=a0)
-        save_figure(h.figure, args.plot)
-        info(f"wrote {args.plot}")
+        save_plot(h, args.plot)
     if args.json:
         emit_json({"a0": a0, "curve": [[float(x), float(y)] for x, y in zip(m.a, m.drift)]})
         return OK
@@ -238,12 +236,10 @@ def _sweep(args: argparse.Namespace) -> int:
                    outer=args.outer, backend=args.backend, scheduler=args.scheduler,
                    n_workers=args.workers, store=args.store)
     if args.plot:
-        from jostle.plotting import save_figure
         from jostle.plotting.plane import plot_convergence_times
 
         h = plot_convergence_times(tg, bias=min(args.biases))
-        save_figure(h.figure, args.plot)
-        info(f"wrote {args.plot}")
+        save_plot(h, args.plot)
     if args.store:
         info(f"store {args.store}: {tg.n_loaded} chunks loaded, {tg.n_computed} computed")
     if args.json:
@@ -273,14 +269,12 @@ def _simulate(args: argparse.Namespace) -> int:
                             rng=args.seed, backend=args.backend, scheduler=args.scheduler,
                             n_workers=args.workers)
     if args.plot:
-        from jostle.plotting import save_figure
         from jostle.plotting.plane import plot_trajectories
 
         tr = sample_trajectories(loop, args.start, n=max(1, args.trajectories),
                                  horizon=min(args.horizon, 5000), rng=args.seed)
         h = plot_trajectories(tr)
-        save_figure(h.figure, args.plot)
-        info(f"wrote {args.plot}")
+        save_plot(h, args.plot)
     summary = res.summary() | {"seed": args.seed, "loop": loop.to_dict(), "start": args.start}
     if args.json:
         emit_json(summary)

@@ -12,7 +12,7 @@ import argparse
 import math
 from typing import Any
 
-from jostle.commands._common import OK, emit_json, format_table, info
+from jostle.commands._common import OK, emit_json, format_table, save_plot
 
 __all__ = ["register"]
 
@@ -103,13 +103,6 @@ def register(sub: Any) -> None:
     p.set_defaults(func=_backchain)
 
 
-def _save(handles: Any, path: str) -> None:
-    from jostle.plotting import save_figure
-
-    save_figure(handles.figure, path)
-    info(f"wrote {path}")
-
-
 def _sieve(args: argparse.Namespace) -> int:
     from jostle.continuous.preimage import VelocityCone, probability_field
     from jostle.continuous.preimage.sieve import analyse_sieve, flat_sieve_scene
@@ -125,14 +118,14 @@ def _sieve(args: argparse.Namespace) -> int:
     if args.plot:
         from jostle.plotting.preimage import plot_sieve
 
-        _save(plot_sieve(res), args.plot)
+        save_plot(plot_sieve(res), args.plot)
     if args.field_plot:
         from jostle.plotting.preimage import plot_probability_field
 
         b = args.period
         field = probability_field(scene, cone, bounds=(-b, 0.0, 2 * b, height), shape=(40, 120),
                                   n_samples=48, rng=args.seed, error_law=args.error_law)
-        _save(plot_probability_field(field), args.field_plot)
+        save_plot(plot_probability_field(field), args.field_plot)
     if args.json:
         emit_json(res.to_dict())
         return OK
@@ -185,7 +178,7 @@ def _gears(args: argparse.Namespace) -> int:
     if args.plot:
         from jostle.plotting.preimage import plot_gear_stripes
 
-        _save(plot_gear_stripes(res), args.plot)
+        save_plot(plot_gear_stripes(res), args.plot)
     if args.json:
         emit_json(out)
         return OK
@@ -230,7 +223,7 @@ def _backchain(args: argparse.Namespace) -> int:
     if args.plot:
         from jostle.plotting.preimage import plot_backchain
 
-        _save(plot_backchain(res), args.plot)
+        save_plot(plot_backchain(res), args.plot)
     if args.json:
         out["seed"] = args.seed
         emit_json(out)

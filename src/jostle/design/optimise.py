@@ -23,10 +23,10 @@ from jostle.design.problem import METHODS, DesignProblem, DesignResult, Landscap
 from jostle.design.space import Continuous
 from jostle.design.sweep import Evaluator
 from jostle.errors import ParameterError
+from jostle.mc.results import Z95
 
 __all__ = ["optimise", "paired_ci", "t_interval"]
 
-_Z95 = 1.959963984540054
 
 
 def t_interval(x: np.ndarray) -> tuple[float, float]:
@@ -125,14 +125,14 @@ def _result(problem: DesignProblem, ev: Evaluator, method: str, seed: int,
     order = sorted(range(len(land)), key=lambda i: (s * land[i].value if not math.isnan(land[i].value)
                                                     else math.inf, i))
     best = land[order[0]]
-    ci = None if best.se is None else (best.value - _Z95 * best.se, best.value + _Z95 * best.se)
+    ci = None if best.se is None else (best.value - Z95 * best.se, best.value + Z95 * best.se)
     ru = None
     others = [land[i] for i in order[1:] if land[i].params != best.params]
     if others:
         r = others[0]
         ru = {"params": dict(r.params), "value": r.value, "difference": best.value - r.value}
         if best.se is not None and r.se is not None:
-            half = _Z95 * math.hypot(best.se, r.se)
+            half = Z95 * math.hypot(best.se, r.se)
             d = best.value - r.value
             ru["difference_ci95"] = [d - half, d + half]
     return DesignResult(problem=problem.name, objective=problem.objective, sense=problem.sense,
@@ -302,5 +302,5 @@ def _halving(problem: DesignProblem, ev: Evaluator, budget: int, seed: int, *, r
 def _unpaired(a: np.ndarray, b: np.ndarray) -> list[float]:
     """The Welch-style normal interval the difference would have without pairing (for contrast)."""
     d = float(a.mean() - b.mean())
-    half = _Z95 * math.sqrt(a.var(ddof=1) / a.size + b.var(ddof=1) / b.size)
+    half = Z95 * math.sqrt(a.var(ddof=1) / a.size + b.var(ddof=1) / b.size)
     return [d - half, d + half]

@@ -51,14 +51,14 @@ __all__ = ["BOUNDS", "LearnedTask", "StepsBand", "clopper_pearson", "learn_task"
 BOUNDS = ("weissman", "clopper-pearson")
 
 
-def weissman_radius(n: np.ndarray, k: int, delta: float) -> np.ndarray:
+def weissman_radius(n: np.ndarray, k: int | np.ndarray, delta: float) -> np.ndarray:
     """L1 radius ``sqrt(2/n * ln((2^k - 2)/delta))`` holding with probability ``>= 1 - delta``.
 
     Parameters
     ----------
     n : ndarray of int
         Sample sizes (``>= 1``).
-    k : int
+    k : int or ndarray of int
         Number of outcomes (``k = 1`` gives radius 0: a single outcome is certain).
     delta : float
 
@@ -72,19 +72,21 @@ def weissman_radius(n: np.ndarray, k: int, delta: float) -> np.ndarray:
     0.27162
     """
     n = np.asarray(n, dtype=np.float64)
-    if k <= 1:
-        return np.zeros_like(n)
-    log_term = k * np.log(2.0) + np.log1p(-2.0 ** (1 - k)) - np.log(delta)
-    return np.sqrt(2.0 / n * max(log_term, 0.0))
+    kk = np.broadcast_to(np.asarray(k, dtype=np.float64), n.shape)
+    with np.errstate(divide="ignore"):
+        log_term = kk * np.log(2.0) + np.log1p(-(2.0 ** (1.0 - kk))) - np.log(delta)
+    r = np.sqrt(2.0 / n * np.maximum(log_term, 0.0))
+    return np.where(kk <= 1, 0.0, r)
 
 
-def clopper_pearson(x: np.ndarray, n: np.ndarray, alpha: float) -> tuple[np.ndarray, np.ndarray]:
+def clopper_pearson(x: np.ndarray, n: np.ndarray, alpha: float | np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
     """Two-sided exact binomial interval at level ``1 - alpha`` for ``x`` successes in ``n``.
 
     Parameters
     ----------
     x, n : ndarray of int
-    alpha : float
+    alpha : float or ndarray
 
     Returns
     -------
@@ -155,6 +157,8 @@ class LearnedTask:
         Non-goal states with no visited action.
     start_weights : ndarray, shape (n_states,)
         Fraction of the episodes starting in each state.
+    support : {"states", "observed"}
+        Outcomes the sets range over (see :func:`learn_task`).
     """
 
     task: Task
@@ -166,6 +170,7 @@ class LearnedTask:
     unvisited: tuple[tuple[str, str], ...]
     dead_ends: tuple[str, ...]
     start_weights: np.ndarray
+    support: str = "states"
 
     @cached_property
     def induced(self) -> InducedModel:
@@ -183,15 +188,18 @@ class LearnedTask:
         pct = f"{100 * self.confidence:g}%"
         return (f"with probability >= {pct} over the data ({self.bound} bound, delta split over "
                 f"{round((1 - self.confidence) / self.delta_pair)} state-actions by the union "
-                "bound), the true expected time is <= U and >= L")
+                "bound), the true expected time is <= U and >= L"
+                + ("" if self.support == "states" else
+                   ", assuming successors never observed from a state-action have probability 0"))
 
-    def expected_steps(self, *, tol: float = 1e-9) -> StepsBand:
+    def expected_steps(self, *, tol: float = 1e-6) -> StepsBand:
         """Point estimate and band of the expected steps, start-weighted by the episodes' starts.
 
         Parameters
         ----------
         tol : float
-            Certification tolerance of the three analyses.
+            Relative certification tolerance of the three analyses (1e-6: far below the band's
+            statistical width, and reachable in float64 for expected times up to about 1e9).
 
         Returns
         -------
@@ -216,7 +224,8 @@ class LearnedTask:
 
 
 def learn_task(counts: TransitionCounts, goal: Sequence[str], *, confidence: float = 0.95,
-               bound: str = "weissman", name: str = "learned") -> LearnedTask:
+               bound: str = "weissman", support: str = "states", name: str = "learned"
+               ) -> LearnedTask:
     """The task of a log's counts with confidence sets at level ``confidence``.
 
     Parameters
@@ -227,6 +236,12 @@ def learn_task(counts: TransitionCounts, goal: Sequence[str], *, confidence: flo
     confidence : float
         ``1 - delta``, in (0, 1).
     bound : {"weissman", "clopper-pearson"}
+    support : {"states", "observed"}
+        Outcomes a set ranges over: every state of the log (``k = n``, no assumption; the
+        adversary may then send a little mass to the worst state of all, which on large state
+        spaces makes worst cases astronomically long), or only the successors observed from that
+        state-action (an assumption, stated in :attr:`LearnedTask.statement`: successors never
+        seen have probability 0).
     name : str
         Task name.
 
@@ -252,6 +267,7 @@ def learn_task(counts: TransitionCounts, goal: Sequence[str], *, confidence: flo
     (2.0, True)
     """
     bound = check_choice("bound", bound, BOUNDS)
+    support = check_choice("support", support, ("states", "observed"))
     if not 0.0 < float(confidence) < 1.0:
         raise ParameterError(f"confidence {confidence!r}; expected a number in (0, 1)")
     delta = 1.0 - float(confidence)
@@ -294,30 +310,42 @@ def learn_task(counts: TransitionCounts, goal: Sequence[str], *, confidence: flo
     task = Task(name, model, gmask, start & ~gmask if (start & ~gmask).any() else start,
                 prob_exact=exact)
     # ambiguity rows in the model's row order: one row per pair (no adversary choice), over all
-    # n states for a visited pair, a point mass for the implicit stay rows
+    # n states (or the observed successors) for a visited pair, a point mass for the stay rows
     mp = model.pair_action
     stay = mp == STAY_ACTION
     seen_pairs = set(upair.tolist())
     row_t = model.pair_ptr[:-1][_pairs_for(model, pair_key, n_act)]
     n_rows = model.n_rows
-    sizes = np.where(stay, 1, n).astype(np.int64)
-    row_ptr = np.concatenate([[0], np.cumsum(sizes)])
-    total = int(row_ptr[-1])
-    succ = np.arange(total, dtype=np.int64) - np.repeat(row_ptr[:-1], sizes)
-    succ[row_ptr[:-1][stay]] = model.pair_state[stay]
-    x = np.zeros(total)
-    np.add.at(x, row_ptr[row_t] + t, c)
     nn = np.zeros(n_rows)
     np.add.at(nn, row_t, c)
+    nn[stay] = 1.0
+    if support == "states":
+        sizes = np.where(stay, 1, n).astype(np.int64)
+    else:
+        sizes = np.bincount(row_t, minlength=n_rows).astype(np.int64)
+        sizes[stay] = 1
+    row_ptr = np.concatenate([[0], np.cumsum(sizes)])
+    total = int(row_ptr[-1])
+    x = np.zeros(total)
+    if support == "states":
+        succ = np.arange(total, dtype=np.int64) - np.repeat(row_ptr[:-1], sizes)
+        np.add.at(x, row_ptr[row_t] + t, c)
+    else:
+        succ = np.zeros(total, dtype=np.int64)
+        first = np.searchsorted(row_t, row_t, side="left")  # row_t is sorted (model order)
+        pos = row_ptr[row_t] + (np.arange(len(row_t)) - first)
+        succ[pos] = t
+        x[pos] = c
+    succ[row_ptr[:-1][stay]] = model.pair_state[stay]
     st = np.repeat(stay, sizes)
     x[st] = 1.0
-    nn[stay] = 1.0
     ns = np.repeat(nn, sizes)
+    k_row = sizes.astype(np.float64)
     if bound == "weissman":
-        radius = np.where(stay, 0.0, weissman_radius(nn, n, delta_pair))
+        radius = np.where(stay, 0.0, weissman_radius(nn, k_row, delta_pair))
         amb: IntervalSet | L1BallSet = L1BallSet(n, row_ptr, succ, x / ns, radius)
     else:
-        lo, hi = clopper_pearson(x, ns, delta_pair / n)
+        lo, hi = clopper_pearson(x, ns, np.repeat(delta_pair / k_row, sizes))
         amb = IntervalSet(n, row_ptr, succ, np.where(st, 1.0, lo), np.where(st, 1.0, hi))
     visited_states = np.zeros(n, dtype=bool)
     visited_states[s] = True
@@ -328,7 +356,7 @@ def learn_task(counts: TransitionCounts, goal: Sequence[str], *, confidence: flo
                 unv.append((states[int(i)], counts.actions[j]))
     dead = tuple(states[int(i)] for i in np.flatnonzero(~gmask & ~visited_states))
     return LearnedTask(task, counts, amb, float(confidence), bound, delta_pair, tuple(unv), dead,
-                       start_w)
+                       start_w, support)
 
 
 def _pairs_for(model: Any, keys: np.ndarray, n_act: int) -> np.ndarray:

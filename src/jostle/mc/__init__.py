@@ -15,7 +15,13 @@ from jostle.mc.engine import (
     simulate,
     sweep,
 )
-from jostle.mc.results import Proportion, SimulationResult, SweepResult, wilson_interval
+from jostle.mc.results import (
+    Proportion,
+    SimulationResult,
+    SweepResult,
+    binomial_se,
+    wilson_interval,
+)
 
 __all__ = [
     "BACKENDS",
@@ -29,6 +35,7 @@ __all__ = [
     "SimulationResult",
     "SweepResult",
     "WorkUnit",
+    "binomial_se",
     "geometric_init",
     "geometric_step",
     "get_backend",

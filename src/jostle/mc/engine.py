@@ -41,7 +41,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from jostle._atomic import atomic_write_bytes, atomic_write_json
-from jostle._rng import RNGLike, as_seed_sequence, entropy_of
+from jostle._rng import RNGLike, root_and_entropy
 from jostle._validate import check_int
 from jostle.errors import ParameterError
 from jostle.mc.results import SimulationResult, SweepResult
@@ -413,10 +413,7 @@ def sweep(
     points = list(points)
     if not points:
         raise ParameterError("points=[]: expected at least one parameter point")
-    root = as_seed_sequence(rng)
-    entropy = entropy_of(rng) if not isinstance(rng, np.random.Generator) else None
-    if entropy is None and isinstance(root.entropy, int):
-        entropy = int(root.entropy)
+    root, entropy = root_and_entropy(rng)
     keep_final = bool(keep_final)
     arrays = _check_inputs(inputs, n_episodes)
     units = _units(step, init, points, n_episodes, horizon, chunk_size, root, _single,

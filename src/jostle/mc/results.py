@@ -17,10 +17,35 @@ import numpy as np
 from jostle._validate import check_int
 from jostle.errors import ParameterError
 
-__all__ = ["Z95", "Proportion", "SimulationResult", "SweepResult", "wilson_interval"]
+__all__ = ["Z95", "Proportion", "SimulationResult", "SweepResult", "binomial_se", "wilson_interval"]
 
 #: The two-sided 95% normal quantile, Φ⁻¹(0.975).
 Z95: float = 1.959963984540054
+
+
+def binomial_se(p: float, n: int, *, floor: float = 0.0) -> float:
+    """Binomial standard error ``sqrt(max(p (1 - p), floor) / n)`` of a frequency over ``n`` trials.
+
+    Parameters
+    ----------
+    p : float
+        The probability the error is taken at (the estimate, or a claimed value under test).
+    n : int
+        Trials.
+    floor : float
+        Lower bound on the variance ``p (1 - p)``, so that a check at ``p`` = 0 or 1 keeps a
+        positive tolerance.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> binomial_se(0.5, 100)
+    0.05
+    """
+    return math.sqrt(max(p * (1.0 - p), floor) / n)
 
 
 def wilson_interval(successes: int, n: int, *, z: float = Z95) -> tuple[float, float]:
@@ -103,8 +128,7 @@ class Proportion:
     @property
     def se(self) -> float:
         """Binomial standard error ``sqrt(p (1 - p) / n)`` at the estimate."""
-        p = self.p
-        return math.sqrt(p * (1.0 - p) / self.n)
+        return binomial_se(self.p, self.n)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary ``{"p", "ci95", "n", "successes", "entropy"}``."""

@@ -11,7 +11,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -155,28 +155,8 @@ def evaluate(ind: InducedModel, *, tol: float = 1e-9, p95: bool = True) -> PlanF
 
 
 # -- the table rows --------------------------------------------------------------------------------
-class _Row(Mapping[str, Any]):
-    """Read-only mapping view of a row's :meth:`to_dict`, kept for backwards compatibility only.
-
-    No jostle code reads rows by key any more (``jostle plan`` dispatches on the row type); read
-    the attributes.  ``tests/planning/test_andor.py`` still pins ``row["action"]`` and ``dict(row)``.
-    """
-
-    def to_dict(self) -> dict[str, Any]:  # pragma: no cover - every row overrides it
-        raise NotImplementedError
-
-    def __getitem__(self, key: str) -> Any:
-        return self.to_dict()[key]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self.to_dict())
-
-    def __len__(self) -> int:
-        return len(self.to_dict())
-
-
 @dataclass(frozen=True, eq=True)
-class KnowledgeRow(_Row):
+class KnowledgeRow:
     """A guaranteed strategy's entry: at posterior knowledge state ``knowledge`` take ``action``;
     ``label`` is ``ℓ⁺`` there (steps left in the worst case)."""
 
@@ -190,7 +170,7 @@ class KnowledgeRow(_Row):
 
 
 @dataclass(frozen=True, eq=True)
-class BeliefRow(_Row):
+class BeliefRow:
     """A belief plan's entry: at posterior ``belief`` (state -> probability) the policy's action
     weights ``actions`` (``action`` the heaviest, ``None`` where none applies) and the belief-MDP
     value ``expected_steps``."""
@@ -207,7 +187,7 @@ class BeliefRow(_Row):
 
 
 @dataclass(frozen=True, eq=True)
-class GuessRow(_Row):
+class GuessRow:
     """A singleton guess ``{guess}``: its guaranteed plan's length and first action."""
 
     guess: str
@@ -221,7 +201,7 @@ class GuessRow(_Row):
 
 
 @dataclass(frozen=True, eq=True)
-class CoverGuessRow(_Row):
+class CoverGuessRow:
     """A set ``guess`` of a guessing cover: its normalised weight and guaranteed plan's length."""
 
     guess: tuple[str, ...]
@@ -234,7 +214,7 @@ class CoverGuessRow(_Row):
 
 
 @dataclass(frozen=True, eq=True)
-class DistributionRow(_Row):
+class DistributionRow:
     """A stationary strategy's entry: at ``value`` (a state, or a reading) the action
     distribution ``actions`` (action name -> probability)."""
 

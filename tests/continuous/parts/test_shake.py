@@ -161,9 +161,7 @@ def test_memoryless_mix_never_worse_than_pure_shaking() -> None:
 
 
 def test_seeded_loop_is_identical_in_another_process() -> None:
-    import os
-    import subprocess
-    import sys
+    from _procs import python_stdout
 
     code = ("from jostle.continuous.parts import *\n"
             "from jostle.mc import simulate\n"
@@ -171,9 +169,5 @@ def test_seeded_loop_is_identical_in_another_process() -> None:
             "r = simulate(shake_step, shake_init, ShakeLoopParams(m, 0, (0, 1, 2, 1)),"
             " n_episodes=3000, horizon=500, rng=42)\n"
             "print(repr(r.mean), int(r.steps.sum()))\n")
-    outs = []
-    for seed in ("0", "12345"):
-        env = {**os.environ, "PYTHONHASHSEED": seed}
-        outs.append(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                                   text=True, check=True).stdout)
+    outs = [python_stdout(code, hash_seed=seed) for seed in ("0", "12345")]
     assert outs[0] == outs[1] and outs[0].strip()

@@ -246,18 +246,12 @@ def test_compare_reports_cycles_of_the_deterministic_loop() -> None:
 
 
 def test_same_numbers_in_a_process_with_another_hash_seed() -> None:
-    import os
-    import subprocess
-    import sys
+    from _procs import python_stdout
 
     code = ("from jostle.continuous.peg import PegParams, run_trials; "
             "t = run_trials(PegParams(), n_episodes=200, rng=7, chunk_size=64); "
             "print(t.motions.tolist(), t.final.round(12).tolist())")
-    outs = []
-    for h in ("1", "12345"):
-        env = {**os.environ, "PYTHONHASHSEED": h}
-        outs.append(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                                   check=True, env=env).stdout)
+    outs = [python_stdout(code, hash_seed=h) for h in ("1", "12345")]
     assert outs[0] == outs[1]
     t = run_trials(PegParams(), n_episodes=200, rng=7, chunk_size=64)
     assert outs[0].startswith(str(t.motions.tolist()))

@@ -61,8 +61,14 @@ def test_select_when_no_chain_covers(tree: list) -> None:
     # loops: se 0.0447; 4.5 se fails falsely about 7e-6 of the time.
     loop = simulate_guessing_loop(r, n_episodes=3000, rng=9)
     assert abs(loop.mean_trials - 3.0) <= 4.5 * math.sqrt(6 / 3000)
+    assert loop.censored == 0 and loop.ci95[0] < loop.mean_trials < loop.ci95[1]
+    # Uniform starts: success chance per trial p_u = sum_i q_i |P_i ∩ S| / |S| (exact areas),
+    # geometric trials with mean 1/p_u and sd sqrt(1 - p_u)/p_u; same 4.5 se band.
+    p_u = sum(qi * r.nodes[i].region.intersection(r.start).area / r.start.area
+              for qi, i in zip(r.select.q, r.candidates, strict=True))
+    assert 1 / 3 <= p_u < 0.35  # the SELECT value bounds every start's chance from below
     uni = simulate_guessing_loop(r, n_episodes=3000, rng=9, start="uniform")
-    assert uni.mean_trials < loop.mean_trials
+    assert abs(uni.mean_trials - 1 / p_u) <= 4.5 * math.sqrt(1 - p_u) / p_u / math.sqrt(3000)
 
 
 def test_chain_regions_are_sound_by_simulation(tree: list) -> None:

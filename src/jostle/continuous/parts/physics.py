@@ -22,6 +22,7 @@ from jostle._rng import RNGLike, as_generator, entropy_of
 from jostle.continuous.parts.polygon import Part
 from jostle.continuous.parts.resting import RestingDistribution, resting_distribution
 from jostle.errors import ParameterError
+from jostle.mc.results import wilson_interval
 
 __all__ = ["DropParams", "PhysicalDistribution", "physical_distribution", "polygon_moment"]
 
@@ -125,15 +126,7 @@ class PhysicalDistribution:
     def ci95(self) -> list[tuple[float, float]]:
         """Wilson 95% intervals of each frequency."""
         n = max(int(self.counts.sum()), 1)
-        z = 1.959963984540054
-        out = []
-        for c in self.counts:
-            p = c / n
-            den = 1 + z * z / n
-            mid = (p + z * z / (2 * n)) / den
-            half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-            out.append((float(mid - half), float(mid + half)))
-        return out
+        return [wilson_interval(int(c), n) for c in self.counts]
 
     @property
     def total_variation(self) -> float:

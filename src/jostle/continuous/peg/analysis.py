@@ -16,6 +16,7 @@ from jostle.continuous.peg.model import (
     PegParams,
 )
 from jostle.continuous.peg.sim import DEFAULT_CHUNK_SIZE, QUADRANTS, PegTrials, _readonly, run_trials
+from jostle.mc.results import Z95
 from jostle.model.builders import from_coo
 from jostle.model.task import Task
 
@@ -34,7 +35,6 @@ __all__ = [
 
 # --- summaries -----------------------------------------------------------------------------------
 
-_Z95 = 1.959963984540054
 
 
 @dataclass(frozen=True)
@@ -70,7 +70,7 @@ def _mean_ci(x: np.ndarray) -> tuple[float, tuple[float, float]]:
     m = float(x.mean())
     if x.size == 1:
         return m, (m, m)
-    h = _Z95 * float(x.std(ddof=1)) / math.sqrt(x.size)
+    h = Z95 * float(x.std(ddof=1)) / math.sqrt(x.size)
     return m, (m - h, m + h)
 
 

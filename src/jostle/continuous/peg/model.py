@@ -71,6 +71,7 @@ __all__ = [
     "execute_motion",
     "random_motion",
     "spiral_offset",
+    "uniform_pose",
 ]
 
 #: Strategies the simulator runs on one footing.
@@ -430,10 +431,33 @@ def random_motion(params: PegParams, n: int, *, rng: np.random.Generator) -> np.
     -------
     ndarray, shape (n, 3)
     """
+    return uniform_pose(params.random_step, params.random_rot_deg, n, rng=rng)
+
+
+def uniform_pose(radius: float, rot_deg: float, n: int, *, rng: np.random.Generator
+                 ) -> np.ndarray:
+    """Planar poses with translation uniform in the disc of ``radius`` and rotation uniform in
+    ``[-rot_deg, rot_deg]`` (degrees): the start poses and the random motions.
+
+    Parameters
+    ----------
+    radius : float
+        Disc radius (mm).
+    rot_deg : float
+        Largest rotation magnitude (degrees).
+    n : int
+    rng : numpy.random.Generator
+        One ``random((n, 3))`` draw.
+
+    Returns
+    -------
+    ndarray, shape (n, 3)
+        ``(x, y, theta)`` with ``theta`` in radians.
+    """
     u = rng.random((n, 3))
-    r = params.random_step * np.sqrt(u[:, 0])
+    r = radius * np.sqrt(u[:, 0])
     a = 2.0 * np.pi * u[:, 1]
-    rot = math.radians(params.random_rot_deg) * (2.0 * u[:, 2] - 1.0)
+    rot = math.radians(rot_deg) * (2.0 * u[:, 2] - 1.0)
     return np.column_stack([r * np.cos(a), r * np.sin(a), rot])
 
 

@@ -23,6 +23,7 @@ from jostle.continuous.peg.model import (
     execute_motion,
     random_motion,
     spiral_offset,
+    uniform_pose,
 )
 from jostle.mc.engine import simulate
 
@@ -74,11 +75,7 @@ def peg_init(params: PegParams, n: int, rng: np.random.Generator) -> tuple[np.nd
     tuple of ndarray
         The state tuple :func:`peg_step` works on.
     """
-    u = rng.random((n, 3))
-    r = params.start_radius * np.sqrt(u[:, 0])
-    a = 2.0 * np.pi * u[:, 1]
-    th = math.radians(params.start_rot_deg) * (2.0 * u[:, 2] - 1.0)
-    start = np.column_stack([r * np.cos(a), r * np.sin(a), th])
+    start = uniform_pose(params.start_radius, params.start_rot_deg, n, rng=rng)
     cal = draw_calibration(params, n, rng=rng)
     zeros = np.zeros(n)
     state: list[np.ndarray] = [zeros] * _N_STATE

@@ -18,6 +18,7 @@ from jostle._validate import check_real
 from jostle.continuous.plane.model import MOTIONS, FeedbackLoop, PlaneEpisodes, _option
 from jostle.continuous.plane.sim import _displacement, feedback_init
 from jostle.errors import ParameterError
+from jostle.mc.results import Z95
 
 __all__ = [
     "MomentEstimate",
@@ -335,7 +336,7 @@ class MomentEstimate:
                 f"name={name!r}: expected 'drift', 'second_radial', 'mean_radial' or 'delta_r'"
             )
         m, se = getattr(self, name), getattr(self, name + "_se")
-        return m - 1.959963984540054 * se, m + 1.959963984540054 * se
+        return m - Z95 * se, m + Z95 * se
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary."""

@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from jostle._optional import require
-from jostle._rng import RNGLike, as_generator, entropy_of
+from jostle._rng import RNGLike
 from jostle.continuous.preimage.cones import VelocityCone
 from jostle.continuous.preimage.scene import Scene
 from jostle.continuous.preimage.strong import strong_preimage
@@ -55,9 +55,12 @@ __all__ = [
     "BackchainResult",
     "ChainNode",
     "GuessingLoopResult",
+    "GuessingParams",
     "SelectResult",
     "backchain",
     "demo_scene",
+    "guessing_init",
+    "guessing_step",
     "select_probabilities",
     "simulate_guessing_loop",
 ]
@@ -409,29 +412,132 @@ class GuessingLoopResult:
                 "entropy": self.entropy}
 
 
+@dataclass(frozen=True, eq=False)
+class GuessingParams:
+    """The SELECT loop as the Monte-Carlo engine's parameter point.
+
+    Parameters
+    ----------
+    q : ndarray of float, shape (m,)
+        The guessing probabilities of the candidate chains.
+    regions : tuple of shapely geometries
+        The chain regions ``P_i`` (a trial succeeds when its start lies in the guessed one).
+    start_region : shapely geometry
+        The start region ``S`` (sampled uniformly when ``worst_point`` is None).
+    worst_point : ndarray of float, shape (2,), or None
+        The adversary's start of every trial; None: a fresh uniform start in ``S`` per trial.
+    """
+
+    q: NDArray[np.float64]
+    regions: tuple[Any, ...]
+    start_region: Any
+    worst_point: NDArray[np.float64] | None = None
+
+    def __post_init__(self) -> None:
+        q = np.array(self.q, dtype=np.float64)
+        if q.ndim != 1 or q.size != len(self.regions) or q.size == 0:
+            raise ParameterError(f"q of shape {q.shape}: expected one probability per region "
+                                 f"({len(self.regions)})")
+        q.setflags(write=False)
+        object.__setattr__(self, "q", q)
+        object.__setattr__(self, "regions", tuple(self.regions))
+        if self.worst_point is not None:
+            w = np.array(self.worst_point, dtype=np.float64)
+            if w.shape != (2,):
+                raise ParameterError(f"worst_point of shape {w.shape}: expected (2,)")
+            w.setflags(write=False)
+            object.__setattr__(self, "worst_point", w)
+
+    @property
+    def cumulative(self) -> NDArray[np.float64]:
+        """Cumulative ``q`` with its last entry exactly 1 (for inverse-CDF picks)."""
+        cum = np.cumsum(self.q)
+        cum[-1] = 1.0
+        return cum
+
+
+def guessing_init(params: GuessingParams, n: int, rng: np.random.Generator
+                  ) -> tuple[NDArray[Any], ...]:
+    """Start of a loop: a trial counter per episode (``rng`` unused)."""
+    return (np.zeros(n),)
+
+
+def guessing_step(params: GuessingParams, state: tuple[NDArray[Any], ...],
+                  rng: np.random.Generator) -> tuple[tuple[NDArray[Any], ...], NDArray[Any]]:
+    """One trial: a start (the worst point or uniform in ``S``), a guessed chain, its outcome.
+
+    Parameters
+    ----------
+    params : GuessingParams
+    state : tuple of ndarray
+        Trial counters.
+    rng : numpy.random.Generator
+        Uniform starts (by rejection in the bounding box of ``S``) and one uniform per episode
+        for the guess.
+
+    Returns
+    -------
+    (state, done)
+        ``done``: the start lies in the guessed chain's region.
+    """
+    shp = require("shapely")
+    count = state[0]
+    k = count.shape[0]
+    if params.worst_point is not None:
+        pts = np.broadcast_to(params.worst_point, (k, 2))
+    else:
+        S = params.start_region
+        x0, y0, x1, y1 = S.bounds
+        pts = np.empty((k, 2))
+        todo = np.arange(k)
+        while todo.size:  # rejection sampling in S
+            cand = np.stack([rng.uniform(x0, x1, todo.size), rng.uniform(y0, y1, todo.size)],
+                            axis=1)
+            ok = np.asarray(shp.contains_xy(S, cand[:, 0], cand[:, 1]), dtype=bool)
+            pts[todo[ok]] = cand[ok]
+            todo = todo[~ok]
+    pick = np.searchsorted(params.cumulative, rng.uniform(size=k), side="right")
+    pick = np.minimum(pick, params.q.size - 1)
+    success = np.zeros(k, dtype=bool)
+    for i, r in enumerate(params.regions):
+        sel = pick == i
+        if sel.any():
+            success[sel] = shp.intersects_xy(r, pts[sel, 0], pts[sel, 1])
+    return (count + 1.0,), success
+
+
 def simulate_guessing_loop(result: BackchainResult, *, n_episodes: int = 4000,
                            start: str = "worst", max_trials: int = 10000,
-                           rng: RNGLike = None) -> GuessingLoopResult:
-    """Simulate the SELECT loop: guess chain ``i`` with probability ``q_i``, execute, repeat.
+                           rng: RNGLike = None, backend: Any = "serial",
+                           chunk_size: int | None = None) -> GuessingLoopResult:
+    """Simulate the SELECT loop on the engine: guess chain ``i`` with chance ``q_i``, execute, repeat.
 
     Parameters
     ----------
     result : BackchainResult
         With a ``select`` strategy.
     n_episodes : int
-        Loops simulated (vectorised over episodes; the Python loop runs over trials).
+        Loops simulated (vectorised over episodes; :func:`guessing_step` is one trial).
     start : {"worst", "uniform"}
         Each trial starts at the LP's worst point, or at a fresh uniform point of ``S``.
     max_trials : int
-        Censoring bound.
+        Censoring bound (the engine's horizon).
     rng : Generator, int, SeedSequence or None
+        Root randomness (chunk ``i`` uses child ``i``).
+    backend : {"serial", "dask"} or a backend object
+        Where the chunks run (same numbers for the same seed).
+    chunk_size : int, optional
+        Loops per chunk (default: the engine's).
 
     Returns
     -------
     GuessingLoopResult
-        The mean number of trials with a normal 95% interval (compare with ``1 / t*``).
+        The mean number of trials with the engine's normal 95% interval (compare with
+        ``1 / t*``); with censored loops the mean is a lower bound.
     """
-    shp = require("shapely")
+    from jostle.mc.engine import DEFAULT_CHUNK_SIZE, simulate
+
+    require("shapely")
     if result.select is None:
         raise ParameterError("result: has no SELECT strategy (a guaranteed chain exists)")
     if start not in ("worst", "uniform"):
@@ -439,41 +545,12 @@ def simulate_guessing_loop(result: BackchainResult, *, n_episodes: int = 4000,
     if n_episodes <= 0 or max_trials <= 0:
         raise ParameterError(f"n_episodes={n_episodes!r}, max_trials={max_trials!r}: expected "
                              f"positive integers")
-    ent = entropy_of(rng)
-    gen = as_generator(rng)
-    q = result.select.q
-    regions = [result.nodes[i].region for i in result.candidates]
-    S = result.start
-    x0, y0, x1, y1 = S.bounds
-    trials = np.zeros(n_episodes, dtype=np.int64)
-    active = np.ones(n_episodes, dtype=bool)
-    cum = np.cumsum(q)
-    cum[-1] = 1.0
-    for _ in range(max_trials):
-        idx = np.flatnonzero(active)
-        if idx.size == 0:
-            break
-        trials[idx] += 1
-        if start == "worst":
-            pts = np.broadcast_to(result.select.worst_point, (idx.size, 2))
-        else:
-            pts = np.empty((idx.size, 2))
-            todo = np.arange(idx.size)
-            while todo.size:  # rejection sampling in S
-                cand = np.stack([gen.uniform(x0, x1, todo.size), gen.uniform(y0, y1, todo.size)],
-                                axis=1)
-                ok = np.asarray(shp.contains_xy(S, cand[:, 0], cand[:, 1]), dtype=bool)
-                pts[todo[ok]] = cand[ok]
-                todo = todo[~ok]
-        pick = np.searchsorted(cum, gen.uniform(size=idx.size), side="right")
-        pick = np.minimum(pick, len(q) - 1)
-        success = np.zeros(idx.size, dtype=bool)
-        for i, r in enumerate(regions):
-            sel = pick == i
-            if sel.any():
-                success[sel] = shp.intersects_xy(r, pts[sel, 0], pts[sel, 1])
-        active[idx[success]] = False
-    mean = float(trials.mean())
-    se = float(trials.std(ddof=1) / math.sqrt(n_episodes)) if n_episodes > 1 else math.inf
-    return GuessingLoopResult(mean, (mean - 1.96 * se, mean + 1.96 * se), n_episodes, start,
-                              int(active.sum()), ent)
+    params = GuessingParams(result.select.q,
+                            tuple(result.nodes[i].region for i in result.candidates),
+                            result.start,
+                            result.select.worst_point if start == "worst" else None)
+    sim = simulate(guessing_step, guessing_init, params, n_episodes=n_episodes,
+                   horizon=max_trials, rng=rng, backend=backend,
+                   chunk_size=DEFAULT_CHUNK_SIZE if chunk_size is None else chunk_size)
+    return GuessingLoopResult(float(sim.mean), (float(sim.ci95[0]), float(sim.ci95[1])),
+                              n_episodes, start, int(sim.n_censored), sim.entropy)

@@ -12,6 +12,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from jostle.mc.results import Z95
 from jostle.report.framework import Check, ReportContext, Section
 
 __all__ = ["build"]
@@ -247,7 +248,7 @@ def _gear(ctx: ReportContext) -> Section:
     res = run("gear-backlash", budget=5 if ctx.quick else 10, seed=ctx.seed)
     b = res.best_params["backlash"]
     p = 1 / res.best_value
-    se_p = (res.ci95[1] - res.ci95[0]) / (2 * 1.959963984540054) * p * p if res.ci95 else 0.0
+    se_p = (res.ci95[1] - res.ci95[0]) / (2 * Z95) * p * p if res.ci95 else 0.0
     checks = [_check("gears: p at the best backlash vs involute conjugate band b/(π m)", p,
                      b / math.pi, 4.5 * se_p + 1e-3, "gears module docstring (conjugate action)",
                      "4.5 standard errors of the grid estimate, plus 1e-3 for the polygonal involute")]

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from jostle.mc.results import Z95, binomial_se
 from jostle.report.framework import Check, ReportContext, Section
 
 __all__ = ["build"]
@@ -50,7 +51,7 @@ def _exact(name: str, computed: float, expected: float, where: str, note: str, t
 
 def _sim_se(sim: Any) -> float:
     lo, hi = sim.ci95
-    return (hi - lo) / (2 * 1.959963984540054)
+    return (hi - lo) / (2 * Z95)
 
 
 def _certified(task: Any) -> float:
@@ -111,7 +112,7 @@ def _jamming(ctx: ReportContext) -> Section:
                             drawer.push_moment + drawer.moment_amp * xi[1])
     checks += [
         _within("drawer: p per jiggled push, quadrature vs sampled pushes", float(hits.mean()), p,
-                math.sqrt(p * (1 - p) / n_sim), _WHERE, "two independent computations of p"),
+                binomial_se(p, n_sim), _WHERE, "two independent computations of p"),
         _exact("drawer: certified expected attempts = 1/p", exp, 1 / p, _WHERE_LEMMA,
                "the loop task is geometric by construction: a check of the engine", tol=1e-9 / p,
                role="solver-check"),

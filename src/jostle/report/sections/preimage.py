@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from jostle.mc.results import Z95, binomial_se
 from jostle.report.framework import Check, Claim, ReportContext, Section
 
 __all__ = ["build"]
@@ -28,7 +29,7 @@ def _figure(ctx: ReportContext, name: str, handles: Any) -> str:
 
 def _mc_check(name: str, mc: Any, expected: float, where: str, note: str) -> Check:
     """Check that ``expected`` lies within 4.5 binomial standard errors of the Monte-Carlo p."""
-    se = math.sqrt(max(expected * (1 - expected), 1e-12) / mc.n)
+    se = binomial_se(expected, mc.n, floor=1e-12)
     tol = 4.5 * se
     return Check(name=name, computed=mc.p, expected=expected, tolerance=tol,
                  passed=abs(mc.p - expected) <= tol, where=where,
@@ -240,7 +241,7 @@ def _gears(ctx: ReportContext) -> Section:
                                 note="closed form where it applies: involute, no interference, "
                                      "contact ratio ≥ 1 (conjugate action); tolerance 5 se + "
                                      "line-spacing and chord biases"))
-        se = (loop.ci95[1] - loop.mean_attempts) / 1.959963984540054
+        se = (loop.ci95[1] - loop.mean_attempts) / Z95
         tol = 4.5 * se
         checks.append(Check(name=f"{n}x{m}: loop attempts vs 1/p", computed=loop.mean_attempts,
                             expected=res.expected_attempts, tolerance=tol,
@@ -361,7 +362,7 @@ def _backchain(ctx: ReportContext) -> Section:
                                           rng=ctx.seed)
             sim = loop.mean_trials
             rec["loop"] = loop.to_dict()
-            se = (loop.ci95[1] - loop.mean_trials) / 1.959963984540054
+            se = (loop.ci95[1] - loop.mean_trials) / Z95
             checks.append(Check(name=f"{label}: simulated trials vs 1/t*", computed=sim,
                                 expected=res.select.expected_trials, tolerance=4.5 * se,
                                 passed=abs(sim - res.select.expected_trials) <= 4.5 * se,
