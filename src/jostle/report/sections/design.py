@@ -106,10 +106,10 @@ def _peg(ctx: ReportContext) -> Section:
     params = PegParams(camera_x=bp["camera_x"], camera_y=bp["camera_y"], camera_z=bp["camera_z"])
     n_fresh = 4 * eps
     fresh = run_trials(params, n_episodes=n_fresh, horizon=150,
-                       rng=np.random.SeedSequence(ctx.seed + 1), progress=False)
+                       rng=np.random.SeedSequence(ctx.seed).spawn(1)[0], progress=False)
     m = fresh.motions.astype(np.float64)
     se_f = float(m.std(ddof=1) / math.sqrt(m.size))
-    se_b = (res.ci95[1] - res.ci95[0]) / (2 * 1.96) if res.ci95 else 0.0
+    se_b = (res.ci95[1] - res.ci95[0]) / (2 * Z95) if res.ci95 else 0.0
     tol = 4.5 * math.hypot(se_f, se_b)
     quad = {f"Q{q}": float(m[fresh.start_quadrant == q].mean()) if (fresh.start_quadrant == q).any()
             else None for q in (1, 2, 3, 4)}

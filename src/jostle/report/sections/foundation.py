@@ -244,6 +244,8 @@ def _grid(ctx: ReportContext) -> Section:
     checks: list[Check] = []
     ours: dict[str, object] = {}
     last = None
+    # one child stream per grid size: the quick run's sizes draw what the full run's do
+    streams = dict(zip((10, 30, 100, 300), np.random.SeedSequence(ctx.seed).spawn(4)))
     for N in sizes:
         t0 = time.perf_counter()
         g = grid(N)
@@ -252,7 +254,7 @@ def _grid(ctx: ReportContext) -> Section:
         dt = time.perf_counter() - t0
         i = N * N - 1
         n_ep = 2000 if ctx.quick else 5000
-        sim = simulate(ind, e.policy, n_episodes=n_ep, horizon=100 * N, rng=ctx.seed + N)
+        sim = simulate(ind, e.policy, n_episodes=n_ep, horizon=100 * N, rng=streams[N])
         lo, hi = sim.ci95
         # a 99.99% normal interval: false failure ~1e-4 per size
         half = 3.89 * sim.sem
