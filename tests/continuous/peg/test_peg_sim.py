@@ -255,3 +255,10 @@ def test_same_numbers_in_a_process_with_another_hash_seed() -> None:
     assert outs[0] == outs[1]
     t = run_trials(PegParams(), n_episodes=200, rng=7, chunk_size=64)
     assert outs[0].startswith(str(t.motions.tolist()))
+
+
+def test_trajectories_reject_non_finite_starts() -> None:
+    with pytest.raises(ParameterError, match="finite poses"):
+        trajectories(PegParams(), n_episodes=1, start=np.array([[float("nan"), 0.0, 0.0]]))
+    with pytest.raises(ParameterError, match="shape"):
+        trajectories(PegParams(), n_episodes=2, start=np.array([[0.0, 0.0, 0.0]]))

@@ -130,3 +130,16 @@ def test_bad_inputs() -> None:
     r = backchain(demo_scene(), (4.7, 1.5, 5.3, 2.0), directions_deg=[270.0], depth=1)
     with pytest.raises(ParameterError, match="no SELECT strategy"):
         simulate_guessing_loop(r)
+
+
+@pytest.mark.parametrize("start,match", [((float("nan"), 0, 1, 1), "finite"),
+                                         ((float("inf"), 0, 1, 1), "finite"),
+                                         ((2, 0, 1, 1), "xmin < xmax"),
+                                         ([[0, 0], [1, 1]], "three")])
+def test_backchain_rejects_bad_start_regions(start: object, match: str) -> None:
+    pytest.importorskip("shapely")
+    from jostle.continuous.preimage.backchain import _polygon_of
+    from jostle.errors import ParameterError
+
+    with pytest.raises(ParameterError, match=match):
+        _polygon_of(start)

@@ -25,6 +25,7 @@ from jostle.continuous.peg.model import (
     spiral_offset,
     uniform_pose,
 )
+from jostle.errors import ParameterError
 from jostle.mc.engine import simulate
 
 __all__ = [
@@ -364,7 +365,13 @@ def trajectories(params: PegParams | None = None, *, n_episodes: int = 8, horizo
     gen = np.random.default_rng(as_seed_sequence(rng))
     state = peg_init(params, n_episodes, gen)
     if start is not None:
-        s = np.asarray(start, dtype=np.float64).reshape(n_episodes, 3)
+        try:
+            s = np.asarray(start, dtype=np.float64).reshape(n_episodes, 3)
+        except (TypeError, ValueError):
+            raise ParameterError(f"start: expected an array of shape ({n_episodes}, 3) "
+                                 "(x mm, y mm, theta rad)") from None
+        if not np.all(np.isfinite(s)):
+            raise ParameterError("start: expected finite poses (x mm, y mm, theta rad)")
         st = list(state)
         st[_X], st[_Y], st[_TH] = s[:, 0].copy(), s[:, 1].copy(), s[:, 2].copy()
         st[_START] = s.copy()

@@ -46,6 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from jostle._optional import require
 from jostle._rng import RNGLike
+from jostle._validate import shorten
 from jostle.continuous.preimage.cones import VelocityCone
 from jostle.continuous.preimage.scene import Scene
 from jostle.continuous.preimage.strong import strong_preimage
@@ -193,13 +194,31 @@ def demo_scene(*, friction: float = 1.5) -> Scene:
 
 
 def _polygon_of(start: ArrayLike | Any) -> Any:
+    """The start region as a polygon; one-line errors for non-finite or empty boxes and polygons."""
     shp = require("shapely")
+    poly: Any
     if hasattr(start, "geom_type"):
-        return start
-    arr = np.asarray(start, dtype=np.float64)
-    if arr.shape == (4,):
-        return shp.box(*arr)
-    return shp.Polygon(arr)
+        poly = start
+    else:
+        try:
+            arr = np.asarray(start, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ParameterError(f"start={shorten(start, 80)}: expected a box (xmin, ymin, xmax, ymax) "
+                                 "or polygon vertices") from None
+        if not np.all(np.isfinite(arr)):
+            raise ParameterError(f"start={shorten(start, 80)}: expected finite coordinates")
+        if arr.shape == (4,):
+            if not (arr[0] < arr[2] and arr[1] < arr[3]):
+                raise ParameterError(f"start={shorten(start, 80)}: expected a box of positive area "
+                                     "(xmin < xmax and ymin < ymax)")
+            return shp.box(*arr)
+        if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 3:
+            raise ParameterError(f"start={shorten(start, 80)}: expected a box (xmin, ymin, xmax, ymax) "
+                                 "or at least three (x, y) vertices")
+        poly = shp.Polygon(arr)
+    if poly.is_empty or not poly.is_valid or poly.area <= 0:
+        raise ParameterError("start: expected a valid polygon of positive area")
+    return poly
 
 
 def backchain(scene: Scene, start: ArrayLike | Any, *, half_angle_deg: float = 5.0,
