@@ -69,13 +69,15 @@ def foundation_solver(task: Task) -> np.ndarray:
     return np.array([vals[task.state_index(q)] for q in _QUADRANTS])
 
 
-def analyse_navigation(params: Any, *, sub: int = 1) -> dict[str, Any]:
+def analyse_navigation(params: Any, *, sub: int = 1, trap_raster: np.ndarray | None = None
+                       ) -> dict[str, Any]:
     """Trap cells, P(reach) and expected steps of a navigation strategy's discretised task.
 
     ``params`` is a :class:`jostle.continuous.navigation.NavParams`; the task comes from
     :func:`jostle.continuous.navigation.navigation_task` with ``sub`` sub-cells per cell side and is
     analysed by the certified engine (``qualitative`` for the trap set, ``reach_probability``,
-    ``expected_steps``).  Trap cells count the raster cells of the descending phase's trap states.
+    ``expected_steps``).  Trap cells count the raster cells of the descending phase's trap states;
+    a bool array ``trap_raster`` of the world's shape, when given, is marked at those cells.
     """
     from jostle.analysis import expected_steps, qualitative, reach_probability
     from jostle.continuous.navigation.analysis import navigation_task
@@ -89,6 +91,10 @@ def analyse_navigation(params: Any, *, sub: int = 1) -> dict[str, Any]:
     n_cells = nt.centers.shape[0] // max(1, int(nt.phase.max()) + 1)
     e = expected_steps(ind, adversary="worst")
     pr = reach_probability(ind, qual=q)
+    if trap_raster is not None:  # the raster cells holding a trap state (descending phase)
+        cr = np.floor(nt.centers[:n_cells, 0]).astype(np.int64)
+        cc = np.floor(nt.centers[:n_cells, 1]).astype(np.int64)
+        trap_raster[cr[never[:n_cells]], cc[never[:n_cells]]] = True
     return {"p_reach_worst": float(pr.start), "expected_steps_worst": float(e.start),
             "trap_cells": float(never[:n_cells].sum()) / sub**2, "start_trapped": bool(never[nt.start_state]),
             "states": nt.task.n_states, "sub": sub}

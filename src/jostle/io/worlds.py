@@ -172,8 +172,9 @@ def load_world(spec: str | os.PathLike[str], *, start: Sequence[float] | None = 
     elif suffix == ".npy":
         import io
 
+        raw = _read(path)
         try:
-            arr = np.load(io.BytesIO(_read(path)), allow_pickle=False)
+            arr = np.load(io.BytesIO(raw), allow_pickle=False)
         except (ValueError, OSError) as exc:
             raise ModelValidationError(f"world file {path.name!r}: not a NumPy array ({exc})"[:300]) from None
         if arr.ndim != 2 or arr.dtype.kind not in "biuf":
@@ -188,8 +189,9 @@ def load_world(spec: str | os.PathLike[str], *, start: Sequence[float] | None = 
 
         import matplotlib.image as mpimg
 
+        raw = _read(path)
         try:
-            img = mpimg.imread(io.BytesIO(_read(path)), format="png")
+            img = mpimg.imread(io.BytesIO(raw), format="png")
         except (ValueError, OSError, SyntaxError) as exc:
             raise ModelValidationError(f"world file {path.name!r}: not a PNG image ({exc})"[:300]) from None
         lum = img[..., :3].mean(axis=-1) if img.ndim == 3 else img

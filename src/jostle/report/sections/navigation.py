@@ -29,10 +29,10 @@ def _figure(ctx: ReportContext, name: str, fig: Any) -> str:
     return ctx.rel(path)
 
 
-def _analyse(params: Any, sub: int = 1) -> dict[str, Any]:
+def _analyse(params: Any, sub: int = 1, trap_raster: np.ndarray | None = None) -> dict[str, Any]:
     from jostle.solvers import analyse_navigation
 
-    return analyse_navigation(params, sub=sub)
+    return analyse_navigation(params, sub=sub, trap_raster=trap_raster)
 
 
 def _check(name: str, computed: float, expected: float, ok: bool, note: str, tol: float = 0.0) -> Check:
@@ -65,6 +65,7 @@ def build(ctx: ReportContext) -> list[Section]:
     ours: dict[str, Any] = {"world": world.to_dict(), "trials": trials, "horizon": horizon}
     checks: list[Check] = []
     params_of: dict[str, Any] = {}
+    trap = np.zeros(world.shape, dtype=bool)  # gradient descent's trap cells, for the figure
     with ctx.timed("navigation: strategies"):
         for k, (name, kw) in enumerate(settings.items()):
             p = navigation_params(world, strategy=name, **kw)  # type: ignore[arg-type]
@@ -73,7 +74,8 @@ def build(ctx: ReportContext) -> list[Section]:
             n_t, hz = (lattice_trials, lattice_horizon) if lattice else (trials, horizon)
             sim = simulate(nav_step, nav_init, p, n_episodes=n_t, horizon=hz, rng=seeds[k])
             succ = 1.0 - sim.n_censored / n_t
-            an = None if (name == "rpp" and ctx.quick) else _analyse(p)
+            raster = trap if name == "gradient" else None
+            an = None if (name == "rpp" and ctx.quick) else _analyse(p, trap_raster=raster)
             ours[name] = {"params": p.to_dict(), "success_rate": succ, "mean_steps": sim.mean,
                           "ci95": list(sim.ci95), "censored": int(sim.n_censored), "analysis": an}
             rows.append([name, succ, sim.mean, list(sim.ci95),
@@ -143,21 +145,6 @@ def build(ctx: ReportContext) -> list[Section]:
 
     fig = Figure(figsize=(15, 3.4), layout="constrained")
     axs = fig.subplots(1, 5)
-    gp = params_of["gradient"]
-    trap = None
-    if ours["gradient"]["analysis"] is not None:
-        from jostle.continuous.navigation import navigation_task
-
-        nt = navigation_task(gp)
-        from jostle.analysis import qualitative
-        from jostle.induced import induce
-        from jostle.strategy import uniform
-
-        never = ~qualitative(induce(nt.task, uniform(nt.task))).possible
-        trap = np.zeros(world.shape, dtype=bool)
-        cr = np.floor(nt.centers[:, 0]).astype(int)
-        cc = np.floor(nt.centers[:, 1]).astype(int)
-        trap[cr[never], cc[never]] = True
     for ax, (name, p) in zip(axs, params_of.items()):
         paths = sample_paths(p, n=4, horizon=3000, rng=seeds[0])
         plot_world(p, paths=paths, trap=trap if name == "gradient" else None, ax=ax,
