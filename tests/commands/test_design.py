@@ -71,6 +71,6 @@ def test_scheduler_address_matches_serial(capsys):
     argv = ["design", "sieve-hole", "--objective", "pass-probability", "--budget", "12",
             "--episodes", "100", "--seed", "3", "--json"]
     serial = _json(capsys, argv)
-    with distributed.LocalCluster(n_workers=2, processes=False, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=2, processes=False, dashboard_address=":0") as cluster:
         dask = _json(capsys, [*argv, "--backend", "dask", "--scheduler", cluster.scheduler_address])
     assert dask == serial

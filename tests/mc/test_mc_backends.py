@@ -52,7 +52,7 @@ def test_attach_to_existing_scheduler(serial_digest: str) -> None:
     import distributed
 
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=":0") as cluster:
         res = sweep(feedback_step, feedback_init, POINTS, backend="dask",
                     scheduler=cluster.scheduler_address, **KW)
         assert _digest(res.results) == serial_digest

@@ -105,7 +105,7 @@ class DaskBackend:
                     n_workers=self.n_workers or os.cpu_count() or 1,
                     threads_per_worker=self.threads_per_worker,
                     processes=self.processes,
-                    dashboard_address=None,
+                    dashboard_address=":0",  # a free port: None still takes 8787
                     silence_logs=logging.ERROR,
                 )
             client = distributed.Client(cluster)
