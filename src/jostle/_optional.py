@@ -19,6 +19,7 @@ _EXTRAS = {
     "tqdm": "progress",
     "pymunk": "physics",
     "trimesh": "mesh",
+    "numba": "jit",
 }
 
 

@@ -189,11 +189,18 @@ def test_best_case_on_a_chain_with_a_trap_is_linear(n: int) -> None:
     assert np.isinf(es.values[1:]).all() and es.values[0] == 0.0
 
 
+def _warm_kernels() -> None:
+    from jostle.analysis import _kernels
+
+    _kernels.warm()
+
+
 def test_corridor_of_100k_states_worst_and_best() -> None:
     # thesis-notes §3.4.2 closed form (best case; the worst case is exactly twice it)
     n = 100_000
     ind = _uniform(corridor(n))
     cf = corridor_closed_form(n)
+    _warm_kernels()  # a one-off per process (numba's import and cache load), not the solve
     t0 = _cpu()
     b = expected_steps(ind, adversary="best")
     t1 = _cpu()

@@ -48,6 +48,7 @@ from typing import Any
 import numpy as np
 
 from jostle._validate import check_choice
+from jostle.analysis import _topo
 from jostle.analysis._exact import exact_policy_iteration
 from jostle.analysis._linalg import segment_argbest
 from jostle.analysis._policy import (
@@ -232,6 +233,14 @@ def expected_steps(
         allowed_sc = (wpos @ (pair_safe < 0.5).astype(np.float64)) == 0
         sc0 = np.where(F & (scw >= 0), scw, sc0)
         row0 = np.where(pw >= 0, pw, first_safe)
+    if not exact and max_iter > 0 and F.any() and _topo.use_kernels(ind):
+        got = _topo.steps(ind, F, outside, maximize=maximize, tol=tol, sc0=sc0, row0=row0,
+                          allowed_rows=allowed_rows, allowed_sc=allowed_sc,
+                          linear_solver=linear_solver)
+        if got is not None:
+            v, pol, lower, upper, method = got
+            return ExpectedSteps(v, lower, upper, adversary, pol, method, 0, True, tol,
+                                 ind.start, ind.state_names, None)
     last: dict[str, Any] = {}
 
     def certify(vv: np.ndarray, pp: AdversaryPolicy) -> bool:
@@ -314,6 +323,12 @@ def reach_probability(
     lower = v.copy()
     upper = v.copy()
     method = "qualitative"
+    if not exact and max_iter > 0 and F.any() and _topo.use_kernels(ind):
+        got = _topo.reach(ind, F, outside, tol=tol, sc0=sc0, row0=row0)
+        if got is not None:
+            v, pol, lower, upper, method = got
+            return ReachProbability(v, lower, upper, "worst", pol, method, 0, True, tol,
+                                    ind.start, ind.state_names, None)
     if F.any():
         v, pol, it = policy_iteration(ind, F, 0.0, outside, maximize=False, sc0=sc0, row0=row0,
                                        max_iter=max_iter)

@@ -82,6 +82,10 @@ def attractor(
     through states of smaller rank (the layer at which it joined, or, on the fast path, its
     support-graph distance).
     """
+    if _use_kernels(ind):
+        return _attractor_compiled(ind, target, row=row, pair=pair, sc=sc, state=state,
+                                   within=within, allowed_rows=allowed_rows,
+                                   allowed_sc=allowed_sc)
     if row == "any" and not witness:
         fast = _attractor_guess(ind, target, pair=pair, sc=sc, state=state, within=within,
                                 allowed_rows=allowed_rows, allowed_sc=allowed_sc)
@@ -89,6 +93,47 @@ def attractor(
             return fast
     return _attractor_layered(ind, target, row=row, pair=pair, sc=sc, state=state, within=within,
                               allowed_rows=allowed_rows, allowed_sc=allowed_sc, witness=witness)
+
+
+def _use_kernels(ind: InducedModel) -> bool:
+    from jostle.analysis._topo import use_kernels
+
+    return use_kernels(ind)
+
+
+def _needs(ind: InducedModel, *, row: str, pair: str, sc: str, state: str,
+           allowed_rows: np.ndarray | None, allowed_sc: np.ndarray | None
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Counts each level needs to hold ("all": its size; "any": 1; disallowed: never)."""
+    m = ind.model
+    big = np.iinfo(np.int64).max
+    row_size = np.diff(m.row_ptr).astype(np.int64)
+    pair_size = np.diff(m.pair_ptr).astype(np.int64)
+    sc_size = np.diff(ind.W.indptr).astype(np.int64)
+    st_size = np.diff(ind.sc_ptr).astype(np.int64)
+    row_need = row_size if row == "all" else np.ones_like(row_size)
+    if allowed_rows is not None:
+        row_need = np.where(allowed_rows, row_need, big)
+    pair_need = pair_size if pair == "all" else np.ones_like(pair_size)
+    sc_need = sc_size if sc == "all" else np.ones_like(sc_size)
+    if allowed_sc is not None:
+        sc_need = np.where(allowed_sc, sc_need, big)
+    st_need = st_size if state == "all" else np.ones_like(st_size)
+    return row_need, pair_need, sc_need, st_need
+
+
+def _attractor_compiled(ind: InducedModel, target: np.ndarray, *, row: str, pair: str, sc: str,
+                        state: str, within: np.ndarray | None, allowed_rows: np.ndarray | None,
+                        allowed_sc: np.ndarray | None) -> _Attractor:
+    """The attractor by the compiled work-list kernel (linear time; breadth-first ranks)."""
+    from jostle.analysis import _kernels
+
+    needs = _needs(ind, row=row, pair=pair, sc=sc, state=state, allowed_rows=allowed_rows,
+                   allowed_sc=allowed_sc)
+    ok = np.ones(ind.n_states, dtype=bool) if within is None else np.asarray(within, dtype=bool)
+    inside, rank, sc_w, pair_w = _kernels.attractor(ind, np.asarray(target, dtype=bool), ok,
+                                                    *needs)
+    return _Attractor(inside, rank, sc_w, pair_w)
 
 
 def _attractor_guess(ind: InducedModel, target: np.ndarray, *, pair: str, sc: str, state: str,

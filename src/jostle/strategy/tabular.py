@@ -8,7 +8,7 @@ random selection (thesis §1.3, figure 1.17) and deterministic policies are spec
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -44,7 +44,7 @@ class StationaryStrategy:
     name: str
     information: str
     table: sp.csr_array
-    table_exact: dict[tuple[int, int], Fraction] | None = None
+    table_exact: Mapping[tuple[int, int], Fraction] | None = None
 
     def __post_init__(self) -> None:
         check_choice("information", self.information, INFORMATION_KINDS)
@@ -93,11 +93,35 @@ def uniform(task: Task) -> StationaryStrategy:
     counts = np.bincount(ps, minlength=m.n_states)
     w = 1.0 / counts[ps]
     table = sp.csr_array((w, (ps, pa)), shape=(m.n_states, m.n_actions))
-    # exact weights only for models small enough for exact (rational) analysis; elsewhere the
-    # float weights 1/k are recovered exactly by Fraction.limit_denominator when ever needed
-    exact = {(int(s), int(a)): Fraction(1, int(counts[s])) for s, a in zip(ps, pa)} \
-        if m.n_pairs <= 10_000 else None
+    # exact weights 1/k, built only when an exact analysis asks (a dict of 10^4 Fractions cost
+    # 25 ms per call, more than the analyses it preceded: issue 11); for large models the float
+    # weights 1/k are recovered exactly by Fraction.limit_denominator when ever needed
+    exact = _UniformExact(ps, pa, counts) if m.n_pairs <= 10_000 else None
     return StationaryStrategy("uniform", "state", table, exact)
+
+
+class _UniformExact(Mapping[tuple[int, int], Fraction]):
+    """``{(state, action): Fraction(1, k)}`` for the uniform strategy, built on first access."""
+
+    def __init__(self, ps: np.ndarray, pa: np.ndarray, counts: np.ndarray) -> None:
+        self._args: tuple[np.ndarray, np.ndarray, np.ndarray] | None = (ps, pa, counts)
+        self._d: dict[tuple[int, int], Fraction] = {}
+
+    def _table(self) -> dict[tuple[int, int], Fraction]:
+        if self._args is not None:
+            ps, pa, counts = self._args
+            self._d = {(int(s), int(a)): Fraction(1, int(counts[s])) for s, a in zip(ps, pa)}
+            self._args = None
+        return self._d
+
+    def __getitem__(self, key: tuple[int, int]) -> Fraction:
+        return self._table()[key]
+
+    def __iter__(self) -> Iterator[tuple[int, int]]:
+        return iter(self._table())
+
+    def __len__(self) -> int:
+        return len(self._table())
 
 
 def weighted(task: Task, weights: dict[str, object]) -> StationaryStrategy:

@@ -1,0 +1,622 @@
+"""Compiled kernels of the analysis engine (numba; extra ``jit``), issue 11.
+
+Three kernels over an induced model's flat arrays (sensor choices ``sc_ptr`` -> weighted pairs
+``W`` -> rows ``pair_ptr`` -> entries ``row_ptr``/``succ``/``prob``):
+
+* :func:`attractor`: the least fixpoint of :func:`jostle.analysis.qualitative.attractor` by one
+  work-list pass with counters per level (each edge of the model touched once: linear time);
+* :func:`topological_solve`: values of a stochastic shortest path / reachability problem on a
+  state set ``F``, strongly connected component by component in topological order (Tarjan's
+  algorithm emits the components sinks first, so each is solved once, after everything it can
+  reach): a component of one state without a self-loop is one Bellman step (exact given its
+  successors), a larger one Gauss-Seidel value iteration with alternating sweep directions, and
+  a component predicted to need more sweeps than the budget is handed back to the caller
+  (policy iteration with a sparse LU, :mod:`jostle.analysis._policy`) and the pass resumes after
+  it;
+* :func:`greedy_residual`: one Bellman pass giving the greedy adversary and the largest
+  positive and negative residuals, which the caller turns into the certificate of
+  :mod:`jostle.analysis.expected` (no value is trusted without it).
+
+Nothing here is trusted for correctness on its own: the topological pass only *proposes* values,
+and the certificate judges them (stopping rule and bounds in :mod:`jostle.analysis.expected`).
+Without numba the engine runs its NumPy/SciPy paths; :func:`available` says which.  Kernels are
+compiled on first use and cached on disk (numba's ``cache=True``).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+
+__all__ = ["attractor", "available", "component_policy_iteration", "greedy_residual",
+           "topological_solve", "warm"]
+
+def _plain(*args: Any, **kwargs: Any) -> Any:
+    """Stand-in for ``numba.njit`` without numba: the kernels run as (slow) Python."""
+    def wrap(f: Any) -> Any:
+        return f
+    return wrap
+
+
+_njit: Any = _plain
+_HAVE = False
+if not os.environ.get("JOSTLE_NO_JIT"):
+    try:  # pragma: no cover - exercised with and without the extra
+        from numba import njit as _numba_njit
+
+        _njit, _HAVE = _numba_njit, True
+    except ImportError:  # pragma: no cover
+        pass
+
+
+def available() -> bool:
+    """True when numba is installed (and ``JOSTLE_NO_JIT`` is not set)."""
+    return _HAVE
+
+
+_EPS = float(np.finfo(np.float64).eps)
+
+#: status codes of :func:`topological_solve`
+DONE = 0
+STIFF = 1
+
+
+@_njit(cache=True, nogil=True)
+def _value(s: int, v: np.ndarray, maximize: bool, sc_ptr: np.ndarray, w_ptr: np.ndarray,
+           w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray, row_ptr: np.ndarray,
+           succ: np.ndarray, prob: np.ndarray) -> float:
+    """Bellman value (without cost) of state ``s``: best sensor choice of weighted best rows."""
+    inf = np.inf
+    best = -inf if maximize else inf
+    for c in range(sc_ptr[s], sc_ptr[s + 1]):
+        z = 0.0
+        for e in range(w_ptr[c], w_ptr[c + 1]):
+            p = w_idx[e]
+            bq = -inf if maximize else inf
+            for r in range(pair_ptr[p], pair_ptr[p + 1]):
+                q = 0.0
+                for k in range(row_ptr[r], row_ptr[r + 1]):
+                    q += prob[k] * v[succ[k]]
+                if maximize:
+                    if q > bq:
+                        bq = q
+                elif q < bq:
+                    bq = q
+            z += w_val[e] * bq
+        if maximize:
+            if z > best:
+                best = z
+        elif z < best:
+            best = z
+    return best
+
+
+@_njit(cache=True, nogil=True)
+def _adjacency(n: int, F: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray,
+               pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """State graph restricted to F (CSR; duplicates kept) and a self-loop flag per state."""
+    deg = np.zeros(n + 1, dtype=np.int64)
+    loop = np.zeros(n, dtype=np.bool_)
+    for s in range(n):
+        if not F[s]:
+            continue
+        for c in range(sc_ptr[s], sc_ptr[s + 1]):
+            for e in range(w_ptr[c], w_ptr[c + 1]):
+                p = w_idx[e]
+                for r in range(pair_ptr[p], pair_ptr[p + 1]):
+                    for k in range(row_ptr[r], row_ptr[r + 1]):
+                        t = succ[k]
+                        if F[t]:
+                            deg[s + 1] += 1
+                            if t == s:
+                                loop[s] = True
+    for s in range(n):
+        deg[s + 1] += deg[s]
+    adj = np.empty(deg[n], dtype=np.int64)
+    fill = deg[:-1].copy()
+    for s in range(n):
+        if not F[s]:
+            continue
+        for c in range(sc_ptr[s], sc_ptr[s + 1]):
+            for e in range(w_ptr[c], w_ptr[c + 1]):
+                p = w_idx[e]
+                for r in range(pair_ptr[p], pair_ptr[p + 1]):
+                    for k in range(row_ptr[r], row_ptr[r + 1]):
+                        t = succ[k]
+                        if F[t]:
+                            adj[fill[s]] = t
+                            fill[s] += 1
+    return deg, adj, loop
+
+
+@_njit(cache=True, nogil=True)
+def _tarjan(n: int, F: np.ndarray, ptr: np.ndarray, adj: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Strongly connected components of the graph on F, sinks first (iterative Tarjan).
+
+    Returns ``(order, comp_ptr)``: the states of component ``i`` are
+    ``order[comp_ptr[i]:comp_ptr[i+1]]``, components in reverse topological order.
+    """
+    index = np.full(n, -1, dtype=np.int64)
+    low = np.zeros(n, dtype=np.int64)
+    on = np.zeros(n, dtype=np.bool_)
+    stack = np.empty(n, dtype=np.int64)
+    sp = 0
+    call = np.empty(n, dtype=np.int64)
+    edge = np.empty(n, dtype=np.int64)
+    order = np.empty(n, dtype=np.int64)
+    comp_ptr = np.zeros(n + 1, dtype=np.int64)
+    n_out = 0
+    n_comp = 0
+    counter = 0
+    for root in range(n):
+        if not F[root] or index[root] >= 0:
+            continue
+        depth = 0
+        call[0] = root
+        edge[0] = ptr[root]
+        index[root] = counter
+        low[root] = counter
+        counter += 1
+        stack[sp] = root
+        sp += 1
+        on[root] = True
+        while depth >= 0:
+            u = call[depth]
+            if edge[depth] < ptr[u + 1]:
+                w = adj[edge[depth]]
+                edge[depth] += 1
+                if index[w] < 0:
+                    depth += 1
+                    call[depth] = w
+                    edge[depth] = ptr[w]
+                    index[w] = counter
+                    low[w] = counter
+                    counter += 1
+                    stack[sp] = w
+                    sp += 1
+                    on[w] = True
+                elif on[w] and index[w] < low[u]:
+                    low[u] = index[w]
+            else:
+                if low[u] == index[u]:
+                    while True:
+                        sp -= 1
+                        w = stack[sp]
+                        on[w] = False
+                        order[n_out] = w
+                        n_out += 1
+                        if w == u:
+                            break
+                    n_comp += 1
+                    comp_ptr[n_comp] = n_out
+                depth -= 1
+                if depth >= 0:
+                    parent = call[depth]
+                    if low[u] < low[parent]:
+                        low[parent] = low[u]
+    return order[:n_out], comp_ptr[:n_comp + 1]
+
+
+@_njit(cache=True, nogil=True)
+def _solve_component(states: np.ndarray, v: np.ndarray, cost: float, maximize: bool,
+                     stop: float, rtol: float, max_sweeps: int, sc_ptr: np.ndarray,
+                     w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray,
+                     pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
+                     prob: np.ndarray) -> tuple[bool, int]:
+    """Gauss-Seidel sweeps on one component until every change is below ``stop + rtol*|v|``.
+
+    Gives up (returns False) when the observed contraction predicts more than ``max_sweeps``
+    sweeps in all, or when the changes stop shrinking.
+    """
+    m = len(states)
+    prev = np.inf
+    # a sweep budget in state updates (about 10^6, ~5 ms): past it a sparse LU wins
+    max_sweeps = min(max_sweeps, max(8, 1_000_000 // max(m, 1)))
+    for sweep in range(max_sweeps):
+        delta = 0.0
+        for j in range(m):
+            s = states[j] if sweep % 2 == 0 else states[m - 1 - j]
+            nv = cost + _value(s, v, maximize, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr,
+                               succ, prob)
+            d = abs(nv - v[s]) - rtol * abs(nv)
+            if d > delta:
+                delta = d
+            v[s] = nv
+        if not np.isfinite(delta):
+            return False, sweep + 1
+        if delta <= stop:
+            return True, sweep + 1
+        if sweep >= 16 and prev > 0.0:
+            rho = delta / prev
+            if rho >= 1.0:
+                if sweep >= 64:
+                    return False, sweep + 1
+            else:
+                need = np.log(stop / delta) / np.log(rho)
+                if sweep + need > max_sweeps:
+                    return False, sweep + 1
+        prev = delta
+    return False, max_sweeps
+
+
+@_njit(cache=True, nogil=True)
+def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: float, maximize: bool,
+                 stop: float, rtol: float, max_sweeps: int, start: int, order: np.ndarray,
+                 comp_ptr: np.ndarray, loop: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray,
+                 w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray,
+                 row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray
+                 ) -> tuple[int, int, int]:
+    """Solve components ``start..``; returns (status, component reached, total sweeps)."""
+    n_comp = len(comp_ptr) - 1
+    sweeps = 0
+    for i in range(start, n_comp):
+        a, b = comp_ptr[i], comp_ptr[i + 1]
+        if b - a == 1 and not loop[order[a]]:
+            s = order[a]
+            v[s] = cost + _value(s, v, maximize, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr,
+                                 succ, prob)
+            continue
+        ok, k = _solve_component(order[a:b], v, cost, maximize, stop, rtol, max_sweeps,
+                                 sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
+        sweeps += k
+        if not ok:
+            return STIFF, i, sweeps
+    return DONE, n_comp, sweeps
+
+
+@_njit(cache=True, nogil=True)
+def _greedy(n: int, F: np.ndarray, v: np.ndarray, cost: float, maximize: bool,
+            sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray,
+            pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray,
+            sc_choice: np.ndarray, row_choice: np.ndarray) -> tuple[float, float, float]:
+    """Greedy adversary w.r.t. ``v`` on F (first best wins) and residuals of ``T v - v``.
+
+    Returns ``(d+, d-, max |v| on F)``; ``sc_choice`` and ``row_choice`` are written in place.
+    """
+    inf = np.inf
+    dp = 0.0
+    dm = 0.0
+    scale = 0.0
+    for s in range(n):
+        if not F[s]:
+            continue
+        best = -inf if maximize else inf
+        bc = sc_ptr[s]
+        for c in range(sc_ptr[s], sc_ptr[s + 1]):
+            z = 0.0
+            for e in range(w_ptr[c], w_ptr[c + 1]):
+                p = w_idx[e]
+                bq = -inf if maximize else inf
+                br = pair_ptr[p]
+                for r in range(pair_ptr[p], pair_ptr[p + 1]):
+                    q = 0.0
+                    for k in range(row_ptr[r], row_ptr[r + 1]):
+                        q += prob[k] * v[succ[k]]
+                    if (maximize and q > bq) or (not maximize and q < bq):
+                        bq = q
+                        br = r
+                row_choice[p] = br
+                z += w_val[e] * bq
+            if (maximize and z > best) or (not maximize and z < best):
+                best = z
+                bc = c
+        sc_choice[s] = bc
+        d = cost + best - v[s]
+        if d > dp:
+            dp = d
+        if -d > dm:
+            dm = -d
+        a = abs(v[s])
+        if a > scale:
+            scale = a
+    return dp, dm, scale
+
+
+@_njit(cache=True, nogil=True)
+def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
+               rt_idx: np.ndarray, row_pair: np.ndarray, wt_ptr: np.ndarray, wt_idx: np.ndarray,
+               sc_state: np.ndarray, row_need: np.ndarray, pair_need: np.ndarray,
+               sc_need: np.ndarray, st_need: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Work-list attractor (FIFO, so ranks are breadth-first layers) with witnesses."""
+    n_rows = len(row_need)
+    n_pairs = len(pair_need)
+    n_sc = len(sc_need)
+    row_cnt = np.zeros(n_rows, dtype=np.int64)
+    pair_cnt = np.zeros(n_pairs, dtype=np.int64)
+    sc_cnt = np.zeros(n_sc, dtype=np.int64)
+    st_cnt = np.zeros(n, dtype=np.int64)
+    rank = np.full(n, -1, dtype=np.int64)
+    pair_w = np.full(n_pairs, -1, dtype=np.int64)
+    sc_w = np.full(n, -1, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int64)
+    head = 0
+    tail = 0
+    for s in range(n):
+        if inside[s]:
+            rank[s] = 0
+            queue[tail] = s
+            tail += 1
+    while head < tail:
+        x = queue[head]
+        head += 1
+        for e in range(rt_ptr[x], rt_ptr[x + 1]):
+            r = rt_idx[e]
+            row_cnt[r] += 1
+            if row_cnt[r] != row_need[r]:
+                continue
+            p = row_pair[r]
+            if pair_w[p] < 0:
+                pair_w[p] = r
+            pair_cnt[p] += 1
+            if pair_cnt[p] != pair_need[p]:
+                continue
+            for f in range(wt_ptr[p], wt_ptr[p + 1]):
+                c = wt_idx[f]
+                sc_cnt[c] += 1
+                if sc_cnt[c] != sc_need[c]:
+                    continue
+                s = sc_state[c]
+                st_cnt[s] += 1
+                if st_cnt[s] == st_need[s] and ok[s] and not inside[s]:
+                    inside[s] = True
+                    rank[s] = rank[x] + 1
+                    sc_w[s] = c
+                    queue[tail] = s
+                    tail += 1
+    return inside, rank, sc_w, pair_w
+
+
+# ---------------------------------------------------------------------------------------------
+def _arrays(ind: Any) -> tuple[np.ndarray, ...]:
+    m = ind.model
+    W = ind.W
+    return (np.asarray(ind.sc_ptr, dtype=np.int64), np.asarray(W.indptr, dtype=np.int64),
+            np.asarray(W.indices, dtype=np.int64), np.asarray(W.data, dtype=np.float64),
+            np.asarray(m.pair_ptr, dtype=np.int64), np.asarray(m.row_ptr, dtype=np.int64),
+            np.asarray(m.succ, dtype=np.int64), np.asarray(m.prob, dtype=np.float64))
+
+
+def _cached_arrays(ind: Any) -> tuple[np.ndarray, ...]:
+    got = getattr(ind, "_kernel_arrays", None)
+    if got is None:
+        got = _arrays(ind)
+        try:
+            object.__setattr__(ind, "_kernel_arrays", got)
+        except (AttributeError, TypeError):  # pragma: no cover - slotted models
+            pass
+    return got
+
+
+def topological_solve(ind: Any, F: np.ndarray, cost: float, outside: np.ndarray, *,
+                      maximize: bool, stop: float, rtol: float = 4 * _EPS,
+                      max_sweeps: int = 20_000,
+                      stiff: Any = None) -> tuple[np.ndarray, dict[str, int]]:
+    """Values on F, component by component in topological order (module docstring).
+
+    ``outside`` gives the fixed values off F (``inf`` allowed).  ``stiff(mask, v)`` solves a
+    component the sweeps give up on (values on ``mask`` from the current ``v``, which holds every
+    value the component depends on) and returns the new ``v``; without it a stiff component ends
+    the pass and ``info["stiff"]`` is 1.  Returns ``(v, info)`` with counts of components,
+    sweeps and stiff components.
+    """
+    arr = _cached_arrays(ind)
+    n = ind.n_states
+    Fm = np.ascontiguousarray(F, dtype=np.bool_)
+    ptr, adj, loop = _adjacency(n, Fm, arr[0], arr[1], arr[2], arr[4], arr[5], arr[6])
+    order, comp_ptr = _tarjan(n, Fm, ptr, adj)
+    v = np.where(Fm, 0.0, outside).astype(np.float64)
+    info = {"components": len(comp_ptr) - 1, "sweeps": 0, "stiff": 0,
+            "largest": int(np.diff(comp_ptr).max()) if len(comp_ptr) > 1 else 0}
+    start = 0
+    while True:
+        status, i, k = _topological(n, Fm, v, float(cost), bool(maximize), float(stop),
+                                    float(rtol), int(max_sweeps), start, order, comp_ptr,
+                                    loop, *arr)
+        info["sweeps"] += k
+        if status == DONE:
+            return v, info
+        info["stiff"] += 1
+        if stiff is None:
+            return v, info
+        v = np.asarray(stiff(order[comp_ptr[i]:comp_ptr[i + 1]], v), dtype=np.float64)
+        start = i + 1
+
+
+def greedy_residual(ind: Any, F: np.ndarray, v: np.ndarray, cost: float, *, maximize: bool
+                    ) -> tuple[np.ndarray, np.ndarray, float, float, float]:
+    """(sensor choice per state, row per pair, d+, d-, max |v| on F) of the greedy adversary."""
+    arr = _cached_arrays(ind)
+    sc = np.asarray(ind.sc_ptr[:-1], dtype=np.int64).copy()
+    rows = np.asarray(ind.model.pair_ptr[:-1], dtype=np.int64).copy()
+    dp, dm, scale = _greedy(ind.n_states, np.ascontiguousarray(F, dtype=np.bool_),
+                            np.ascontiguousarray(v, dtype=np.float64), float(cost),
+                            bool(maximize), *arr, sc, rows)
+    return sc, rows, float(dp), float(dm), float(scale)
+
+
+def attractor(ind: Any, target: np.ndarray, ok: np.ndarray, row_need: np.ndarray,
+              pair_need: np.ndarray, sc_need: np.ndarray, st_need: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(inside, rank, sensor-choice witness per state, row witness per pair) of the attractor."""
+    m = ind.model
+    rT = ind.rowsT
+    wT = ind.WT
+    return _attractor(ind.n_states, np.array(target, dtype=np.bool_),
+                      np.ascontiguousarray(ok, dtype=np.bool_),
+                      np.asarray(rT.indptr, dtype=np.int64), np.asarray(rT.indices, dtype=np.int64),
+                      np.asarray(m.row_pair, dtype=np.int64), np.asarray(wT.indptr, dtype=np.int64),
+                      np.asarray(wT.indices, dtype=np.int64),
+                      np.asarray(ind.sc_state, dtype=np.int64),
+                      np.asarray(row_need, dtype=np.int64), np.asarray(pair_need, dtype=np.int64),
+                      np.asarray(sc_need, dtype=np.int64), np.asarray(st_need, dtype=np.int64))
+
+
+def warm() -> None:
+    """Compile (or load from numba's cache) every kernel on a two-state model."""
+    if not _HAVE:
+        return
+    i64 = np.int64
+    sc_ptr = np.array([0, 1, 2], i64)
+    w_ptr = np.array([0, 1, 2], i64)
+    w_idx = np.array([0, 1], i64)
+    w_val = np.array([1.0, 1.0])
+    pair_ptr = np.array([0, 1, 2], i64)
+    row_ptr = np.array([0, 2, 3], i64)
+    succ = np.array([0, 1, 1], i64)
+    prob = np.array([0.5, 0.5, 1.0])
+    F = np.array([True, False])
+    ptr, adj, loop = _adjacency(2, F, sc_ptr, w_ptr, w_idx, pair_ptr, row_ptr, succ)
+    order, comp_ptr = _tarjan(2, F, ptr, adj)
+    v = np.zeros(2)
+    _topological(2, F, v, 1.0, True, 1e-12, 1e-15, 100, 0, order, comp_ptr, loop, sc_ptr, w_ptr,
+                 w_idx, w_val, pair_ptr, row_ptr, succ, prob)
+    _greedy(2, F, v, 1.0, True, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob,
+            sc_ptr[:-1].copy(), pair_ptr[:-1].copy())
+    one = np.ones(2, i64)
+    _attractor(2, np.array([False, True]), np.ones(2, np.bool_), np.array([0, 1, 3], i64),
+               np.array([0, 0, 1], i64), np.array([0, 1], i64), np.array([0, 1, 2], i64),
+               np.array([0, 1], i64), np.array([0, 1], i64), one, one, one, one)
+
+
+@_njit(cache=True, nogil=True)
+def _policy_system(states: np.ndarray, local: np.ndarray, v: np.ndarray, cost: float,
+                   sc_choice: np.ndarray, row_choice: np.ndarray, w_ptr: np.ndarray,
+                   w_idx: np.ndarray, w_val: np.ndarray, row_ptr: np.ndarray,
+                   succ: np.ndarray, prob: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """COO triplets of ``P`` restricted to a component under a policy, and the right-hand side.
+
+    ``local[t]`` is the position of state ``t`` in ``states`` (-1 outside the component); mass
+    to outside states goes into ``rhs = cost + P_out v``.
+    """
+    m = len(states)
+    nnz = 0
+    for j in range(m):
+        c = sc_choice[states[j]]
+        for e in range(w_ptr[c], w_ptr[c + 1]):
+            r = row_choice[w_idx[e]]
+            nnz += row_ptr[r + 1] - row_ptr[r]
+    ii = np.empty(nnz, dtype=np.int64)
+    jj = np.empty(nnz, dtype=np.int64)
+    xx = np.empty(nnz, dtype=np.float64)
+    rhs = np.full(m, cost)
+    z = 0
+    for j in range(m):
+        c = sc_choice[states[j]]
+        for e in range(w_ptr[c], w_ptr[c + 1]):
+            r = row_choice[w_idx[e]]
+            w = w_val[e]
+            for k in range(row_ptr[r], row_ptr[r + 1]):
+                t = succ[k]
+                if local[t] >= 0:
+                    ii[z] = j
+                    jj[z] = local[t]
+                    xx[z] = w * prob[k]
+                    z += 1
+                else:
+                    rhs[j] += w * prob[k] * v[t]
+    return ii[:z], jj[:z], xx[:z], rhs
+
+
+@_njit(cache=True, nogil=True)
+def _improve(states: np.ndarray, v: np.ndarray, maximize: bool, sc_choice: np.ndarray,
+             row_choice: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray,
+             w_val: np.ndarray, pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
+             prob: np.ndarray) -> int:
+    """Greedy improvement on strict gains only (rows first, then sensor choices); switches made.
+
+    A choice switches only when it gains more than ``1e-13 + 4 eps |current|`` (ties never
+    cycle), as in :func:`jostle.analysis._policy._gains`.
+    """
+    eps = 2.220446049250313e-16
+    sign = 1.0 if maximize else -1.0
+    switched = 0
+    for j in range(len(states)):
+        s = states[j]
+        for c in range(sc_ptr[s], sc_ptr[s + 1]):
+            for e in range(w_ptr[c], w_ptr[c + 1]):
+                p = w_idx[e]
+                cur_r = row_choice[p]
+                cur = 0.0
+                for k in range(row_ptr[cur_r], row_ptr[cur_r + 1]):
+                    cur += prob[k] * v[succ[k]]
+                best = cur
+                br = cur_r
+                for r in range(pair_ptr[p], pair_ptr[p + 1]):
+                    q = 0.0
+                    for k in range(row_ptr[r], row_ptr[r + 1]):
+                        q += prob[k] * v[succ[k]]
+                    if sign * (q - best) > 0.0:
+                        best = q
+                        br = r
+                if br != cur_r and np.isfinite(best):
+                    fin = abs(cur) if np.isfinite(cur) else 0.0
+                    if not np.isfinite(cur) or sign * (best - cur) > 1e-13 + 4 * eps * fin:
+                        row_choice[p] = br
+                        switched += 1
+        cur_c = sc_choice[s]
+        zc = 0.0
+        bz = 0.0
+        bc = cur_c
+        first = True
+        for c in range(sc_ptr[s], sc_ptr[s + 1]):
+            z = 0.0
+            for e in range(w_ptr[c], w_ptr[c + 1]):
+                r = row_choice[w_idx[e]]
+                q = 0.0
+                for k in range(row_ptr[r], row_ptr[r + 1]):
+                    q += prob[k] * v[succ[k]]
+                z += w_val[e] * q
+            if c == cur_c:
+                zc = z
+            if first or sign * (z - bz) > 0.0:
+                bz = z
+                bc = c
+                first = False
+        if bc != cur_c and np.isfinite(bz):
+            fin = abs(zc) if np.isfinite(zc) else 0.0
+            if not np.isfinite(zc) or sign * (bz - zc) > 1e-13 + 4 * eps * fin:
+                sc_choice[s] = bc
+                switched += 1
+    return switched
+
+
+def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray, cost: float, *,
+                               maximize: bool, sc_choice: np.ndarray, row_choice: np.ndarray,
+                               max_iter: int = 1000, greedy_start: bool = False
+                               ) -> tuple[np.ndarray, int]:
+    """Policy iteration on one component (values elsewhere fixed in ``v``), in place.
+
+    Each evaluation is a sparse LU solve of the component's own system (SciPy's SuperLU, one
+    step of iterative refinement); each improvement switches on strict gains only.  The policy
+    (``sc_choice``, ``row_choice``, global indices) must start proper on the component; with
+    ``greedy_start`` (only where every policy is proper) it starts greedy w.r.t. ``v``.  Stops
+    when an improvement switches nothing; returns ``(v, iterations)``.
+    """
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    arr = _cached_arrays(ind)
+    states = np.asarray(states, dtype=np.int64)
+    k = len(states)
+    local = np.full(ind.n_states, -1, dtype=np.int64)
+    local[states] = np.arange(k)
+    if greedy_start:  # greedy w.r.t. the values the sweeps reached (every policy proper here)
+        _improve(states, v, bool(maximize), sc_choice, row_choice, *arr)
+    for it in range(1, max_iter + 1):
+        ii, jj, xx, rhs = _policy_system(states, local, v, float(cost), sc_choice, row_choice,
+                                         arr[1], arr[2], arr[3], arr[5], arr[6], arr[7])
+        A = sp.csc_array(sp.eye_array(k, format="csc")
+                         - sp.csc_array((xx, (ii, jj)), shape=(k, k)))
+        lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A")
+        y = lu.solve(rhs)
+        y = y + lu.solve(rhs - A @ y)
+        v[states] = y
+        if _improve(states, v, bool(maximize), sc_choice, row_choice, *arr) == 0:
+            return v, it
+    return v, max_iter
