@@ -20,8 +20,12 @@ Rmax      ``R{"unit"}max=? [F "goal"]``              ``expected_steps(adversary=
 plan      ``R{"unit"}min=? [F "goal"]``              ``plan_min_expected`` (choices = actions)
 ========  =========================================  ============================================
 
-jostle's time runs from the loaded task to the values (``induce`` and the qualitative sets
-included); Storm's is the ``model_checking`` call, values for all states.  Storm is run with each
+jostle's time runs from the built model (the task under its strategy, ``induce``, built fresh and
+untimed for every repetition, as Storm's model is built before its timed call) to the values
+(the qualitative sets and the certificate included); for ``plan`` from the task (the planner
+builds its own models).  Storm's is the ``model_checking`` call, values for all states.  Both
+sides load their libraries before timing (jostle: numba's compiled kernels and MKL PARDISO).
+Storm is run with each
 sound method (topological, sound value iteration, optimistic value iteration, interval iteration,
 policy iteration in the sound environment, and its exact engine on models up to
 ``--exact-max-states``), each in a forked child with a timeout; its *best* method is the fastest
@@ -93,34 +97,43 @@ def _agreement(a: np.ndarray, b: np.ndarray, precision: float) -> dict[str, Any]
 
 
 # ------------------------------------------------------------------------------------------------
-def _jostle_fn(query: str, adv_task: Any, act_task: Any) -> Callable[[], np.ndarray] | None:
+def _jostle_fn(query: str, adv_task: Any, act_task: Any
+               ) -> tuple[Callable[[], Any], Callable[[Any], np.ndarray]] | None:
+    """(prepare, solve): ``prepare()`` builds the model to analyse (untimed, as Storm's model
+    building), ``solve(model)`` answers the query (timed) on a fresh model each repetition."""
     from jostle.analysis.expected import expected_steps, reach_probability
     from jostle.induced import induce
     from jostle.planning.optimal import plan_min_expected
     from jostle.strategy import uniform
 
+    def prepare() -> Any:
+        return induce(adv_task, uniform(adv_task))
+
     if query == "Pmin":
-        return lambda: reach_probability(induce(adv_task, uniform(adv_task))).values
+        return prepare, lambda ind: reach_probability(ind).values
     if query == "Pmax":
         if "adversary" not in inspect.signature(reach_probability).parameters:
             return None  # the engine has no Pmax (yet)
-        return lambda: reach_probability(induce(adv_task, uniform(adv_task)),
-                                         adversary="best").values  # type: ignore[call-arg]
+        return prepare, lambda ind: reach_probability(ind, adversary="best").values  # type: ignore[call-arg]
     if query in ("Rmin", "Rmax"):
         adv = "best" if query == "Rmin" else "worst"
-        return lambda: expected_steps(induce(adv_task, uniform(adv_task)), adversary=adv).values
-    return lambda: plan_min_expected(act_task).values
+        return prepare, lambda ind: expected_steps(ind, adversary=adv).values
+    return (lambda: act_task), lambda task: plan_min_expected(task).values
 
 
-def _time_jostle(fn: Callable[[], np.ndarray], repeat: int) -> dict[str, Any]:
-    from jostle.analysis import _pardiso
+def _time_jostle(fns: tuple[Callable[[], Any], Callable[[Any], np.ndarray]],
+                 repeat: int) -> dict[str, Any]:
+    from jostle.analysis import _kernels, _pardiso
 
     if _pardiso.available():  # a one-off per-process library load, as stormpy's (bench_grid)
         _pardiso._release(_pardiso._acquire())
+    _kernels.warm()  # numba's import and cache load: one-off per process, as Storm's library
+    prepare, solve = fns
     times, vals = [], None
     for _ in range(repeat):
+        model = prepare()  # fresh each time: nothing cached from the previous repetition
         t0 = time.perf_counter()
-        vals = fn()
+        vals = solve(model)
         times.append(time.perf_counter() - t0)
     return {"time": min(times), "values": np.asarray(vals, dtype=np.float64)}
 

@@ -158,9 +158,10 @@ def test_analyze_matches_the_separate_analyses(name: str, strategy: str) -> None
 
 
 def test_analyze_solves_each_figure_once(monkeypatch: pytest.MonkeyPatch) -> None:
-    # worst steps, best steps, Pmin and its certificate's time bound: 4 policy iterations (the
-    # separate calls plus worst_adversary for the distribution took 7)
-    from jostle.analysis import analyze
+    # the policy-iteration engine: worst steps, best steps, Pmin and its certificate's time
+    # bound: 4 policy iterations (the separate calls plus worst_adversary for the distribution
+    # took 7)
+    from jostle.analysis import _topo, analyze
 
     calls: list[bool] = []
     real = ex.policy_iteration  # the name expected_steps and reach_probability call
@@ -170,10 +171,47 @@ def test_analyze_solves_each_figure_once(monkeypatch: pytest.MonkeyPatch) -> Non
         return real(*args, **kw)
 
     monkeypatch.setattr(ex, "policy_iteration", counting)
+    monkeypatch.setattr(_topo, "use_kernels", lambda ind: False)
     ind = _uniform(_tie_task())
     a = analyze(ind)
     a.time_to_success(horizon=5)
     assert len(calls) == 4
+    assert a.reach.start == pytest.approx(0.5, abs=1e-12)
+
+
+def test_analyze_solves_each_figure_once_topologically(monkeypatch: pytest.MonkeyPatch) -> None:
+    # the compiled engine: one solve per figure that needs one (here only Pmin, its time bound
+    # inside: no state reaches the goal with probability 1, so both expected-steps figures are
+    # infinite by the qualitative sets alone), no policy-iteration engine call at all
+    pytest.importorskip("numba")
+    from jostle.analysis import _topo, analyze
+
+    solves: list[str] = []
+    pi_calls: list[bool] = []
+    real_steps, real_reach, real_pi = _topo.steps, _topo.reach, ex.policy_iteration
+
+    def steps(*args: Any, **kw: Any) -> Any:
+        solves.append("steps")
+        return real_steps(*args, **kw)
+
+    def reach(*args: Any, **kw: Any) -> Any:
+        solves.append("reach")
+        return real_reach(*args, **kw)
+
+    def pi(*args: Any, **kw: Any) -> Any:
+        if np.asarray(args[1]).any():  # a solve on a non-empty set (empty ones are no work)
+            pi_calls.append(True)
+        return real_pi(*args, **kw)
+
+    monkeypatch.setattr(_topo, "steps", steps)
+    monkeypatch.setattr(_topo, "reach", reach)
+    monkeypatch.setattr(ex, "policy_iteration", pi)
+    monkeypatch.setattr(_topo, "use_kernels", lambda ind: True)
+    ind = _uniform(_tie_task())
+    a = analyze(ind)
+    a.time_to_success(horizon=5)
+    assert solves == ["reach"] and not pi_calls
+    assert np.isinf(a.worst.values[:3]).all() and np.isinf(a.best.values[:3]).all()
     assert a.reach.start == pytest.approx(0.5, abs=1e-12)
 
 

@@ -64,7 +64,7 @@ STIFF = 1
 
 
 @_njit(cache=True, nogil=True)
-def _value(s: int, v: np.ndarray, maximize: bool, sc_ptr: np.ndarray, w_ptr: np.ndarray,
+def _value(s: int, v: np.ndarray, maximize: bool, row_max: bool, sc_ptr: np.ndarray, w_ptr: np.ndarray,
            w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray, row_ptr: np.ndarray,
            succ: np.ndarray, prob: np.ndarray) -> float:
     """Bellman value (without cost) of state ``s``: best sensor choice of weighted best rows."""
@@ -74,12 +74,12 @@ def _value(s: int, v: np.ndarray, maximize: bool, sc_ptr: np.ndarray, w_ptr: np.
         z = 0.0
         for e in range(w_ptr[c], w_ptr[c + 1]):
             p = w_idx[e]
-            bq = -inf if maximize else inf
+            bq = -inf if row_max else inf
             for r in range(pair_ptr[p], pair_ptr[p + 1]):
                 q = 0.0
                 for k in range(row_ptr[r], row_ptr[r + 1]):
                     q += prob[k] * v[succ[k]]
-                if maximize:
+                if row_max:
                     if q > bq:
                         bq = q
                 elif q < bq:
@@ -90,6 +90,56 @@ def _value(s: int, v: np.ndarray, maximize: bool, sc_ptr: np.ndarray, w_ptr: np.
                 best = z
         elif z < best:
             best = z
+    return best
+
+
+@_njit(cache=True, nogil=True)
+def _value_local(s: int, v: np.ndarray, cost: float, maximize: bool, row_max: bool, sc_ptr: np.ndarray,
+                 w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray,
+                 row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray) -> float:
+    """Gauss-Seidel update with the self-loop solved: ``best_c (cost + R_c) / (1 - S_c)``.
+
+    Rows are picked greedily with the current ``v``; ``S_c`` is the chosen rows' weighted
+    self-loop mass and ``R_c`` the rest of their expectation.  Its fixed points are those of the
+    Bellman operator (for the greedy choice ``v = cost + S v + R``, i.e. ``v = (cost+R)/(1-S)``;
+    every other choice satisfies the inequality the same way), so only the speed changes: a state
+    that waits in place with probability ``S`` needs one update instead of ``~1/(1-S)``.  A
+    choice with ``S = 1`` is never picked (it keeps the value: no information).
+    """
+    inf = np.inf
+    best = -inf if maximize else inf
+    found = False
+    for c in range(sc_ptr[s], sc_ptr[s + 1]):
+        z = 0.0
+        S = 0.0
+        for e in range(w_ptr[c], w_ptr[c + 1]):
+            p = w_idx[e]
+            bq = -inf if row_max else inf
+            bs = 0.0
+            for r in range(pair_ptr[p], pair_ptr[p + 1]):
+                q = 0.0
+                selfp = 0.0
+                for k in range(row_ptr[r], row_ptr[r + 1]):
+                    t = succ[k]
+                    if t == s:
+                        selfp += prob[k]
+                    else:
+                        q += prob[k] * v[t]
+                full = q + selfp * v[s]
+                if (row_max and full > bq) or (not row_max and full < bq):
+                    bq = full
+                    bs = selfp
+                    brest = q
+            z += w_val[e] * brest
+            S += w_val[e] * bs
+        if S >= 1.0 - 1e-15:
+            continue
+        val = (cost + z) / (1.0 - S)
+        found = True
+        if (maximize and val > best) or (not maximize and val < best):
+            best = val
+    if not found:
+        return v[s]
     return best
 
 
@@ -202,7 +252,7 @@ def _tarjan(n: int, F: np.ndarray, ptr: np.ndarray, adj: np.ndarray
 
 
 @_njit(cache=True, nogil=True)
-def _solve_component(states: np.ndarray, v: np.ndarray, cost: float, maximize: bool,
+def _solve_component(states: np.ndarray, v: np.ndarray, cost: float, maximize: bool, row_max: bool,
                      stop: float, rtol: float, max_sweeps: int, sc_ptr: np.ndarray,
                      w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray,
                      pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
@@ -213,15 +263,18 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: float, maximize: b
     sweeps in all, or when the changes stop shrinking.
     """
     m = len(states)
-    prev = np.inf
+    last = np.zeros(m)
     # a sweep budget in state updates (about 10^6, ~5 ms): past it a sparse LU wins
     max_sweeps = min(max_sweeps, max(8, 1_000_000 // max(m, 1)))
+    hist = np.empty(max_sweeps + 1)
+    k0 = 0  # first sweep of the current geometric run (reset after each extrapolation)
     for sweep in range(max_sweeps):
         delta = 0.0
         for j in range(m):
-            s = states[j] if sweep % 2 == 0 else states[m - 1 - j]
-            nv = cost + _value(s, v, maximize, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr,
-                               succ, prob)
+            s = states[j]
+            nv = _value_local(s, v, cost, maximize, row_max, sc_ptr, w_ptr, w_idx, w_val, pair_ptr,
+                              row_ptr, succ, prob)
+            last[j] = nv - v[s]
             d = abs(nv - v[s]) - rtol * abs(nv)
             if d > delta:
                 delta = d
@@ -230,21 +283,31 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: float, maximize: b
             return False, sweep + 1
         if delta <= stop:
             return True, sweep + 1
-        if sweep >= 16 and prev > 0.0:
-            rho = delta / prev
+        hist[sweep] = max(delta, 1e-300)
+        if sweep - k0 >= 16:
+            # contraction per sweep over the last 8 sweeps (one noisy ratio decides nothing)
+            rho = (hist[sweep] / hist[sweep - 8]) ** 0.125
+            rho_old = (hist[sweep - 8] / hist[sweep - 16]) ** 0.125
+            if 0.0 < rho < 1.0 and abs(rho - rho_old) <= 1e-3 * rho:
+                # a steady geometric tail: jump to its limit (Aitken); the certificate, not
+                # this guess, decides what is returned
+                f = rho / (1.0 - rho)
+                for j in range(m):
+                    v[states[j]] += f * last[j]
+                k0 = sweep + 1
+                continue
             if rho >= 1.0:
-                if sweep >= 64:
+                if sweep - k0 >= 64:
                     return False, sweep + 1
             else:
                 need = np.log(stop / delta) / np.log(rho)
                 if sweep + need > max_sweeps:
                     return False, sweep + 1
-        prev = delta
     return False, max_sweeps
 
 
 @_njit(cache=True, nogil=True)
-def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: float, maximize: bool,
+def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: float, maximize: bool, row_max: bool,
                  stop: float, rtol: float, max_sweeps: int, start: int, order: np.ndarray,
                  comp_ptr: np.ndarray, loop: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray,
                  w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray,
@@ -257,10 +320,10 @@ def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: float, maximize: bo
         a, b = comp_ptr[i], comp_ptr[i + 1]
         if b - a == 1 and not loop[order[a]]:
             s = order[a]
-            v[s] = cost + _value(s, v, maximize, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr,
+            v[s] = cost + _value(s, v, maximize, row_max, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr,
                                  succ, prob)
             continue
-        ok, k = _solve_component(order[a:b], v, cost, maximize, stop, rtol, max_sweeps,
+        ok, k = _solve_component(order[a:b], v, cost, maximize, row_max, stop, rtol, max_sweeps,
                                  sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
         sweeps += k
         if not ok:
@@ -269,7 +332,7 @@ def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: float, maximize: bo
 
 
 @_njit(cache=True, nogil=True)
-def _greedy(n: int, F: np.ndarray, v: np.ndarray, cost: float, maximize: bool,
+def _greedy(n: int, F: np.ndarray, v: np.ndarray, cost: float, maximize: bool, row_max: bool,
             sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray,
             pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray,
             sc_choice: np.ndarray, row_choice: np.ndarray) -> tuple[float, float, float]:
@@ -290,13 +353,13 @@ def _greedy(n: int, F: np.ndarray, v: np.ndarray, cost: float, maximize: bool,
             z = 0.0
             for e in range(w_ptr[c], w_ptr[c + 1]):
                 p = w_idx[e]
-                bq = -inf if maximize else inf
+                bq = -inf if row_max else inf
                 br = pair_ptr[p]
                 for r in range(pair_ptr[p], pair_ptr[p + 1]):
                     q = 0.0
                     for k in range(row_ptr[r], row_ptr[r + 1]):
                         q += prob[k] * v[succ[k]]
-                    if (maximize and q > bq) or (not maximize and q < bq):
+                    if (row_max and q > bq) or (not row_max and q < bq):
                         bq = q
                         br = r
                 row_choice[p] = br
@@ -394,18 +457,23 @@ def _cached_arrays(ind: Any) -> tuple[np.ndarray, ...]:
 
 def topological_solve(ind: Any, F: np.ndarray, cost: float, outside: np.ndarray, *,
                       maximize: bool, stop: float, rtol: float = 4 * _EPS,
-                      max_sweeps: int = 20_000,
-                      stiff: Any = None) -> tuple[np.ndarray, dict[str, int]]:
+                      max_sweeps: int = 20_000, stiff: Any = None, row_max: bool | None = None,
+                      arrays: tuple[np.ndarray, ...] | None = None
+                      ) -> tuple[np.ndarray, dict[str, int]]:
     """Values on F, component by component in topological order (module docstring).
 
-    ``outside`` gives the fixed values off F (``inf`` allowed).  ``stiff(mask, v)`` solves a
-    component the sweeps give up on (values on ``mask`` from the current ``v``, which holds every
-    value the component depends on) and returns the new ``v``; without it a stiff component ends
-    the pass and ``info["stiff"]`` is 1.  Returns ``(v, info)`` with counts of components,
-    sweeps and stiff components.
+    ``maximize`` is the direction of the sensor-choice level and ``row_max`` (default: the
+    same) that of the row level: a robot minimising over actions against an adversary
+    maximising over rows is ``maximize=False, row_max=True`` over ``arrays`` whose sensor
+    choices are the actions (:func:`jostle.planning.optimal.plan_min_expected`).  ``outside``
+    gives the fixed values off F (``inf`` allowed).  ``stiff(states, v)`` solves a component the
+    sweeps give up on (``v`` holds every value the component depends on) and returns the new
+    ``v``; without it a stiff component ends the pass and ``info["stiff"]`` is 1.  Returns
+    ``(v, info)`` with counts of components, sweeps and stiff components.
     """
-    arr = _cached_arrays(ind)
-    n = ind.n_states
+    arr = arrays if arrays is not None else _cached_arrays(ind)
+    rmax = maximize if row_max is None else row_max
+    n = len(arr[0]) - 1
     Fm = np.ascontiguousarray(F, dtype=np.bool_)
     ptr, adj, loop = _adjacency(n, Fm, arr[0], arr[1], arr[2], arr[4], arr[5], arr[6])
     order, comp_ptr = _tarjan(n, Fm, ptr, adj)
@@ -414,9 +482,9 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float, outside: np.ndarray,
             "largest": int(np.diff(comp_ptr).max()) if len(comp_ptr) > 1 else 0}
     start = 0
     while True:
-        status, i, k = _topological(n, Fm, v, float(cost), bool(maximize), float(stop),
-                                    float(rtol), int(max_sweeps), start, order, comp_ptr,
-                                    loop, *arr)
+        status, i, k = _topological(n, Fm, v, float(cost), bool(maximize), bool(rmax),
+                                    float(stop), float(rtol), int(max_sweeps), start, order,
+                                    comp_ptr, loop, *arr)
         info["sweeps"] += k
         if status == DONE:
             return v, info
@@ -427,15 +495,17 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float, outside: np.ndarray,
         start = i + 1
 
 
-def greedy_residual(ind: Any, F: np.ndarray, v: np.ndarray, cost: float, *, maximize: bool
+def greedy_residual(ind: Any, F: np.ndarray, v: np.ndarray, cost: float, *, maximize: bool,
+                    row_max: bool | None = None, arrays: tuple[np.ndarray, ...] | None = None
                     ) -> tuple[np.ndarray, np.ndarray, float, float, float]:
-    """(sensor choice per state, row per pair, d+, d-, max |v| on F) of the greedy adversary."""
-    arr = _cached_arrays(ind)
-    sc = np.asarray(ind.sc_ptr[:-1], dtype=np.int64).copy()
-    rows = np.asarray(ind.model.pair_ptr[:-1], dtype=np.int64).copy()
-    dp, dm, scale = _greedy(ind.n_states, np.ascontiguousarray(F, dtype=np.bool_),
+    """(sensor choice per state, row per pair, d+, d-, max |v| on F) of the greedy choices."""
+    arr = arrays if arrays is not None else _cached_arrays(ind)
+    rmax = maximize if row_max is None else row_max
+    sc = arr[0][:-1].copy()
+    rows = arr[4][:-1].copy()
+    dp, dm, scale = _greedy(len(arr[0]) - 1, np.ascontiguousarray(F, dtype=np.bool_),
                             np.ascontiguousarray(v, dtype=np.float64), float(cost),
-                            bool(maximize), *arr, sc, rows)
+                            bool(maximize), bool(rmax), *arr, sc, rows)
     return sc, rows, float(dp), float(dm), float(scale)
 
 
@@ -443,15 +513,20 @@ def attractor(ind: Any, target: np.ndarray, ok: np.ndarray, row_need: np.ndarray
               pair_need: np.ndarray, sc_need: np.ndarray, st_need: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(inside, rank, sensor-choice witness per state, row witness per pair) of the attractor."""
-    m = ind.model
-    rT = ind.rowsT
-    wT = ind.WT
+    got = getattr(ind, "_kernel_reverse", None)
+    if got is None:
+        m = ind.model
+        rT = ind.rowsT
+        wT = ind.WT
+        got = (np.asarray(rT.indptr, dtype=np.int64), np.asarray(rT.indices, dtype=np.int64),
+               np.asarray(m.row_pair, dtype=np.int64), np.asarray(wT.indptr, dtype=np.int64),
+               np.asarray(wT.indices, dtype=np.int64), np.asarray(ind.sc_state, dtype=np.int64))
+        try:
+            object.__setattr__(ind, "_kernel_reverse", got)
+        except (AttributeError, TypeError):  # pragma: no cover - slotted models
+            pass
     return _attractor(ind.n_states, np.array(target, dtype=np.bool_),
-                      np.ascontiguousarray(ok, dtype=np.bool_),
-                      np.asarray(rT.indptr, dtype=np.int64), np.asarray(rT.indices, dtype=np.int64),
-                      np.asarray(m.row_pair, dtype=np.int64), np.asarray(wT.indptr, dtype=np.int64),
-                      np.asarray(wT.indices, dtype=np.int64),
-                      np.asarray(ind.sc_state, dtype=np.int64),
+                      np.ascontiguousarray(ok, dtype=np.bool_), *got,
                       np.asarray(row_need, dtype=np.int64), np.asarray(pair_need, dtype=np.int64),
                       np.asarray(sc_need, dtype=np.int64), np.asarray(st_need, dtype=np.int64))
 
@@ -473,9 +548,14 @@ def warm() -> None:
     ptr, adj, loop = _adjacency(2, F, sc_ptr, w_ptr, w_idx, pair_ptr, row_ptr, succ)
     order, comp_ptr = _tarjan(2, F, ptr, adj)
     v = np.zeros(2)
-    _topological(2, F, v, 1.0, True, 1e-12, 1e-15, 100, 0, order, comp_ptr, loop, sc_ptr, w_ptr,
-                 w_idx, w_val, pair_ptr, row_ptr, succ, prob)
-    _greedy(2, F, v, 1.0, True, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob,
+    _topological(2, F, v, 1.0, True, True, 1e-12, 1e-15, 100, 0, order, comp_ptr, loop, sc_ptr,
+                 w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
+    first = np.array([0], i64)
+    _policy_system(first, np.array([0, -1], i64), v, 1.0, sc_ptr[:-1].copy(),
+                   pair_ptr[:-1].copy(), w_ptr, w_idx, w_val, row_ptr, succ, prob)
+    _improve(first, v, True, sc_ptr[:-1].copy(), pair_ptr[:-1].copy(), sc_ptr, w_ptr, w_idx,
+             w_val, pair_ptr, row_ptr, succ, prob)
+    _greedy(2, F, v, 1.0, True, True, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob,
             sc_ptr[:-1].copy(), pair_ptr[:-1].copy())
     one = np.ones(2, i64)
     _attractor(2, np.array([False, True]), np.ones(2, np.bool_), np.array([0, 1, 3], i64),

@@ -30,7 +30,7 @@ import numpy as np
 from jostle.analysis._policy import AdversaryPolicy, bracket, bracket_extended, residual
 from jostle.induced import InducedModel
 
-__all__ = ["reach", "steps", "use_kernels"]
+__all__ = ["reach", "steps", "use_kernels", "use_kernels_for"]
 
 _EPS = float(np.finfo(np.float64).eps)
 #: below this many transitions the NumPy engine answers within a few milliseconds and loading
@@ -44,6 +44,11 @@ def use_kernels(ind: InducedModel) -> bool:
     Yes when numba is installed (and ``JOSTLE_NO_JIT`` is unset) and either the kernels are
     loaded already or the model has at least ``_MIN_ENTRIES`` transitions.
     """
+    return use_kernels_for(len(ind.model.succ))
+
+
+def use_kernels_for(n_entries: int) -> bool:
+    """:func:`use_kernels` for a model with ``n_entries`` transitions."""
     import importlib.util
     import os
     import sys
@@ -52,7 +57,7 @@ def use_kernels(ind: InducedModel) -> bool:
         return False
     if "jostle.analysis._kernels" in sys.modules:
         return bool(sys.modules["jostle.analysis._kernels"].available())
-    if len(ind.model.succ) < _MIN_ENTRIES:
+    if n_entries < _MIN_ENTRIES:
         return False
     return importlib.util.find_spec("numba") is not None
 

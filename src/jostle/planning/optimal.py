@@ -26,6 +26,7 @@ randomization buys nothing (thesis-ch1.txt L1283-1287).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -62,10 +63,17 @@ def almost_sure_region(task: Task) -> tuple[np.ndarray, np.ndarray]:
     goal = np.asarray(task.goal, bool)
     real, ps = _pair_tables(task)
     W = np.ones(m.n_states, dtype=bool)
+    compiled = _compiled_attractor(task)
     while True:
         outside = (m.rows @ (~W).astype(np.float64)) > 0  # per row: may leave W
         leave = np.maximum.reduceat(outside.astype(np.float64), m.pair_ptr[:-1].astype(np.int64))
         safe = real & (leave < 0.5) & W[ps]
+        if compiled is not None:  # the same attractor by one linear-time work-list pass
+            A = compiled(goal, W, safe)
+            if (A == W).all():
+                return W, safe
+            W = A
+            continue
         # positive-probability attractor of the goal with safe actions
         A = goal.copy()
         while True:
@@ -140,6 +148,10 @@ def plan_min_expected(task: Task, *, tol: float = 1e-9, max_iter: int = 200) -> 
     act = m.pair_action.astype(np.int64)
     cnt = np.bincount(ps[use], minlength=n)
     w = np.where(use, 1.0 / np.maximum(cnt[ps], 1), 0.0)
+    greedy = _greedy_start(task, W, safe, use, tol=tol)
+    if greedy is not None:  # the game solved directly: start improvement from its greedy strategy
+        use = use & (~W[ps] | greedy)  # one action per state of W; elsewhere as before
+        w = np.where(use, 1.0 / np.maximum(np.bincount(ps[use], minlength=n)[ps], 1), 0.0)
     table = sp.csr_array((w[use], (ps[use], act[use])), shape=(n, m.n_actions))
     strat = StationaryStrategy("optimal", "state", table)
     v = expected_steps(induce(task, strat), tol=tol).values
@@ -183,6 +195,87 @@ def plan_min_expected(task: Task, *, tol: float = 1e-9, max_iter: int = 200) -> 
     sensor = task.sensor
     relax = sensor is None or sensor.kind != "perfect"
     return MinExpected(v, strat, it, res, relax)
+
+
+def _compiled_attractor(task: Task) -> Any:
+    """``f(goal, W, safe) -> A``: the safe positive-probability attractor of the goal, compiled.
+
+    A state of W joins when one of its safe actions has every row reaching the set with positive
+    probability (rows "any", actions "all", states "any" in
+    :func:`jostle.analysis._kernels.attractor`'s levels, each action its own choice).  None
+    without the compiled kernels.
+    """
+    from jostle.analysis._topo import use_kernels_for
+
+    m = task.model
+    if not use_kernels_for(len(m.succ)):
+        return None
+    from jostle.analysis import _kernels
+
+    i64 = np.int64
+    rT = sp.csr_array(m.rows.T)
+    rt_ptr, rt_idx = np.asarray(rT.indptr, i64), np.asarray(rT.indices, i64)
+    row_pair = np.asarray(m.row_pair, i64)
+    ident = np.arange(m.n_pairs + 1, dtype=i64)
+    pair_state = np.asarray(m.pair_state, i64)
+    ones_rows = np.ones(m.n_rows, i64)
+    pair_need = np.diff(np.asarray(m.pair_ptr, i64))
+    st_need = np.ones(m.n_states, i64)
+    big = np.iinfo(i64).max
+
+    def run(goal: np.ndarray, W: np.ndarray, safe: np.ndarray) -> np.ndarray:
+        sc_need = np.where(safe, 1, big).astype(i64)
+        inside, _, _, _ = _kernels._attractor(m.n_states, goal.copy(), W, rt_ptr, rt_idx,
+                                              row_pair, ident, ident[:-1], pair_state,
+                                              ones_rows, pair_need, sc_need, st_need)
+        return inside
+    return run
+
+
+def _greedy_start(task: Task, W: np.ndarray, safe: np.ndarray, use: np.ndarray, *, tol: float
+                  ) -> np.ndarray | None:
+    """Pairs of the robot's greedy strategy from a direct solve of the game, or None.
+
+    The game ``v = 1 + min_a max_rows E[v]`` on W (safe actions only) is solved by the compiled
+    topological engine (:mod:`jostle.analysis._kernels`: components in topological order,
+    Gauss-Seidel per component) with the actions as the minimising level.  The greedy actions
+    w.r.t. that value form a proper strategy when the Bellman residual is below 1 (an end
+    component under them would need a residual of at least 1 on it); strategy improvement then
+    starts there and, at the optimum, stops after one certified evaluation.  This is only a
+    warm start: every reported value comes from the analysis engine.  None without numba, on
+    small tasks, or when a component is stiff (the improvement then starts from uniform choice).
+    """
+    from jostle.analysis._topo import use_kernels_for
+
+    m = task.model
+    goal = np.asarray(task.goal, bool)
+    F = W & ~goal
+    if not F.any() or not use_kernels_for(len(m.succ)):
+        return None
+    from jostle.analysis import _kernels
+
+    ps = m.pair_state.astype(np.int64)
+    pairs = np.flatnonzero(use & F[ps])
+    cnt = np.bincount(ps[pairs], minlength=m.n_states)
+    if (cnt[F] == 0).any():
+        return None
+    arrays = (np.concatenate([[0], np.cumsum(cnt)]).astype(np.int64),
+              np.arange(len(pairs) + 1, dtype=np.int64), pairs.astype(np.int64),
+              np.ones(len(pairs)), np.asarray(m.pair_ptr, np.int64),
+              np.asarray(m.row_ptr, np.int64), np.asarray(m.succ, np.int64),
+              np.asarray(m.prob, np.float64))
+    outside = np.where(W, 0.0, np.inf)
+    v, info = _kernels.topological_solve(None, F, 1.0, outside, maximize=False, row_max=True,
+                                         stop=1e-3 * tol, arrays=arrays)
+    if info["stiff"]:
+        return None
+    sc, _, dp, _, _ = _kernels.greedy_residual(None, F, v, 1.0, maximize=False,
+                                                   row_max=True, arrays=arrays)
+    if not dp < 0.5:
+        return None
+    chosen = np.zeros(m.n_pairs, dtype=bool)
+    chosen[pairs[sc[F]]] = True
+    return chosen
 
 
 @dataclass(frozen=True, eq=False)
