@@ -84,16 +84,22 @@ def analyze_report(task: Any, strategy: Any, *, exact: bool = False, tol: float 
 def _analyze(args: argparse.Namespace) -> int:
     import time
 
-    from jostle.io.files import load_strategy, load_task
+    from jostle.io.files import load_strategy, load_task_with_sets
 
     model_file = is_model_file(args.task)
+    sets = None  # ambiguity sets (intervals, L1 balls) of a task file: analysed after the nominal
     if model_file:
         task, _, t_load = load_model_task(args.task, args)
     else:
-        task = load_task(args.task)
+        task, sets = load_task_with_sets(args.task)
     strategy = load_strategy(task, args.strategy)
     t0 = time.perf_counter()
     rep = analyze_report(task, strategy, exact=args.exact, tol=args.tol, horizon=args.horizon)
+    irep = None
+    if sets is not None:
+        from jostle.commands._intervals import interval_report
+
+        irep = interval_report(rep["induced"], sets, tol=args.tol)
     t_solve = time.perf_counter() - t0
     worst, best, reach, q = rep["worst"], rep["best"], rep["reach"], rep["qual"]
     names = task.state_names
@@ -109,6 +115,7 @@ def _analyze(args: argparse.Namespace) -> int:
             "start": {"p_reach_worst": reach.start, "expected_steps_worst": worst.start,
                       "expected_steps_best": rep["best_start"]},
             **({"seconds": {"load": t_load, "solve": t_solve}} if model_file else {}),
+            **({"intervals": irep.to_dict()} if irep is not None else {}),
         })
         return OK
     print(f"task {task.name!r} under strategy {strategy.name!r}: {task.n_states} states, "
@@ -146,6 +153,10 @@ def _analyze(args: argparse.Namespace) -> int:
               f"{_num(d.mean)}, sd {_num(math.sqrt(d.variance)) if np.isfinite(d.variance) else 'inf'}, "
               f"median {_num(d.quantile(0.5))}, 95th percentile {_num(d.quantile(0.95))} "
               f"(horizon {d.horizon}, mass beyond {d.tail:.2g})")
+    if irep is not None:
+        from jostle.commands._intervals import print_interval_report
+
+        print_interval_report(irep)
     return OK
 
 

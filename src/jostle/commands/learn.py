@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from pathlib import Path
@@ -31,8 +30,9 @@ def register(sub: Any) -> None:
     p.add_argument("--discretise", action="append", default=None, metavar="FEATURE=E1,E2,...",
                    help="bin a continuous feature (columns FEATURE and next_FEATURE) by these edges")
     p.add_argument("-o", "--output", type=Path, default=None,
-                   help="write the point-estimate task file (TOML or JSON), with the confidence sets "
-                   "in a sidecar OUTPUT.sets.json")
+                   help="write the learned task file (TOML or JSON): the empirical distributions "
+                   "with the confidence sets inline (intervals, or radius.ACTION.STATE for L1 "
+                   "balls); jostle analyze OUTPUT analyses both")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_learn)
 
@@ -41,28 +41,18 @@ def _fin(x: float) -> Any:
     return x if math.isfinite(x) else "inf"
 
 
-def _sets_dict(lt: Any) -> dict[str, Any]:
-    amb = lt.ambiguity
-    m = lt.task.model
-    names = lt.task.state_names
-    rows = []
-    for p in range(m.n_pairs):
-        a = int(m.pair_action[p])
-        if a < 0:
-            continue
-        r = int(m.pair_ptr[p])
-        lo, hi = int(amb.row_ptr[r]), int(amb.row_ptr[r + 1])
-        row: dict[str, Any] = {"state": names[int(m.pair_state[p])], "action": lt.task.action_names[a]}
-        if lt.bound == "weissman":
-            row["center"] = {names[int(amb.succ[k])]: float(amb.center_prob[k]) for k in range(lo, hi)}
-            row["radius"] = float(amb.radius[r])
-        else:
-            row["intervals"] = {names[int(amb.succ[k])]: [float(amb.lower[k]), float(amb.upper[k])]
-                                for k in range(lo, hi)}
-        rows.append(row)
-    return {"format": "jostle-confidence-sets/1", "bound": lt.bound, "support": lt.support,
-            "confidence": lt.confidence,
-            "delta_per_pair": lt.delta_pair, "statement": lt.statement, "rows": rows}
+def _remove_stale_sidecar(task_file: Path) -> None:
+    """Delete ``TASK.sets.json`` when it is a confidence-set sidecar (older ``jostle learn -o``)."""
+    from jostle.io.files import SIDECAR_FORMAT, sidecar_path
+
+    side = sidecar_path(task_file)
+    try:
+        with side.open("rb") as f:
+            head = f.read(4096)
+    except OSError:
+        return
+    if SIDECAR_FORMAT.encode() in head:
+        side.unlink(missing_ok=True)
 
 
 def _learn(args: Any) -> int:
@@ -81,13 +71,14 @@ def _learn(args: Any) -> int:
            "support": lt.support, "steps_logged": counts.n_steps, "episodes": counts.n_episodes,
            "expected_steps": band.to_dict(), "statement": lt.statement}
     if args.output is not None:
-        save_task(lt.task, args.output)
-        side = args.output.with_name(args.output.name + ".sets.json")
-        tmp = side.with_name(side.name + ".tmp")
-        tmp.write_text(json.dumps(_sets_dict(lt), indent=1) + "\n")
-        tmp.replace(side)
+        # the confidence sets go inline (intervals or radius.ACTION.STATE); a sidecar left by an
+        # older jostle learn -o at the same path would otherwise be read as stale sets
+        desc = (f"learned by jostle learn from {args.log.name}: {counts.n_steps} steps, "
+                f"{counts.n_episodes} episodes; confidence sets: {lt.bound} bound, "
+                f"support {lt.support}, delta per state-action {lt.delta_pair:.6g}; {lt.statement}")
+        save_task(lt.task, args.output, ambiguity=lt.ambiguity, description=desc)
+        _remove_stale_sidecar(args.output)
         out["task_file"] = str(args.output)
-        out["sets_file"] = str(side)
     if args.json:
         emit_json(out)
         return OK

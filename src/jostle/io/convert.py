@@ -4,12 +4,21 @@ The shape (``format = "jostle-task/1"``) is documented in ``docs/taskfile.md`` w
 shipped as ``jostle/schemas/jostle-task-1.schema.json``.  Validation is complete before anything is
 built: a bad entry raises :class:`~jostle.errors.TaskFileError` with one line naming the source
 (file), the action, the state and the offending value; nothing is partially loaded.
+
+A task file may also give **ambiguity sets** (issue 17): a successor written as an interval
+``open = ["1/10", "3/10"]`` (or ``[lower, nominal, upper]``) makes its row an interval row, and a
+top-level table ``radius.ACTION.STATE = r`` makes the rows of that state-action L1 balls of radius
+``r`` around the written distribution.  :func:`task_and_sets_from_dict` returns the task (its rows
+are the nominal distributions) with the :class:`~jostle.model.ambiguity.IntervalSet` or
+:class:`~jostle.model.ambiguity.L1BallSet` parallel to its model's rows; :func:`task_from_dict`
+returns the task alone.  The syntax is documented in ``docs/taskfile.md``.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
@@ -17,21 +26,27 @@ import numpy as np
 
 from jostle._validate import is_decimal_text, parse_number_text
 from jostle._validate import shorten as _s
-from jostle.errors import TaskFileError
+from jostle.errors import ModelValidationError, TaskFileError
+from jostle.model.ambiguity import AmbiguitySet, IntervalSet, L1BallSet
 from jostle.model.builders import from_coo
 from jostle.model.sparse import STAY_ACTION
 from jostle.model.task import SENSOR_KINDS, Sensor, Task
 from jostle.strategy.tabular import StationaryStrategy, strategy_from_table
 
-__all__ = ["FORMAT", "parse_probability", "task_from_dict", "task_to_dict"]
+__all__ = ["FORMAT", "parse_probability", "parse_radius", "task_and_sets_from_dict",
+           "task_from_dict", "task_to_dict"]
 
 FORMAT = "jostle-task/1"
 _TOP_KEYS = {"format", "name", "states", "goal", "start", "actions", "sensor", "strategies",
-             "description"}
+             "description", "radius"}
 
 
 #: Tolerance on the sum of a distribution written with decimals (fractions must sum to exactly 1).
 DECIMAL_SUM_ATOL = Fraction(1, 10**9)
+
+
+#: Smallest positive probability accepted (below it float64 loses the value).
+_TINY = Fraction(1, 10**300)
 
 
 def _is_decimal(x: object) -> bool:
@@ -64,7 +79,7 @@ def parse_probability(x: object, where: str) -> Fraction:
         raise TaskFileError(f"{where}: probability {_s(x)} is negative")
     if val > 1:
         raise TaskFileError(f"{where}: probability {_s(x)} exceeds 1")
-    if val > 0 and val < Fraction(1, 10**300):
+    if val > 0 and val < _TINY:
         raise TaskFileError(f"{where}: probability {_s(x)} is too small to represent (below 1e-300)")
     return val
 
@@ -102,8 +117,128 @@ def _names(d: Mapping[str, Any], key: str, src: str, *, known: dict[str, int] | 
     return v
 
 
-def _outcome_rows(spec: object, where: str, sidx: dict[str, int]) -> list[dict[int, Fraction]]:
-    """Rows of one (action, state) entry: a list of distributions {next: p}."""
+@dataclass
+class _Row:
+    """One row of an (action, state) entry as written.
+
+    ``nominal`` holds the point distribution's positive entries (not yet normalised);
+    ``bounds`` holds ``(lower, upper)`` for every listed successor, zeros included (for a point
+    row the normalised ``(p, p)``); ``interval`` says whether some entry was written as an
+    interval.
+    """
+
+    nominal: dict[int, Fraction]
+    bounds: dict[int, tuple[Fraction, Fraction]]
+    interval: bool = False
+
+
+def _point_row(j: int) -> _Row:
+    return _Row({j: Fraction(1)}, {j: (Fraction(1), Fraction(1))})
+
+
+def _interval_entry(p: list[Any], where: str) -> tuple[Fraction, Fraction | None, Fraction, bool]:
+    """``[lower, upper]`` or ``[lower, nominal, upper]`` -> (lower, nominal or None, upper, decimal)."""
+    if len(p) not in (2, 3):
+        n = f"{len(p)} entr{'y' if len(p) == 1 else 'ies'}"
+        raise TaskFileError(f"{where}: interval {_s(p, 80)} has {n}; expected [lower, upper] or "
+                            "[lower, nominal, upper]")
+    parts = ("lower bound", "upper bound") if len(p) == 2 else ("lower bound", "nominal",
+                                                               "upper bound")
+    vals = [parse_probability(x, f"{where}, {part}") for x, part in zip(p, parts, strict=True)]
+    lo, hi = vals[0], vals[-1]
+    mid = vals[1] if len(vals) == 3 else None
+    if lo > hi:
+        raise TaskFileError(f"{where}: interval {_s(p, 80)}: lower bound {_frac(lo)} exceeds upper "
+                            f"bound {_frac(hi)}")
+    decimal = any(_is_decimal(x) for x in p)
+    tol = DECIMAL_SUM_ATOL if decimal else Fraction(0)
+    if mid is not None and not lo - tol <= mid <= hi + tol:
+        raise TaskFileError(f"{where}: interval {_s(p, 80)}: nominal {_frac(mid)} outside "
+                            f"[{_frac(lo)}, {_frac(hi)}]")
+    return lo, mid, hi, decimal
+
+
+#: Longest fraction text of a nominal kept exact (longer ones are rounded, see :func:`_settle`).
+_NOMINAL_CHARS = 40
+
+
+def _settle(nom: dict[int, Fraction], entries: dict[int, tuple[Fraction, Fraction | None, Fraction]]
+            ) -> dict[int, Fraction]:
+    """A nominal summing to exactly 1, inside the intervals when the set is exactly non-empty.
+
+    Kept as is when it already sums to 1 with short fractions (at most :data:`_NOMINAL_CHARS`
+    characters: what files of exact fractions give).  Otherwise (decimal bounds, whose centre has
+    huge denominators, or decimals summing to 1 only within 1e-9) each entry is rounded to the
+    float64 decimal nearest and clipped into its interval, and the residual ``1 - sum`` is moved
+    into the entries with the most room first.  So the nominal row needs no renormalisation and a
+    written file reads back to the same nominal.
+    """
+    lo = {j: e[0] for j, e in entries.items()}
+    hi = {j: e[2] for j, e in entries.items()}
+    if sum(nom.values(), Fraction(0)) == 1 and all(
+            len(str(q)) <= _NOMINAL_CHARS and lo[j] <= q <= hi[j] for j, q in nom.items()):
+        return nom
+    out = {j: min(max(Fraction(repr(float(q))), lo[j]), hi[j]) for j, q in nom.items()}
+    d = 1 - sum(out.values(), Fraction(0))
+    if d > 0:
+        for j in sorted(out, key=lambda j: (out[j] - hi[j], j)):  # most room first
+            step = min(d, max(hi[j] - out[j], Fraction(0)))
+            out[j] += step
+            d -= step
+    elif d < 0:
+        for j in sorted(out, key=lambda j: (lo[j] - out[j], j)):
+            step = min(-d, max(out[j] - lo[j], Fraction(0)))
+            out[j] -= step
+            d += step
+    if d != 0:  # the set is empty but within the decimal tolerance: the sum still must be 1
+        j = max(out, key=lambda j: (out[j], -j))
+        out[j] = max(out[j] + d, Fraction(0))
+    return out
+
+
+def _interval_row(entries: dict[int, tuple[Fraction, Fraction | None, Fraction]], decimal: bool,
+                  w: str) -> _Row:
+    """Check an interval row's set is non-empty and pick its nominal distribution.
+
+    The nominal is the written one when every interval gives ``[lower, nominal, upper]`` (point
+    entries count as their own nominal), else the centre ``l + (u - l) (1 - sum l) / sum (u - l)``
+    (the lower bounds plus the free mass spread in proportion to each interval's width: a member
+    of the set, and :meth:`IntervalSet.center`).
+    """
+    sl = sum((e[0] for e in entries.values()), Fraction(0))
+    su = sum((e[2] for e in entries.values()), Fraction(0))
+    tol = DECIMAL_SUM_ATOL if decimal else Fraction(0)
+    how = " within 1e-9 (decimals)" if decimal else ""
+    if sl > 1 + tol:
+        raise TaskFileError(f"{w}: lower bounds sum to {float(sl)!r} ({_frac(sl)}); expected at "
+                            f"most 1{how}: no distribution fits the intervals")
+    if su < 1 - tol:
+        raise TaskFileError(f"{w}: upper bounds sum to {float(su)!r} ({_frac(su)}); expected at "
+                            f"least 1{how}: no distribution fits the intervals")
+    given = [e[1] for e in entries.values()]
+    if all(g is not None for g in given):
+        nom = {j: e[1] for j, e in entries.items() if e[1] is not None}
+        _check_sum(sum(nom.values(), Fraction(0)), decimal, w, "nominal probabilities")
+    elif any(g is not None and e[0] != e[2] for g, e in zip(given, entries.values(), strict=True)):
+        raise TaskFileError(f"{w}: some intervals give a nominal ([lower, nominal, upper]) and "
+                            "others do not ([lower, upper]); give it for every interval or none")
+    elif sl >= 1:
+        nom = {j: e[0] / sl for j, e in entries.items()}
+    elif su <= 1:
+        nom = {j: e[2] / su for j, e in entries.items()}
+    else:
+        frac = (1 - sl) / (su - sl)
+        nom = {j: e[0] + (e[2] - e[0]) * frac for j, e in entries.items()}
+    nom = _settle(nom, entries)
+    # a nominal below what float64 represents is dropped from the point row (it stays in the set)
+    nominal = {j: q for j, q in nom.items() if q > 0 and float(q) > 0}
+    if not nominal:  # cannot happen for a non-empty set; be safe
+        raise TaskFileError(f"{w}: the nominal distribution is empty")
+    return _Row(nominal, {j: (e[0], e[2]) for j, e in entries.items()}, True)
+
+
+def _outcome_rows(spec: object, where: str, sidx: dict[str, int]) -> list[_Row]:
+    """Rows of one (action, state) entry: a list of distributions {next: p} (with their sets)."""
 
     def state_of(name: object) -> int:
         if not isinstance(name, str):
@@ -112,22 +247,32 @@ def _outcome_rows(spec: object, where: str, sidx: dict[str, int]) -> list[dict[i
             raise TaskFileError(f"{where}: unknown next state {_s(name)}")
         return sidx[name]
 
-    def dist(d: Mapping[str, Any], w: str) -> dict[int, Fraction]:
+    def dist(d: Mapping[str, Any], w: str) -> _Row:
         if not d:
             raise TaskFileError(f"{w}: empty distribution")
-        out: dict[int, Fraction] = {}
+        entries: dict[int, tuple[Fraction, Fraction | None, Fraction]] = {}
         decimal = False
+        interval = False
         for k, p in d.items():
             j = state_of(k)
-            pr = parse_probability(p, f"{w}, next state {_s(k)}")
-            decimal = decimal or _is_decimal(p)
-            if pr > 0:
-                out[j] = pr
-        _check_sum(sum(out.values(), Fraction(0)), decimal, w)
-        return out
+            wk = f"{w}, next state {_s(k)}"
+            if isinstance(p, list):
+                lo, mid, hi, dec = _interval_entry(p, wk)
+                interval = True
+            else:
+                lo = hi = parse_probability(p, wk)
+                mid, dec = lo, _is_decimal(p)
+            decimal = decimal or dec
+            entries[j] = (lo, mid, hi)
+        if interval:
+            return _interval_row(entries, decimal, w)
+        out = {j: e[0] for j, e in entries.items() if e[0] > 0}
+        tot = sum(out.values(), Fraction(0))
+        _check_sum(tot, decimal, w)
+        return _Row(out, {j: (e[0] / tot, e[0] / tot) for j, e in entries.items()})
 
     if isinstance(spec, str):
-        return [{state_of(spec): Fraction(1)}]
+        return [_point_row(state_of(spec))]
     if isinstance(spec, Mapping):
         return [dist(spec, where)]
     if isinstance(spec, list):
@@ -139,7 +284,7 @@ def _outcome_rows(spec: object, where: str, sidx: dict[str, int]) -> list[dict[i
                 if x in seen:
                     raise TaskFileError(f"{where}: outcome set lists {_s(x)} twice")
                 seen.add(x)
-            return [{state_of(x): Fraction(1)} for x in spec]
+            return [_point_row(state_of(x)) for x in spec]
         if all(isinstance(x, Mapping) for x in spec):
             return [dist(x, f"{where}, distribution {i}") for i, x in enumerate(spec)]
         raise TaskFileError(
@@ -148,6 +293,105 @@ def _outcome_rows(spec: object, where: str, sidx: dict[str, int]) -> list[dict[i
     raise TaskFileError(
         f"{where}: outcome {_s(spec)} is not a state name, a list of states, a distribution or a "
         "list of distributions")
+
+
+def parse_radius(x: object, where: str) -> Fraction:
+    """An L1-ball radius in ``[0, 2]`` from a number or an exact fraction string, as a Fraction.
+
+    Same number grammar as :func:`parse_probability`; 2 is the largest L1 distance between two
+    distributions (a ball of radius 2 is the whole simplex over the row's successors).
+
+    Raises
+    ------
+    TaskFileError
+        One line naming ``where`` and the value.
+    """
+    if isinstance(x, bool) or not isinstance(x, int | float | str):
+        raise TaskFileError(f"{where}: radius {_s(x)} is not a number or fraction string")
+    if isinstance(x, int):
+        if x.bit_length() > 64:
+            raise TaskFileError(f"{where}: radius {_s(x, 60)} outside [0, 2]")
+        val = Fraction(x)
+    elif isinstance(x, float):
+        if not math.isfinite(x):
+            raise TaskFileError(f"{where}: radius {_s(x)} is not finite")
+        val = Fraction(repr(x))
+    else:
+        val = parse_number_text(x, where, what="radius", error=TaskFileError)
+    if not 0 <= val <= 2:
+        raise TaskFileError(f"{where}: radius {_s(x)} outside [0, 2]; expected an L1 distance "
+                            "between distributions (2 covers the whole simplex)")
+    return val
+
+
+def _radii(d: Mapping[str, Any], src: str, actions: Mapping[str, Any],
+           n_rows: dict[tuple[str, str], int]) -> dict[tuple[str, str], list[Fraction]]:
+    """``radius.ACTION.STATE = r`` (or a list, one per distribution) -> {(action, state): radii}."""
+    spec = d.get("radius", {})
+    if not isinstance(spec, Mapping):
+        raise TaskFileError(f"{src}: 'radius' must be a table radius.ACTION.STATE = r, got "
+                            f"{_s(spec)}")
+    out: dict[tuple[str, str], list[Fraction]] = {}
+    for an, table in spec.items():
+        if an not in actions:
+            raise TaskFileError(f"{src}: radius names unknown action {_s(an)}")
+        if not isinstance(table, Mapping):
+            raise TaskFileError(f"{src}: radius.{an} must be a table STATE = r, got {_s(table)}")
+        for sn, r in table.items():
+            where = f"{src}: radius of action {_s(an)}, state {_s(sn)}"
+            k = n_rows.get((an, sn))
+            if k is None:
+                raise TaskFileError(f"{where}: action {_s(an)} has no outcome at state {_s(sn)}")
+            if isinstance(r, list):
+                if len(r) != k:
+                    raise TaskFileError(f"{where}: {len(r)} radii for {k} distribution(s); give "
+                                        "one radius, or one per distribution")
+                out[(an, sn)] = [parse_radius(x, f"{where}, distribution {i}")
+                                 for i, x in enumerate(r)]
+            else:
+                out[(an, sn)] = [parse_radius(r, where)] * k
+    return out
+
+
+def _ambiguity(model: Any, rows: dict[tuple[int, int, int], _Row],
+               radii: dict[tuple[int, int], list[Fraction]] | None) -> AmbiguitySet:
+    """The sets parallel to ``model``'s rows (implicit stays: the point mass on the state).
+
+    Intervals (``radii is None``): each row over its listed successors, ``[p, p]`` for point
+    entries.  L1 balls: centre = the row's normalised distribution over its listed successors
+    (zeros included), radius from ``radii`` (0 where none is given).
+    """
+    row_ptr = [0]
+    succ: list[int] = []
+    a_col: list[float] = []
+    b_col: list[float] = []
+    radius: list[float] = []
+    for p in range(model.n_pairs):
+        s, a = int(model.pair_state[p]), int(model.pair_action[p])
+        for ci in range(int(model.pair_ptr[p + 1]) - int(model.pair_ptr[p])):
+            if a == STAY_ACTION:
+                items: list[tuple[int, float, float]] = [(s, 1.0, 1.0)]
+                r = 0.0
+            else:
+                row = rows[(s, a, ci)]
+                if radii is None:
+                    items = [(j, float(lo), float(hi)) for j, (lo, hi) in sorted(row.bounds.items())]
+                else:
+                    tot = sum(row.nominal.values(), Fraction(0))
+                    items = [(j, float(row.nominal.get(j, Fraction(0)) / tot), 0.0)
+                             for j in sorted(row.bounds)]
+                rl = radii.get((s, a)) if radii is not None else None
+                r = float(rl[ci]) if rl else 0.0
+            for j, x, y in items:
+                succ.append(j)
+                a_col.append(x)
+                b_col.append(y)
+            row_ptr.append(len(succ))
+            radius.append(r)
+    n = model.n_states
+    if radii is None:
+        return IntervalSet(n, np.array(row_ptr), np.array(succ), np.array(a_col), np.array(b_col))
+    return L1BallSet(n, np.array(row_ptr), np.array(succ), np.array(a_col), np.array(radius))
 
 
 def _sensor(d: Mapping[str, Any], src: str, states: list[str], goal: np.ndarray) -> Sensor:
@@ -224,6 +468,9 @@ def _sensor(d: Mapping[str, Any], src: str, states: list[str], goal: np.ndarray)
 def task_from_dict(d: Mapping[str, Any], *, source: str = "<dict>") -> Task:
     """Build and validate a :class:`Task` from a task-file dictionary.
 
+    A document with ambiguity sets (intervals, ``radius``) gives its nominal task; the sets are
+    validated all the same (see :func:`task_and_sets_from_dict`).
+
     Parameters
     ----------
     d : mapping
@@ -242,6 +489,58 @@ def task_from_dict(d: Mapping[str, Any], *, source: str = "<dict>") -> Task:
     ...                     "goal": ["G"], "actions": {"flip": {"a": {"G": "1/2", "a": "1/2"}}}})
     >>> t
     Task('coin', n_states=2, n_actions=1, goal=1, start=1, sensor='goal')
+    """
+    return task_and_sets_from_dict(d, source=source)[0]
+
+
+def task_and_sets_from_dict(d: Mapping[str, Any], *, source: str = "<dict>"
+                            ) -> tuple[Task, AmbiguitySet | None]:
+    """Build a :class:`Task` and its ambiguity sets from a task-file dictionary.
+
+    Parameters
+    ----------
+    d : mapping
+        The parsed TOML/JSON document.
+    source : str
+        Name used in error messages (the file path).
+
+    Returns
+    -------
+    (Task, IntervalSet or L1BallSet or None)
+        The task, whose rows are the nominal distributions, and the sets parallel to
+        ``task.model``'s rows: an :class:`IntervalSet` when some successor is written as an
+        interval (point entries and point rows are the degenerate intervals ``[p, p]``), an
+        :class:`L1BallSet` when the document has a ``radius`` table (state-actions without a
+        radius get radius 0), ``None`` for a point task.  Implicit stay rows (goal states, dead
+        ends) are the point mass on their state.
+
+    Raises
+    ------
+    TaskFileError
+        One line naming the source, the action, the state and the offending value: an interval
+        with ``lower > upper`` or a bound outside ``[0, 1]``, a row whose lower bounds sum above 1
+        or upper bounds below 1 (exactly for fractions, within 1e-9 for decimals), a radius
+        outside ``[0, 2]``, a nominal outside its interval, nominals given for some intervals of
+        a row but not others, or intervals and radii in one document.
+
+    Notes
+    -----
+    The nominal distribution of an interval row is the written one when every interval is
+    ``[lower, nominal, upper]``; otherwise the set's centre ``l_i + (u_i - l_i) (1 - sum l) /
+    sum (u - l)`` (exact fractions), a member of the set; with decimal bounds it is rounded to
+    float64 decimals and its residual moved to where the intervals leave room, so it sums to
+    exactly 1 inside the set (``_settle``).  An L1 ball's centre is the written
+    distribution, over the successors listed (zeros included: the ball ranges over them).
+
+    Examples
+    --------
+    >>> t, s = task_and_sets_from_dict({"format": "jostle-task/1", "name": "coin",
+    ...     "states": ["a", "G"], "goal": ["G"],
+    ...     "actions": {"flip": {"a": {"G": ["1/4", "3/4"], "a": ["1/4", "3/4"]}}}})
+    >>> s
+    IntervalSet(n_states=2, n_rows=2, nnz=3)
+    >>> [str(p) for p in t.prob_exact]
+    ['1/2', '1/2', '1']
     """
     src = source
     if not isinstance(d, Mapping):
@@ -277,6 +576,9 @@ def task_from_dict(d: Mapping[str, Any], *, source: str = "<dict>") -> Task:
     anames = list(actions)
     cols: tuple[list[int], list[int], list[int], list[int]] = ([], [], [], [])
     probs: list[Fraction] = []
+    set_rows: dict[tuple[int, int, int], _Row] = {}
+    n_rows: dict[tuple[str, str], int] = {}
+    first_interval: str | None = None
     for ai, an in enumerate(anames):
         table = actions[an]
         if not isinstance(an, str) or not an:
@@ -287,12 +589,23 @@ def task_from_dict(d: Mapping[str, Any], *, source: str = "<dict>") -> Task:
             where = f"{src}: action {_s(an)}, state {_s(sn)}"
             if sn not in sidx:
                 raise TaskFileError(f"{where}: unknown state {_s(sn)}")
-            for ci, row in enumerate(_outcome_rows(spec, where, sidx)):
-                tot = sum(row.values(), Fraction(0))
-                for t, p in sorted(row.items()):
+            rows = _outcome_rows(spec, where, sidx)
+            n_rows[(an, sn)] = len(rows)
+            for ci, row in enumerate(rows):
+                set_rows[(sidx[sn], ai, ci)] = row
+                if row.interval and first_interval is None:
+                    first_interval = where
+                tot = sum(row.nominal.values(), Fraction(0))
+                for t, p in sorted(row.nominal.items()):
                     for col, v in zip(cols, (sidx[sn], ai, ci, t)):
                         col.append(v)
                     probs.append(p / tot)
+    radii = _radii(d, src, actions, n_rows)
+    if radii and first_interval is not None:
+        an, sn = next(iter(radii))
+        raise TaskFileError(
+            f"{first_interval}: intervals in a task with L1-ball radii (radius of action "
+            f"{_s(an)}, state {_s(sn)}); a task's sets are all intervals or all L1 balls")
     sensor = _sensor(d, src, states, goal)
     if not cols[0]:
         raise TaskFileError(f"{src}: no action applies in any state")
@@ -306,6 +619,11 @@ def task_from_dict(d: Mapping[str, Any], *, source: str = "<dict>") -> Task:
     exact_sorted = [probs[i] for i in order]
     exact_full = _align_exact(model, s_[order], a_[order], c_[order], t_[order], exact_sorted)
     task = Task(name, model, goal, start, sensor, exact_full)
+    aset: AmbiguitySet | None = None
+    if first_interval is not None or radii:
+        rad = None if first_interval is not None else {
+            (sidx[sn], anames.index(an)): r for (an, sn), r in radii.items()}
+        aset = _ambiguity(model, set_rows, rad)
     strategies = d.get("strategies", {})
     if not isinstance(strategies, Mapping):
         raise TaskFileError(f"{src}: 'strategies' must be a table of strategies")
@@ -320,7 +638,7 @@ def task_from_dict(d: Mapping[str, Any], *, source: str = "<dict>") -> Task:
         body = {k: v for k, v in sspec.items() if k != "information"}
         built[sname] = strategy_from_table(task, sname, info, body, source=src)
     object.__setattr__(task, "strategies", built)
-    return task
+    return task, aset
 
 
 def _align_exact(model: Any, s: np.ndarray, a: np.ndarray, c: np.ndarray, t: np.ndarray,
@@ -343,33 +661,123 @@ def _fmt_prob(p: Fraction) -> str | float:
     return str(p) if p.denominator != 1 else float(p)
 
 
-def task_to_dict(task: Task, *, strategies: Mapping[str, StationaryStrategy] | None = None
+def _set_row(aset: AmbiguitySet, r: int, nominal: dict[int, Fraction], names: tuple[str, ...],
+             where: str) -> tuple[dict[str, Any] | None, float]:
+    """Row ``r`` of ``aset`` in task-file form: ``(entries or None when it is the point row, radius)``.
+
+    Interval entries are ``[lower, nominal, upper]`` (floats, the nominal exact), degenerate
+    ones the nominal alone; an L1 row lists the nominal over the ball's successors, zeros
+    included.
+    """
+    lo, hi = int(aset.row_ptr[r]), int(aset.row_ptr[r + 1])
+    succ = [int(j) for j in aset.succ[lo:hi]]
+    missing = sorted(set(nominal) - set(succ))
+    if missing:
+        raise ModelValidationError(f"{where}: next state {_s(names[missing[0]])} has nominal "
+                                   f"probability {float(nominal[missing[0]])!r} but is not a "
+                                   "successor of the ambiguity set's row")
+    if isinstance(aset, L1BallSet):
+        c = aset.center_prob[lo:hi]
+        for j, cj in zip(succ, c, strict=True):
+            if abs(float(cj) - float(nominal.get(j, Fraction(0)))) > 1e-12:
+                raise ModelValidationError(
+                    f"{where}, next state {_s(names[j])}: the L1 ball's centre {float(cj)!r} "
+                    f"differs from the nominal {float(nominal.get(j, Fraction(0)))!r}; the task "
+                    "file's ball is centred on the nominal distribution")
+        r_ = min(float(aset.radius[r]), 2.0)  # a radius >= 2 is the whole simplex
+        if succ == sorted(nominal):
+            return None, r_
+        return {names[j]: _fmt_prob(nominal.get(j, Fraction(0))) for j in succ}, r_
+    out: dict[str, Any] = {}
+    plain = succ == sorted(nominal)
+    for k, j in zip(range(lo, hi), succ, strict=True):
+        lk, uk = float(aset.lower[k]), float(aset.upper[k])
+        q = nominal.get(j, Fraction(0))
+        if not lk - 1e-9 <= float(q) <= uk + 1e-9:  # the reader's tolerance for decimals
+            raise ModelValidationError(
+                f"{where}, next state {_s(names[j])}: nominal {float(q)!r} outside the interval "
+                f"[{lk!r}, {uk!r}]")
+        if lk == uk == float(q):
+            out[names[j]] = _fmt_prob(q)
+        else:
+            plain = False
+            # a bound equal (in float64) to the nominal is written as the nominal itself, so the
+            # reader's exact check lower <= nominal <= upper holds for the same floats
+            fq = _fmt_prob(q)
+            out[names[j]] = [fq if lk == float(q) else lk, fq, fq if uk == float(q) else uk]
+    return (None if plain else out), 0.0
+
+
+def task_to_dict(task: Task, *, strategies: Mapping[str, StationaryStrategy] | None = None,
+                 ambiguity: AmbiguitySet | None = None, description: str | None = None
                  ) -> dict[str, Any]:
     """The task-file dictionary of ``task`` (inverse of :func:`task_from_dict`).
 
     Probabilities are written as exact fraction strings when the task carries exact values.
+
+    Parameters
+    ----------
+    task : Task
+    strategies : mapping, optional
+        Strategies to write (default: the task's stationary ones).
+    ambiguity : IntervalSet or L1BallSet, optional
+        Sets parallel to ``task.model``'s rows, written inline (inverse of
+        :func:`task_and_sets_from_dict`): interval entries as ``[lower, nominal, upper]``
+        (bounds as floats, exactly as stored), an L1 ball as its row's distribution over the
+        ball's successors (zeros included) and ``radius.ACTION.STATE`` (``min(r, 2)``: a ball of
+        radius 2 is already the whole simplex).  Every non-stay row of an L1 task gets a radius.
+    description : str, optional
+        Free text written as ``description``.
+
+    Raises
+    ------
+    ModelValidationError
+        When ``ambiguity`` does not parallel the model's rows, a nominal probability lies
+        outside its row's set, or an L1 ball's centre differs from the nominal row.
     """
     m = task.model
     names = task.state_names
     exact = task.prob_exact
+    if ambiguity is not None and (ambiguity.n_rows != m.n_rows
+                                  or ambiguity.n_states != m.n_states):
+        raise ModelValidationError(
+            f"ambiguity set has {ambiguity.n_rows} rows over {ambiguity.n_states} states; the "
+            f"task's model has {m.n_rows} rows over {m.n_states} states")
     actions: dict[str, dict[str, Any]] = {a: {} for a in task.action_names}
+    radius: dict[str, dict[str, Any]] = {}
     for p in range(m.n_pairs):
         a = int(m.pair_action[p])
         if a == STAY_ACTION:
             continue
         s = int(m.pair_state[p])
         rows = []
+        set_rows: list[dict[str, Any] | None] = []
+        radii: list[float] = []
         for r in range(int(m.pair_ptr[p]), int(m.pair_ptr[p + 1])):
             lo, hi = int(m.row_ptr[r]), int(m.row_ptr[r + 1])
-            rows.append({names[int(m.succ[k])]: (exact[k] if exact else Fraction(float(m.prob[k])))
-                         for k in range(lo, hi)})
+            nominal = {int(m.succ[k]): (exact[k] if exact else Fraction(float(m.prob[k])))
+                       for k in range(lo, hi)}
+            rows.append({names[j]: v for j, v in nominal.items()})
+            if ambiguity is not None:
+                where = (f"action {_s(task.action_names[a])}, state {_s(names[s])}, "
+                         f"distribution {r - int(m.pair_ptr[p])}")
+                sr, rad = _set_row(ambiguity, r, nominal, names, where)
+                set_rows.append(sr)
+                radii.append(rad)
         nexts = [next(iter(r)) for r in rows]
-        if all(len(r) == 1 for r in rows) and len(set(nexts)) == len(nexts):
-            spec: Any = nexts[0] if len(nexts) == 1 else nexts
+        if any(sr is not None for sr in set_rows):
+            dists = [sr if sr is not None else {k: _fmt_prob(v) for k, v in r.items()}
+                     for sr, r in zip(set_rows, rows, strict=True)]
+            spec: Any = dists[0] if len(dists) == 1 else dists
+        elif all(len(r) == 1 for r in rows) and len(set(nexts)) == len(nexts):
+            spec = nexts[0] if len(nexts) == 1 else nexts
         else:
             dists = [{k: _fmt_prob(v) for k, v in r.items()} for r in rows]
             spec = dists[0] if len(dists) == 1 else dists
         actions[task.action_names[a]][names[s]] = spec
+        if isinstance(ambiguity, L1BallSet):
+            radius.setdefault(task.action_names[a], {})[names[s]] = (
+                radii[0] if len(set(radii)) == 1 else radii)
     sensor = task.sensor
     assert sensor is not None
     sens: dict[str, Any] = {"type": sensor.kind}
@@ -396,6 +804,11 @@ def task_to_dict(task: Task, *, strategies: Mapping[str, StationaryStrategy] | N
         "actions": actions,  # an action that applies nowhere stays, as an empty table
         "sensor": sens,
     }
+    if description is not None:
+        out = {**{k: out[k] for k in ("format", "name")}, "description": str(description),
+               **{k: v for k, v in out.items() if k not in ("format", "name")}}
+    if radius:
+        out["radius"] = radius
     strats = dict(strategies) if strategies is not None else {
         k: v for k, v in task.strategies.items() if isinstance(v, StationaryStrategy)}
     if strats:
