@@ -117,7 +117,11 @@ class InducedModel:
                     and (W.data == 1.0).all())
 
     def exact_weights(self) -> dict[tuple[int, int], Fraction]:
-        """Exact W entries ``{(sensor choice, pair): Fraction}`` (small models only)."""
+        """Exact W entries ``{(sensor choice, pair): Fraction}`` (small models only; built once)."""
+        return dict(self._exact_weights_cached)
+
+    @cached_property
+    def _exact_weights_cached(self) -> dict[tuple[int, int], Fraction]:
         return _exact_weights(self)
 
     def __repr__(self) -> str:
@@ -239,6 +243,11 @@ def _exact_weights(ind: InducedModel) -> dict[tuple[int, int], Fraction]:
     free = ind.goal | m.implicit_stay
     sensor = task.sensor
     assert sensor is not None
+    # the strategy's exact weights grouped by information index, once (scanning the whole table
+    # per state made this quadratic: 1.1 million lookups on a 611-state model)
+    by_info: dict[int, list[tuple[int, Fraction]]] = {}
+    for (i, a), w in strat.table_exact.items():
+        by_info.setdefault(int(i), []).append((int(a), w))
     for s in range(m.n_states):
         base = int(ind.sc_ptr[s])
         if free[s]:
@@ -260,10 +269,9 @@ def _exact_weights(ind: InducedModel) -> dict[tuple[int, int], Fraction]:
         for c, d in enumerate(dists):
             acc: dict[int, Fraction] = {}
             for info, pinfo in d.items():
-                for (i, a), w in strat.table_exact.items():
-                    if i == info:
-                        pair = m.pair_index(s, a)
-                        acc[pair] = acc.get(pair, Fraction(0)) + pinfo * w
+                for a, w in by_info.get(info, ()):
+                    pair = m.pair_index(s, a)
+                    acc[pair] = acc.get(pair, Fraction(0)) + pinfo * w
             _ = key_is_state
             for pair, w in acc.items():
                 if w:
