@@ -6,8 +6,12 @@
 2. On the learned task, times ``interval_expected_steps`` (worst and best, certified) against
    ``jostle.analysis.expected_steps`` on the same induced model with the point distributions,
    and prints the ratio (target: within 2x).
+3. ``--compare``: the same comparison on larger models (the grid family G(N) and a biased walk),
+   each with point intervals ``[p, p]`` and with intervals ``[p - w, p + w]`` (clipped), timing
+   the whole analysis on both sides (qualitative sets included; a fresh model each run, so no
+   cache is reused; best of ``--repeat`` interleaved runs, as the machine may be shared).
 
-    python benchmarks/bench_learn.py [--steps 10000000] [--ring 200]
+    python benchmarks/bench_learn.py [--steps 10000000] [--ring 200] [--compare] [--repeat 5]
 """
 
 from __future__ import annotations
@@ -57,11 +61,58 @@ def _rel_diff(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a[fin] - b[fin]) / np.maximum(1.0, b[fin]), initial=0.0))
 
 
+def _best_of(fns: list, repeat: int) -> list[float]:
+    """Best wall time of each function over ``repeat`` interleaved rounds."""
+    best = [float("inf")] * len(fns)
+    for _ in range(repeat):
+        for i, f in enumerate(fns):
+            t0 = time.perf_counter()
+            f()
+            best[i] = min(best[i], time.perf_counter() - t0)
+    return best
+
+
+def _compare(repeat: int) -> None:
+    """Interval analysis against the point engine on the same induced models (section 3)."""
+    import jostle.tasks
+    from jostle.induced import induce
+    from jostle.strategy import uniform
+
+    print("interval analysis vs point engine, same induced model (qualitative sets included; "
+          f"best of {repeat})")
+    print(f"  {'model':<24}{'states':>8}{'point':>10}{'interval':>10}{'ratio':>8}  agree")
+    for label, task in (("grid G(30)", jostle.tasks.grid(30)), ("grid G(100)", jostle.tasks.grid(100)),
+                        ("walk n=2000, p=3/5", jostle.tasks.random_walk(2000, "3/5")),
+                        ("walk n=20000, p=3/5", jostle.tasks.random_walk(20000, "3/5"))):
+        ind = induce(task, uniform(task))
+        m = ind.model
+        for wlabel, w in (("[p,p]", 0.0), ("[p-.02,p+.02]", 0.02)):
+            lo, hi = np.maximum(m.prob - w, 0.0), np.minimum(m.prob + w, 1.0)
+
+            def interval(lo: np.ndarray = lo, hi: np.ndarray = hi, ind: object = ind) -> object:
+                m = ind.model  # type: ignore[attr-defined]
+                im = IntervalModel(ind, IntervalSet(m.n_states, m.row_ptr, m.succ, lo, hi))  # type: ignore[arg-type]
+                return interval_expected_steps(im, adversary="worst", tol=1e-6)
+
+            def point(ind: object = ind) -> object:
+                return expected_steps(ind, adversary="worst", tol=1e-6)  # type: ignore[arg-type]
+
+            t_p, t_i = _best_of([point, interval], repeat)
+            agree = ""
+            if w == 0.0:
+                agree = f"{_rel_diff(interval().values, point().values):.1e}"  # type: ignore[attr-defined]
+            print(f"  {label + ' ' + wlabel:<24}{m.n_states:>8}{t_p:>9.3f}s{t_i:>9.3f}s"
+                  f"{t_i / t_p:>7.2f}x  {agree}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--steps", type=int, default=10_000_000)
     ap.add_argument("--ring", type=int, default=200)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--compare", action="store_true",
+                    help="also compare on larger models (grid, walk), point and wide intervals")
+    ap.add_argument("--repeat", type=int, default=5, help="timing rounds (best kept)")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
     with tempfile.TemporaryDirectory() as d:
@@ -91,35 +142,38 @@ def main() -> None:
         t0 = time.perf_counter()
         qual = interval_qualitative(im)
         t_q = time.perf_counter() - t0
-        t0 = time.perf_counter()
         w = interval_expected_steps(im, adversary="worst", qual=qual, tol=1e-6)
-        t_w = time.perf_counter() - t0
-        t0 = time.perf_counter()
         b = interval_expected_steps(im, adversary="best", qual=qual, tol=1e-6)
-        t_b = time.perf_counter() - t0
-        t0 = time.perf_counter()
         pw = expected_steps(lt.induced, adversary="worst", tol=1e-6)
-        t_p = time.perf_counter() - t0
-        ratio = t_w / t_p
+
+        def fresh(lt: object = lt) -> IntervalModel:
+            return IntervalModel(lt.induced, lt.ambiguity)  # type: ignore[attr-defined]
+
+        t_w, t_b, t_p = _best_of(
+            [lambda: interval_expected_steps(fresh(), adversary="worst", tol=1e-6),
+             lambda: interval_expected_steps(fresh(), adversary="best", tol=1e-6),
+             lambda lt=lt: expected_steps(lt.induced, adversary="worst", tol=1e-6)], args.repeat)
         print(f"[{bound}, support=observed] learn_task {t_learn:.2f} s; {lt.task.n_states} states, "
               f"{im.ambiguity.nnz:,} set entries")
-        print(f"  interval qualitative {t_q:.3f} s; worst {t_w:.3f} s ({w.n_iter} evaluations), "
-              f"best {t_b:.3f} s ({b.n_iter} iterations); point expected_steps {t_p:.3f} s; "
-              f"worst/point = {ratio:.1f}x (target <= 2x)")
+        print(f"  interval qualitative {t_q:.3f} s; worst {t_w:.4f} s ({w.n_iter} evaluations), "
+              f"best {t_b:.4f} s ({b.n_iter} iterations), both with their qualitative sets; point "
+              f"expected_steps {t_p:.4f} s; worst/point = {t_w / t_p:.2f}x (target <= 2x)")
         print(f"  max over starts: point {pw.start:.4g}, band [{b.start:.4g}, {w.start:.4g}]")
     # the same sparsity: point intervals l = u = p on the nominal rows
     m = lt.induced.model
     pim = IntervalModel(lt.induced, IntervalSet(m.n_states, m.row_ptr, m.succ, m.prob, m.prob))
-    t0 = time.perf_counter()
     pv = interval_expected_steps(pim, adversary="worst", tol=1e-6)
-    t_i = time.perf_counter() - t0
-    t0 = time.perf_counter()
     ev = expected_steps(lt.induced, adversary="worst", tol=1e-6)
-    t_e = time.perf_counter() - t0
-    print(f"point intervals (same rows): interval analysis {t_i:.3f} s (incl. qualitative), "
-          f"engine {t_e:.3f} s, ratio {t_i / t_e:.1f}x; values agree to "
+    t_i, t_e = _best_of(
+        [lambda: interval_expected_steps(
+            IntervalModel(lt.induced, IntervalSet(m.n_states, m.row_ptr, m.succ, m.prob, m.prob)),
+            adversary="worst", tol=1e-6),
+         lambda: expected_steps(lt.induced, adversary="worst", tol=1e-6)], args.repeat)
+    print(f"point intervals (same rows): interval analysis {t_i:.4f} s (incl. qualitative), "
+          f"engine {t_e:.4f} s, ratio {t_i / t_e:.2f}x; values agree to "
           f"{_rel_diff(pv.values, ev.values):.1e}")
-
+    if args.compare:
+        _compare(args.repeat)
 
 if __name__ == "__main__":
     main()

@@ -327,6 +327,19 @@ def _row_cells(r: PlanRow) -> list[Any]:
     return [r.value, ", ".join(f"{a}:{w:.4g}" for a, w in r.actions.items())]
 
 
+def _robust(spec: str, task: Any) -> Any:
+    """The robust optimal plan over a task file's ambiguity sets (None without sets)."""
+    from jostle.commands._model_files import is_model_file
+
+    if is_model_file(spec) or not Path(spec).is_file():
+        return None
+    from jostle.io.files import load_task_with_sets
+    from jostle.planning.robust import plan_robust_min_expected
+
+    sets = load_task_with_sets(spec)[1]
+    return None if sets is None else plan_robust_min_expected(task, sets)
+
+
 def _plan(args: argparse.Namespace) -> int:
     from jostle.planning.dispatch import make_plan
 
@@ -336,6 +349,9 @@ def _plan(args: argparse.Namespace) -> int:
     if args.dot:
         _write_dot(plan, args.dot)
     d = plan.to_dict()
+    robust = _robust(args.task, task) if args.strategy == "optimal" else None  # interval files
+    if robust is not None:
+        d["robust"] = robust.to_dict()
     if args.json:
         emit_json(d)
         return OK
@@ -413,4 +429,14 @@ def _plan(args: argparse.Namespace) -> int:
     elif args.strategy == "optimal" and task.sensor.kind != "perfect":
         print("  (optimal under perfect information: the strategy reads the true state, a "
               "relaxation of this task's sensing)")
+    if robust is not None:  # the task file's ambiguity sets: min over actions, max over the sets
+        acts = robust.to_dict()["actions"]
+        print("\nrobust optimum over the ambiguity sets (the adversary also picks each row's "
+              "distribution inside its set; jostle.planning.robust):")
+        print(format_table([[s, ", ".join(map(str, acts[s])), _num(float(robust.values[i]))]
+                            for i, s in enumerate(task.state_names[: args.limit])],
+                           header=["state", "action", "worst-case expected steps"]))
+        lo, hi = robust.start_bracket
+        print(f"  from the start (the adversary picks): {_num(robust.start)}, the optimum "
+              f"certified in [{_num(lo)}, {_num(hi)}] ({robust.n_iter} improvement steps)")
     return OK

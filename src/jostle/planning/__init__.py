@@ -11,7 +11,8 @@ The modules, bottom to top (each imports only from the ones below it; the import
 * :mod:`~jostle.planning.guesser` (the guessing strategies' engine),
   :mod:`~jostle.planning.belief_graph` (beliefs reachable from a prior),
   :mod:`~jostle.planning.optimal` (perfect information) and :mod:`~jostle.planning.progress`
-  (progress measures, feedback loops);
+  (progress measures, feedback loops), :mod:`~jostle.planning.robust` (the optimal planner on
+  interval models: the adversary picks inside each action's set);
 * :mod:`~jostle.planning.guessing` (guess-and-commit, multi-guess), :mod:`~jostle.planning.select`
   (SELECT covers), :mod:`~jostle.planning.belief` (Bayes-optimal over beliefs) and
   :mod:`~jostle.planning.connectivity`;
@@ -64,6 +65,11 @@ from jostle.planning.plan import (
     worst_case_steps,
 )
 from jostle.planning.progress import ProgressCheck, nominal_labels, plan_feedback, progress_check
+from jostle.planning.robust import (
+    RobustMinExpected,
+    plan_robust_min_expected,
+    robust_almost_sure_region,
+)
 from jostle.planning.select import (
     COVER_KINDS,
     CoverLP,
@@ -79,10 +85,11 @@ __all__ = [
     "BeliefRow", "Connectivity", "CoverGuessRow", "CoverLP", "DistributionRow", "ExecutedCover",
     "GuaranteedPlan", "GuessCover", "GuessRow", "GuessTable", "Guesser", "GuessingInfo",
     "KnowledgeGraph", "KnowledgeRow", "MaxWithin", "MinExpected", "Plan", "PlanFigures", "PlanRow",
-    "ProgressCheck", "SelectCover", "almost_sure_region", "attractor_plan", "belief_mdp",
+    "ProgressCheck", "RobustMinExpected", "SelectCover", "almost_sure_region", "attractor_plan", "belief_mdp",
     "belief_strategy", "check_admissible", "evaluate", "explore_beliefs", "explore_knowledge",
     "knowledge_strategy", "make_plan", "nominal_labels", "plan_belief", "plan_cover_guessing",
     "plan_feedback", "plan_feedback_loop", "plan_guaranteed", "plan_guessing", "plan_max_within",
-    "plan_min_expected", "plan_optimal", "plan_uniform", "progress_check", "select_cover",
+    "plan_min_expected", "plan_optimal", "plan_robust_min_expected", "plan_uniform",
+    "progress_check", "robust_almost_sure_region", "select_cover",
     "select_lp", "worst_case_labels", "worst_case_steps",
 ]
