@@ -74,6 +74,8 @@ QUICK = ("consensus.2-2", "consensus.2-4", "csma.2-2", "firewire_abst.3", "ij.10
          "cdrive.6", "beb.3-4-3")
 REL_TOL = 1e-6
 ABS_TOL = 1e-9
+#: jostle's tolerance (main() sets it from --tol / --precision)
+JOSTLE_TOL = 1e-9
 
 
 def _agreement(a: np.ndarray, b: np.ndarray, precision: float) -> dict[str, Any]:
@@ -110,15 +112,16 @@ def _jostle_fn(query: str, adv_task: Any, act_task: Any
         return induce(adv_task, uniform(adv_task))
 
     if query == "Pmin":
-        return prepare, lambda ind: reach_probability(ind).values
+        return prepare, lambda ind: reach_probability(ind, tol=JOSTLE_TOL).values
     if query == "Pmax":
         if "adversary" not in inspect.signature(reach_probability).parameters:
             return None  # the engine has no Pmax (yet)
-        return prepare, lambda ind: reach_probability(ind, adversary="best").values  # type: ignore[call-arg]
+        return prepare, lambda ind: reach_probability(  # type: ignore[call-arg]
+            ind, adversary="best", tol=JOSTLE_TOL).values
     if query in ("Rmin", "Rmax"):
         adv = "best" if query == "Rmin" else "worst"
-        return prepare, lambda ind: expected_steps(ind, adversary=adv).values
-    return (lambda: act_task), lambda task: plan_min_expected(task).values
+        return prepare, lambda ind: expected_steps(ind, adversary=adv, tol=JOSTLE_TOL).values
+    return (lambda: act_task), lambda task: plan_min_expected(task, tol=JOSTLE_TOL).values
 
 
 def _time_jostle(fns: tuple[Callable[[], Any], Callable[[Any], np.ndarray]],
@@ -359,6 +362,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--timeout", type=float, default=120.0, help="seconds per query and side")
     ap.add_argument("--precision", type=float, default=1e-6,
                     help="Storm's relative precision (its default 1e-6)")
+    ap.add_argument("--tol", type=float, default=None,
+                    help="jostle's certified relative gap (default: Storm's --precision, so both "
+                    "sides are asked for the same accuracy; jostle's own default is 1e-9)")
     ap.add_argument("--exact-max-states", type=int, default=20_000,
                     help="run Storm's exact engine on models up to this size")
     ap.add_argument("--repeat", type=int, default=None,
@@ -399,8 +405,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     methods = STORM_METHODS if not args.methods else [m for m in STORM_METHODS
                                                         if m[0] in args.methods]
     print(f"python {sys.version.split()[0]}; {len(entries)} models; queries {args.queries}; "
-          f"Storm precision {args.precision:g} (relative), methods "
+          f"Storm precision {args.precision:g} (relative), jostle tol "
+          f"{args.tol if args.tol is not None else args.precision:g} (certified), methods "
           f"{', '.join(m[0] for m in methods)}; timeout {args.timeout:g} s", flush=True)
+    global JOSTLE_TOL
+    JOSTLE_TOL = args.tol if args.tol is not None else args.precision
     results = [bench_model(e, queries=args.queries, timeout=args.timeout,
                            precision=args.precision, exact_max_states=args.exact_max_states,
                            repeat=args.repeat, methods=methods) for e in entries]

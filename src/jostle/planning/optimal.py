@@ -148,13 +148,20 @@ def plan_min_expected(task: Task, *, tol: float = 1e-9, max_iter: int = 200) -> 
     act = m.pair_action.astype(np.int64)
     cnt = np.bincount(ps[use], minlength=n)
     w = np.where(use, 1.0 / np.maximum(cnt[ps], 1), 0.0)
+    v = None
     greedy = _greedy_start(task, W, safe, use, tol=tol)
     if greedy is not None:  # the game solved directly: start improvement from its greedy strategy
-        use = use & (~W[ps] | greedy)  # one action per state of W; elsewhere as before
-        w = np.where(use, 1.0 / np.maximum(np.bincount(ps[use], minlength=n)[ps], 1), 0.0)
-    table = sp.csr_array((w[use], (ps[use], act[use])), shape=(n, m.n_actions))
-    strat = StationaryStrategy("optimal", "state", table)
-    v = expected_steps(induce(task, strat), tol=tol).values
+        use_g = use & (~W[ps] | greedy)  # one action per state of W; elsewhere as before
+        w_g = np.where(use_g, 1.0 / np.maximum(np.bincount(ps[use_g], minlength=n)[ps], 1), 0.0)
+        strat = StationaryStrategy("optimal", "state", sp.csr_array(
+            (w_g[use_g], (ps[use_g], act[use_g])), shape=(n, m.n_actions)))
+        v = expected_steps(induce(task, strat), tol=tol).values
+        if not np.isfinite(v[W]).all():  # improper somewhere (a stiff component's rough value)
+            v = None
+    if v is None:  # uniform choice among the safe actions: proper on W
+        table = sp.csr_array((w[use], (ps[use], act[use])), shape=(n, m.n_actions))
+        strat = StationaryStrategy("optimal", "state", table)
+        v = expected_steps(induce(task, strat), tol=tol).values
     it = 0
     for it in range(1, max_iter + 1):  # noqa: B007 - the count is reported
         vv = np.where(np.isfinite(v), v, 0.0)
@@ -241,9 +248,11 @@ def _greedy_start(task: Task, W: np.ndarray, safe: np.ndarray, use: np.ndarray, 
     Gauss-Seidel per component) with the actions as the minimising level.  The greedy actions
     w.r.t. that value form a proper strategy when the Bellman residual is below 1 (an end
     component under them would need a residual of at least 1 on it); strategy improvement then
-    starts there and, at the optimum, stops after one certified evaluation.  This is only a
-    warm start: every reported value comes from the analysis engine.  None without numba, on
-    small tasks, or when a component is stiff (the improvement then starts from uniform choice).
+    starts there and, at the optimum, stops after one certified evaluation.  A component the
+    sweeps give up on keeps the rough value they reached; if the greedy strategy then proves
+    improper somewhere (an infinite certified value on W), the caller starts from uniform choice
+    instead.  This is only a warm start: every reported value comes from the analysis engine.
+    None without numba or on small tasks.
     """
     from jostle.analysis._topo import use_kernels_for
 
@@ -265,14 +274,11 @@ def _greedy_start(task: Task, W: np.ndarray, safe: np.ndarray, use: np.ndarray, 
               np.asarray(m.row_ptr, np.int64), np.asarray(m.succ, np.int64),
               np.asarray(m.prob, np.float64))
     outside = np.where(W, 0.0, np.inf)
-    v, info = _kernels.topological_solve(None, F, 1.0, outside, maximize=False, row_max=True,
-                                         stop=1e-3 * tol, arrays=arrays)
-    if info["stiff"]:
-        return None
-    sc, _, dp, _, _ = _kernels.greedy_residual(None, F, v, 1.0, maximize=False,
-                                                   row_max=True, arrays=arrays)
-    if not dp < 0.5:
-        return None
+    # a stiff component keeps the value its sweeps reached: a rough warm start is still one
+    v, _ = _kernels.topological_solve(None, F, 1.0, outside, maximize=False, row_max=True,
+                                      stop=1e-3 * tol, arrays=arrays, stiff=lambda st, vv: vv)
+    sc, _, _, _, _ = _kernels.greedy_residual(None, F, v, 1.0, maximize=False, row_max=True,
+                                              arrays=arrays)
     chosen = np.zeros(m.n_pairs, dtype=bool)
     chosen[pairs[sc[F]]] = True
     return chosen
