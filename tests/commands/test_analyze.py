@@ -181,8 +181,9 @@ def test_horizon(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = _run(capsys, [THREE, "--horizon", "3"])
     assert code == 0
     # within 3 steps the geometric(1/2) law has mass 7/8 < 0.95: the 95th percentile lies beyond
-    assert ("mean 2, sd 1.414213562, median 1, 95th percentile inf (horizon 3, mass beyond "
-            f"{2.0 ** -3:.2g})") in out
+    # (true value 5; Cantelli's interval from the exact mean and variance, issue 12)
+    assert ("mean 2, sd 1.414213562, median 1, 95th percentile not determined (certified in "
+            f"[4, 10]) (horizon 3, mass beyond {2.0 ** -3:.2g})") in out
     # a horizon also gives the distribution when the expectation is infinite: s2 never succeeds
     code, out, _ = _run(capsys, [THREE, "--strategy", "always-A1", "--horizon", "4"])
     assert code == 0

@@ -151,7 +151,7 @@ def _analyze(args: argparse.Namespace) -> int:
     if d is not None:
         print(f"time to success from {d.start_state} under the worst adversary: mean "
               f"{_num(d.mean)}, sd {_num(math.sqrt(d.variance)) if np.isfinite(d.variance) else 'inf'}, "
-              f"median {_num(d.quantile(0.5))}, 95th percentile {_num(d.quantile(0.95))} "
+              f"median {_quantile(d, 0.5)}, 95th percentile {_quantile(d, 0.95)} "
               f"(horizon {d.horizon}, mass beyond {d.tail:.2g})")
     if irep is not None:
         from jostle.commands._intervals import print_interval_report
@@ -162,6 +162,16 @@ def _analyze(args: argparse.Namespace) -> int:
 
 def _num(x: float) -> str:
     return "inf" if not math.isfinite(x) else f"{x:.10g}"
+
+
+def _quantile(d: Any, q: float) -> str:
+    """A quantile, with its certified interval when it lies beyond the exact horizon (issue 12)."""
+    x, (lo, hi) = d.quantile(q), d.quantile_bounds(q)
+    if lo == hi:
+        return _num(x)
+    if not math.isfinite(x):
+        return f"not determined (certified in [{_num(lo)}, {_num(hi)}])"
+    return f"~{_num(x)} (geometric-tail estimate; certified in [{_num(lo)}, {_num(hi)}])"
 
 
 def _export(args: argparse.Namespace) -> int:

@@ -11,6 +11,7 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
+from jostle._validate import check_real
 from jostle.design.optimise import optimise
 from jostle.design.problem import DesignProblem, DesignResult
 from jostle.design.space import Continuous, Integer, Space
@@ -45,6 +46,9 @@ def random_walk_time(*, goal_radius: float, step: float, start: float, outer: fl
     planar random walk is approximated by the Bessel process of
     :func:`jostle.continuous.plane.bessel_time` (thesis-notes §5.1.4).
     """
+    check_real("goal_radius", goal_radius, positive=True), check_real("step", step, positive=True)
+    check_real("start", start, nonneg=True), check_real("outer", outer, positive=True)
+    check_real("sigma_vel", sigma_vel, nonneg=True)
     from jostle.continuous.plane import bessel_time
 
     return float(bessel_time(start, goal_radius=goal_radius, outer=outer, dim=2,
@@ -78,6 +82,9 @@ def sensor_for_speedup(goal_radius: float, speedup: float, *, low: float = 0.5, 
     at every finite σ, less and less).  Returns ``inf`` when even σ = ``high`` is fast enough and
     ``nan`` when σ = ``low`` is not.
     """
+    check_real("goal_radius", goal_radius, positive=True), check_real("speedup", speedup, positive=True)
+    check_real("low", low, positive=True), check_real("high", high, positive=True)
+    check_real("start", start, nonneg=True), check_real("outer", outer, positive=True)
     from scipy import optimize
 
     from jostle.continuous.plane import DEFAULT_STEP

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 from scipy.stats import beta
 
-from jostle._validate import check_choice
+from jostle._validate import check_choice, check_real, shorten
 from jostle.analysis import expected_steps
 from jostle.analysis.interval import IntervalModel, interval_expected_steps
 from jostle.errors import ModelValidationError, ParameterError
@@ -71,6 +71,7 @@ def weissman_radius(n: np.ndarray, k: int | np.ndarray, delta: float) -> np.ndar
     >>> round(float(weissman_radius(np.array([100]), 2, 0.05)[0]), 6)
     0.27162
     """
+    delta = check_real("delta", delta, positive=True, maximum=1.0)
     n = np.asarray(n, dtype=np.float64)
     kk = np.broadcast_to(np.asarray(k, dtype=np.float64), n.shape)
     with np.errstate(divide="ignore"):
@@ -100,6 +101,9 @@ def clopper_pearson(x: np.ndarray, n: np.ndarray, alpha: float | np.ndarray
     >>> (float(lo[0]), round(float(hi[0]), 6))
     (0.0, 0.308497)
     """
+    if not (np.isfinite(a_ := np.asarray(alpha, dtype=np.float64)).all() and (a_ > 0).all()
+            and (a_ <= 1).all()):
+        raise ParameterError(f"alpha={shorten(alpha, 80)}: expected probabilities in (0, 1]")
     x = np.asarray(x, dtype=np.float64)
     n = np.asarray(n, dtype=np.float64)
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -48,7 +48,7 @@ def test_loop_validation() -> None:
     with pytest.raises(ParameterError, match=re.escape("motion='walk': expected one of "
                                                        "'direction', 'disk'")):
         FeedbackLoop(motion="walk")
-    with pytest.raises(ParameterError, match=re.escape("sigma=-0.5")):
+    with pytest.raises(ParameterError, match=re.escape("sigma_sense=-0.5")):
         FeedbackLoop(sigma_sense=-0.5)
     with pytest.raises(ParameterError, match=re.escape("rel_sigma=1.0")):
         FeedbackLoop(sigma_vel=1.0)

@@ -181,6 +181,7 @@ def held_by_contacts(slot: Slot, u: float, v: float) -> bool:
     ``F_x = N1 - N2``, ``F1 + F2 = -1``, ``M = -r F1 + r F2 - depth N2``.  It shares no code with
     :meth:`Slot.jammed`, whose closed form it checks.
     """
+    u, v = check_real("u", u), check_real("v", v)
     r, ell = slot.width / 2, slot.depth
     a_eq = np.array([[1.0, -1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 1.0], [0.0, -ell, -r, r]])
     return _contact_lp(slot, a_eq, np.array([float(u), -1.0, float(v) * r]))

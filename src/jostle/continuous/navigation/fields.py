@@ -22,6 +22,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.sparse import csgraph, csr_array
 
+from jostle._validate import check_real
 from jostle.continuous.navigation.world import GridWorld
 
 __all__ = [
@@ -43,6 +44,8 @@ OFFSETS: np.ndarray = np.array([(0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1,
 def potential(world: GridWorld, *, zeta: float = 1.0, eta: float = 20.0, rho0: float = 4.0
               ) -> np.ndarray:
     """Khatib's attractive + repulsive potential at each cell centre (``inf`` on obstacles)."""
+    check_real("zeta", zeta, nonneg=True), check_real("eta", eta, nonneg=True)
+    check_real("rho0", rho0, positive=True)
     d_goal = ndimage.distance_transform_edt(~world.goal)
     padded = np.pad(world.free, 1, constant_values=False)
     rho = ndimage.distance_transform_edt(padded)[1:-1, 1:-1]
@@ -185,6 +188,8 @@ class Fields:
 
 def fields(world: GridWorld, *, zeta: float = 1.0, eta: float = 20.0, rho0: float = 4.0) -> Fields:
     """Potential, its descent table, direction field and local minima; navigation function and table."""
+    check_real("zeta", zeta, nonneg=True), check_real("eta", eta, nonneg=True)
+    check_real("rho0", rho0, positive=True)
     u = potential(world, zeta=zeta, eta=eta, rho0=rho0)
     nav = navigation_function(world)
     out = Fields(potential=u, potential_next=descent_next(world, u),

@@ -21,6 +21,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from jostle._validate import check_real
 from jostle.continuous.parts.model import ShakeModel
 from jostle.continuous.parts.squeeze import SqueezeFunction
 from jostle.errors import ModelValidationError
@@ -53,6 +54,7 @@ def rectangle_long_edge_probability(a: float, b: float) -> float:
     >>> round(rectangle_long_edge_probability(1, 1), 12)
     0.5
     """
+    a, b = check_real("a", a, positive=True), check_real("b", b, positive=True)
     long_, short = max(a, b), min(a, b)
     return 2.0 / math.pi * math.atan(long_ / short)
 
@@ -69,12 +71,14 @@ def rectangle_jaw_tolerance(a: float, b: float) -> float:
     >>> round(math.degrees(rectangle_jaw_tolerance(2, 1)), 6)
     18.434949
     """
+    a, b = check_real("a", a, positive=True), check_real("b", b, positive=True)
     long_, short = max(a, b), min(a, b)
     return math.pi / 4 - math.atan(short / long_)
 
 
 def hard_shake_expected(p: float) -> float:
     """Expected hard shakes until a pose of probability ``p`` is sensed: ``1/p`` (geometric)."""
+    p = check_real("p", p, minimum=0.0, maximum=1.0)
     return math.inf if p <= 0 else 1.0 / p
 
 
@@ -86,6 +90,7 @@ def squeeze_actions(squeeze: SqueezeFunction, *, eps: float = 0.0) -> np.ndarray
     crosses a step end ``M_i``, so the critical offsets are ``(M_i - s_j ∓ eps) mod T`` and one
     midpoint per cell between consecutive ones suffices.
     """
+    eps = check_real("eps", eps, nonneg=True)
     T = squeeze.period
     base = squeeze.steps_lo[:, None] - squeeze.values[None, :]
     shifts = (0.0,) if eps == 0 else (-eps, eps)
@@ -102,6 +107,7 @@ def squeeze_cell_widths(squeeze: SqueezeFunction, *, eps: float = 0.0) -> np.nda
 
     Weighting the actions by these widths is squeezing at a uniformly random angle.
     """
+    eps = check_real("eps", eps, nonneg=True)
     T = squeeze.period
     mids = squeeze_actions(squeeze, eps=eps)
     base = squeeze.steps_lo[:, None] - squeeze.values[None, :]

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from jostle._rng import RNGLike, as_generator, entropy_of
+from jostle._validate import check_real
 from jostle.continuous.parts.polygon import Part
 from jostle.continuous.parts.resting import RestingDistribution, resting_distribution
 from jostle.errors import ParameterError
@@ -55,7 +56,7 @@ class DropParams:
     max_time: float = 6.0
 
     def __post_init__(self) -> None:
-        for name, lo, hi in (("restitution", 0.0, 0.999), ("friction", 0.0, math.inf),
+        for name, lo, hi in (("restitution", 0.0, 0.999), ("friction", 0.0, 1e3),
                              ("height", 0.0, 1e3), ("spin", 0.0, 1e3), ("dt", 1e-6, 0.1),
                              ("max_time", 0.01, 1e4)):
             v = getattr(self, name)
@@ -214,6 +215,7 @@ def physical_distribution(part: Part, params: DropParams | None = None, *, n_dro
     MissingDependencyError
         Without pymunk (``pip install 'jostle[physics]'``).
     """
+    angle_tol_deg = check_real("angle_tol_deg", angle_tol_deg, positive=True)
     from jostle._optional import require
 
     pymunk = require("pymunk")

@@ -285,13 +285,15 @@ class Part:
             return "Part(<invalid>)"
 
 
-_NUM = r"(\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
+_NUM = r"((?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?)"  # one group, the exponent inside it
+_MAX_SIZE = 1e9  # as jostle.io.parts.MAX_COORDINATE
 
 
 def _num(text: str, name: str) -> float:
     x = float(text)
-    if not (math.isfinite(x) and x > 0):
-        raise ModelValidationError(f"built-in part {name!r}: {text!r} must be a positive number")
+    if not (math.isfinite(x) and 0 < x <= _MAX_SIZE):
+        raise ModelValidationError(f"built-in part {name[:60]!r}: {text[:60]!r} must be a "
+                                   f"positive number at most {_MAX_SIZE:g}")
     return x
 
 

@@ -17,9 +17,10 @@ from typing import Any
 
 import numpy as np
 
+from jostle._validate import shorten
 from jostle.continuous.parts.polygon import Part
 from jostle.continuous.parts.support import TWO_PI, critical_points, width_pieces
-from jostle.errors import InfeasibleError
+from jostle.errors import InfeasibleError, ParameterError
 
 __all__ = ["SqueezeFunction", "SqueezePlan", "apply_plan", "squeeze_function", "squeeze_plan"]
 
@@ -265,6 +266,8 @@ def apply_plan(squeeze: SqueezeFunction, angles: tuple[float, ...] | np.ndarray,
 
     Each squeeze at ``α`` maps ``ψ`` to ``α - s(α - ψ)``.
     """
+    if not np.isfinite(np.asarray(angles, dtype=np.float64)).all():
+        raise ParameterError(f"angles={shorten(angles, 80)}: expected finite angles (radians)")
     p = np.asarray(psi, dtype=np.float64)
     for a in angles:
         p = a - squeeze(a - p)

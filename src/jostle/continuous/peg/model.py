@@ -454,6 +454,8 @@ def uniform_pose(radius: float, rot_deg: float, n: int, *, rng: np.random.Genera
     ndarray, shape (n, 3)
         ``(x, y, theta)`` with ``theta`` in radians.
     """
+    radius = check_real("radius", radius, nonneg=True)
+    rot_deg = check_real("rot_deg", rot_deg, nonneg=True)
     u = rng.random((n, 3))
     r = radius * np.sqrt(u[:, 0])
     a = 2.0 * np.pi * u[:, 1]

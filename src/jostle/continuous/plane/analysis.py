@@ -222,6 +222,8 @@ def zero_velocity_radius(loop: FeedbackLoop, *, a_max: float | None = None,
     >>> 2.5 < zero_velocity_radius(FeedbackLoop()) < 3.5
     True
     """
+    tol = check_real("tol", tol, positive=True)
+    a_max = None if a_max is None else check_real("a_max", a_max, positive=True)
     from scipy.optimize import brentq
 
     hi = a_max if a_max is not None else (loop.thresholds.true + 10.0 * loop.sigma_sense
@@ -274,6 +276,7 @@ def step_for_zero(target: float = 3.0, *, motion: str = "direction",
     ----------
     .. [1] M. Erdmann, On Probabilistic Strategies for Robot Tasks, MIT, 1989, §5.4.2.
     """
+    target, tol = check_real("target", target, positive=True), check_real("tol", tol, positive=True)
     from scipy.optimize import brentq
 
     target = check_real("target", target, positive=True)

@@ -275,6 +275,7 @@ def brownian_interval_time(x: Any, *, mu: float, sigma2: float, b: float,
     ----------
     .. [1] M. Erdmann, On Probabilistic Strategies for Robot Tasks, MIT, 1989, §5.1.3.
     """
+    mu = check_real("mu", mu)
     s2 = check_real("sigma2", sigma2, positive=True)
     b = check_real("b", b, positive=True)
     if boundary not in ("reflecting", "absorbing"):

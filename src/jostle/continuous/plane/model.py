@@ -129,6 +129,8 @@ class FeedbackLoop:
         object.__setattr__(self, "step", check_real("step", self.step, positive=True))
         object.__setattr__(self, "motion", _option("motion", self.motion, MOTIONS))
         object.__setattr__(self, "hit", _option("hit", self.hit, HIT_RULES))
+        check_real("sigma_sense", self.sigma_sense, nonneg=True)
+        check_real("sigma_vel", self.sigma_vel, nonneg=True)
         sensing = GaussianSensing(sigma=self.sigma_sense, dim=self.dim, bias=self.bias)
         velocity = ProportionalVelocityError(rel_sigma=self.sigma_vel, dim=self.dim)
         object.__setattr__(self, "sigma_sense", sensing.sigma)

@@ -46,7 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from jostle._optional import require
 from jostle._rng import RNGLike
-from jostle._validate import shorten
+from jostle._validate import check_real, shorten
 from jostle.continuous.preimage.cones import VelocityCone
 from jostle.continuous.preimage.scene import Scene
 from jostle.continuous.preimage.strong import strong_preimage
@@ -262,6 +262,8 @@ def backchain(scene: Scene, start: ArrayLike | Any, *, half_angle_deg: float = 5
     ----------
     .. [1] M. Erdmann, 1989, §4.1 (planning by backchaining), §4.2.1 (SELECT).
     """
+    check_real("half_angle_deg", half_angle_deg, nonneg=True, maximum=89.999)
+    check_real("margin", margin, nonneg=True), check_real("min_area", min_area, nonneg=True)
     S = _polygon_of(start)
     if S.is_empty or S.area <= 0:
         raise ParameterError("start region: expected a region of positive area, got an empty one")

@@ -61,6 +61,8 @@ __all__ = [
 
 def triangle_area_closed_form(hole: float, half_angle: float) -> float:
     """Area ``a² / (4 tan θ)`` of the strong-preimage triangle over a hole (derived, notes §6)."""
+    hole = check_real("hole", hole, nonneg=True)
+    half_angle = check_real("half_angle", half_angle, nonneg=True, maximum=math.pi / 2)
     if half_angle <= 0:
         return math.inf
     return hole * hole / (4.0 * math.tan(half_angle))
@@ -72,6 +74,9 @@ def strip_bound_closed_form(hole: float, period: float, half_angle: float, heigh
     ``a² / (4 b H tan θ)`` when ``H >= a / (2 tan θ)``, else ``(a − H tan θ) / b`` (derived in
     thesis-notes §6 from figure 1.16); ``a / b`` when ``θ = 0``.
     """
+    hole, period = check_real("hole", hole, nonneg=True), check_real("period", period, positive=True)
+    half_angle = check_real("half_angle", half_angle, nonneg=True, maximum=math.pi / 2)
+    height = check_real("height", height, positive=True)
     if hole <= 0:
         return 0.0
     t = math.tan(half_angle)
@@ -111,6 +116,7 @@ def flat_sieve_scene(*, hole: float, period: float, height: float, thickness: fl
     -------
     Scene
     """
+    check_real("half_angle", half_angle, nonneg=True, maximum=math.pi / 2)
     b = check_real("period", period, positive=True)
     a = check_real("hole", hole, nonneg=True)
     if a > b:
@@ -162,6 +168,7 @@ def trapezoid_sieve_scene(*, period: float = 4.0, bottom: float = 2.4, top: floa
         The C-space hole length ``a = b − bottom − side`` measured on the C-obstacles (``<= 0``:
         the part is too large and the C-space sieve is a solid slab).
     """
+    check_real("height", height, positive=True)
     b = check_real("period", period, positive=True)
     wb, wt = check_real("bottom", bottom, positive=True), check_real("top", top, nonneg=True)
     d = check_real("depth", depth, positive=True)
