@@ -84,7 +84,10 @@ def test_random_tasks_singleton_cover_is_plain_guessing(doc: dict) -> None:
     assert p.figures == q.figures
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# random tasks without a cover are filtered (assume): by design, and occasionally most of a
+# run's draws (the health check then failed a run with 7 kept of 57)
+@settings(max_examples=40, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(task_dicts(max_non_goal=4, max_actions=3))
 def test_random_tasks_cover_bounds_hold(doc: dict) -> None:
     task = task_from_dict(doc)

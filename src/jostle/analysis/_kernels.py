@@ -268,6 +268,7 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: float, maximize: b
     max_sweeps = min(max_sweeps, max(8, 1_000_000 // max(m, 1)))
     hist = np.empty(max_sweeps + 1)
     k0 = 0  # first sweep of the current geometric run (reset after each extrapolation)
+    jumps = 0
     for sweep in range(max_sweeps):
         delta = 0.0
         for j in range(m):
@@ -288,13 +289,15 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: float, maximize: b
             # contraction per sweep over the last 8 sweeps (one noisy ratio decides nothing)
             rho = (hist[sweep] / hist[sweep - 8]) ** 0.125
             rho_old = (hist[sweep - 8] / hist[sweep - 16]) ** 0.125
-            if 0.0 < rho < 1.0 and abs(rho - rho_old) <= 1e-3 * rho:
-                # a steady geometric tail: jump to its limit (Aitken); the certificate, not
-                # this guess, decides what is returned
+            if 0.0 < rho < 1.0 and abs(rho - rho_old) <= 1e-3 * rho and jumps < 4:
+                # a steady geometric tail: jump to its limit (Aitken; at most 4 times, so that a
+                # tail the jumps do not shorten still meets the budget test below); the
+                # certificate, not this guess, decides what is returned
                 f = rho / (1.0 - rho)
                 for j in range(m):
                     v[states[j]] += f * last[j]
                 k0 = sweep + 1
+                jumps += 1
                 continue
             if rho >= 1.0:
                 if sweep - k0 >= 64:

@@ -74,12 +74,13 @@ def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bo
                   linear_solver: str = "auto", tol: float | None = None) -> Any:
     """Policy iteration on a component the sweeps gave up on, from the proper policy (sc0, row0).
 
-    A component holding at least half of F goes to the policy-iteration engine of
-    :mod:`jostle.analysis._policy` (warm start by the mixing adversary, banded/triangular/PARDISO
-    solves: the shapes it was tuned on, e.g. a 10^5-state corridor); a smaller one to
-    :func:`jostle.analysis._kernels.component_policy_iteration` on its own system.  With
-    ``all_proper`` (every adversary proper on F) the small one starts greedy w.r.t. the swept
-    values.
+    A component holding at least half of F, or any component when not every adversary is proper
+    on F (``all_proper`` False: the best case, where a looping adversary has infinite cost), goes
+    to the policy-iteration engine of :mod:`jostle.analysis._policy` (allowed choices, warm start
+    by the mixing adversary, banded/triangular/PARDISO solves: the shapes it was tuned on, e.g. a
+    10^5-state corridor); otherwise to
+    :func:`jostle.analysis._kernels.component_policy_iteration` on the component's own system,
+    starting greedy w.r.t. the swept values.
     """
     from jostle.analysis import _kernels
     from jostle.analysis._policy import policy_iteration
@@ -89,7 +90,9 @@ def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bo
     n_f = int(F.sum())
 
     def solve(states: np.ndarray, v: np.ndarray) -> np.ndarray:
-        if 2 * len(states) >= n_f:
+        # where some adversary is improper (the best case: it may loop forever) the engine's own
+        # policy iteration, with its allowed choices and proper warm start, handles the component
+        if not all_proper or 2 * len(states) >= n_f:
             mask = np.zeros(ind.n_states, dtype=bool)
             mask[states] = True
             certify = None
@@ -104,7 +107,7 @@ def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bo
             return np.asarray(out, dtype=np.float64).copy()
         out, _ = _kernels.component_policy_iteration(ind, states, v, cost, maximize=maximize,
                                                      sc_choice=sc, row_choice=rows,
-                                                     greedy_start=all_proper)
+                                                     greedy_start=True, max_iter=100)
         return out
     return solve
 

@@ -20,6 +20,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from fractions import Fraction
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -51,7 +52,48 @@ _TINY = Fraction(1, 10**300)
 
 def _is_decimal(x: object) -> bool:
     """Whether a probability is written as a decimal (a float, or a string like "0.3")."""
-    return isinstance(x, float) or (isinstance(x, str) and is_decimal_text(x))
+    return isinstance(x, float) or (isinstance(x, str) and _is_decimal_text(x))
+
+
+@lru_cache(maxsize=1 << 16)
+def _is_decimal_text(x: str) -> bool:
+    return is_decimal_text(x)
+
+
+@lru_cache(maxsize=1 << 16)
+def _total(values: tuple[Fraction, ...]) -> Fraction:
+    """Exact sum of a row's probabilities (cached: large files repeat the same rows)."""
+    return sum(values, Fraction(0))
+
+
+@lru_cache(maxsize=1 << 16)
+def _valid_probability(x: str | float) -> Fraction | None:
+    """The probability a text or float denotes when it is valid, else None (cached; the caller
+    then re-parses it with its location for the one-line error)."""
+    try:
+        if isinstance(x, float):
+            if not math.isfinite(x):
+                return None
+            val = _float_fraction(x)
+        else:
+            val = _text_fraction(x)
+    except TaskFileError:
+        return None
+    if val < 0 or val > 1 or (0 < val < _TINY):
+        return None
+    return val
+
+
+@lru_cache(maxsize=1 << 16)
+def _text_fraction(x: str) -> Fraction:
+    """:func:`parse_number_text` of ``x`` without a location (cached; errors are not)."""
+    return parse_number_text(x, "", what="fraction", error=TaskFileError)
+
+
+@lru_cache(maxsize=1 << 16)
+def _float_fraction(x: float) -> Fraction:
+    """A float as the Fraction of its shortest decimal representation (cached)."""
+    return Fraction(repr(x))
 
 
 def parse_probability(x: object, where: str) -> Fraction:
@@ -61,6 +103,10 @@ def parse_probability(x: object, where: str) -> Fraction:
     Strings follow jostle's strict number grammar (:func:`jostle._validate.parse_number_text`:
     ASCII digits, no underscores, exponents within ±400, at most 100 characters).
     """
+    if type(x) is str or type(x) is float:  # the common case, cached (checks included)
+        ok = _valid_probability(x)
+        if ok is not None:
+            return ok
     if isinstance(x, bool):
         raise TaskFileError(f"{where}: probability {_s(x)} is a boolean; expected a number or \"p/q\"")
     if isinstance(x, int):
@@ -70,9 +116,12 @@ def parse_probability(x: object, where: str) -> Fraction:
     elif isinstance(x, float):
         if not math.isfinite(x):
             raise TaskFileError(f"{where}: probability {_s(x)} is not finite")
-        val = Fraction(repr(x))
+        val = _float_fraction(x)
     elif isinstance(x, str):
-        val = parse_number_text(x, where, what="fraction", error=TaskFileError)
+        try:  # the same text recurs across a large file ("3/5" 10^5 times): parse it once
+            val = _text_fraction(x)
+        except TaskFileError:
+            val = parse_number_text(x, where, what="fraction", error=TaskFileError)
     else:
         raise TaskFileError(f"{where}: probability {_s(x)} is not a number or fraction string")
     if val < 0:
@@ -255,20 +304,26 @@ def _outcome_rows(spec: object, where: str, sidx: dict[str, int]) -> list[_Row]:
         interval = False
         for k, p in d.items():
             j = state_of(k)
-            wk = f"{w}, next state {_s(k)}"
-            if isinstance(p, list):
-                lo, mid, hi, dec = _interval_entry(p, wk)
+            fast = _valid_probability(p) if type(p) is str or type(p) is float else None
+            mid: Fraction | None
+            if fast is not None:  # the common case: no location string is built
+                lo = hi = mid = fast
+                dec = _is_decimal(p)
+            elif isinstance(p, list):
+                lo, mid, hi, dec = _interval_entry(p, f"{w}, next state {_s(k)}")
                 interval = True
             else:
-                lo = hi = parse_probability(p, wk)
+                lo = hi = parse_probability(p, f"{w}, next state {_s(k)}")
                 mid, dec = lo, _is_decimal(p)
             decimal = decimal or dec
             entries[j] = (lo, mid, hi)
         if interval:
             return _interval_row(entries, decimal, w)
-        out = {j: e[0] for j, e in entries.items() if e[0] > 0}
-        tot = sum(out.values(), Fraction(0))
+        out = {j: e[0] for j, e in entries.items() if e[0]}
+        tot = _total(tuple(out.values()))
         _check_sum(tot, decimal, w)
+        if tot == 1:  # exact: no renormalising division (Fraction division is the slow part)
+            return _Row(out, {j: (e[0], e[0]) for j, e in entries.items()})
         return _Row(out, {j: (e[0] / tot, e[0] / tot) for j, e in entries.items()})
 
     if isinstance(spec, str):
@@ -595,11 +650,14 @@ def task_and_sets_from_dict(d: Mapping[str, Any], *, source: str = "<dict>"
                 set_rows[(sidx[sn], ai, ci)] = row
                 if row.interval and first_interval is None:
                     first_interval = where
-                tot = sum(row.nominal.values(), Fraction(0))
+                tot = _total(tuple(row.nominal.values()))
+                si = sidx[sn]
                 for t, p in sorted(row.nominal.items()):
-                    for col, v in zip(cols, (sidx[sn], ai, ci, t)):
-                        col.append(v)
-                    probs.append(p / tot)
+                    cols[0].append(si)
+                    cols[1].append(ai)
+                    cols[2].append(ci)
+                    cols[3].append(t)
+                    probs.append(p if tot == 1 else p / tot)
     radii = _radii(d, src, actions, n_rows)
     if radii and first_interval is not None:
         an, sn = next(iter(radii))
@@ -612,7 +670,8 @@ def task_and_sets_from_dict(d: Mapping[str, Any], *, source: str = "<dict>"
     # from_coo sorts lexicographically by (state, action, choice, next); carry exact values along
     s_, a_, c_, t_ = (np.asarray(c, dtype=np.int64) for c in cols)
     order = np.lexsort((t_, c_, a_, s_))
-    pf = np.array([float(p) for p in probs])
+    fl: dict[Fraction, float] = {}  # the same few values recur: convert each once
+    pf = np.array([fl[p] if p in fl else fl.setdefault(p, float(p)) for p in probs])
     model = from_coo(len(states), len(anames), s_, a_, c_, t_, pf, state_names=states,
                      action_names=anames)
     # the model inserts stay entries for states without actions; rebuild the exact list to match

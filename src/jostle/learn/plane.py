@@ -627,7 +627,7 @@ def ring_learning_study(ns: Sequence[int] = (THESIS_RUNS, 100, 1000, 10_000), *,
     --------
     >>> st = ring_learning_study((30,), reference_runs=30, rng=3)
     >>> b = st.bands["clopper-pearson"][0]
-    >>> bool(b.lower < b.point < b.upper), round(b.point - b.runs_mean, 9)
+    >>> bool(b.lower < b.point < b.upper), abs(round(b.point - b.runs_mean, 9))
     (True, 0.0)
     """
     if not ns:
