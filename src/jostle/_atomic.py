@@ -70,6 +70,13 @@ def json_safe(obj: Any) -> Any:
 
     import numpy as np
 
+    t = type(obj)  # exact-type fast paths first: a 10^5-state analysis has 4·10^5 values
+    if t is float:
+        return obj if math.isfinite(obj) else ("nan" if obj != obj else ("inf" if obj > 0 else "-inf"))
+    if t is str or t is int or t is bool or obj is None:
+        return obj
+    if t is dict:
+        return {str(k): json_safe(v) for k, v in obj.items()}
     if isinstance(obj, dict):
         return {str(k): json_safe(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):

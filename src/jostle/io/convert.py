@@ -60,6 +60,28 @@ def _is_decimal_text(x: str) -> bool:
     return is_decimal_text(x)
 
 
+@lru_cache(maxsize=1 << 14)
+def _point_row_values(values: tuple[object, ...]
+                      ) -> tuple[tuple[Fraction, ...], bool, Fraction] | None:
+    """(probabilities, any decimal?, exact sum) of a row's raw values, or None when a value is
+    not a plain valid number or text (the caller then parses entry by entry, with locations).
+
+    Cached on the raw values: a large file repeats the same few rows (a corridor's 10^5 rows are
+    one row), and hashing the texts is far cheaper than exact arithmetic on every row.
+    """
+    fr: list[Fraction] = []
+    dec = False
+    for p in values:
+        if type(p) is not str and type(p) is not float:
+            return None
+        f = _valid_probability(p)
+        if f is None:
+            return None
+        fr.append(f)
+        dec = dec or _is_decimal(p)
+    return tuple(fr), dec, sum(fr, Fraction(0))
+
+
 @lru_cache(maxsize=1 << 16)
 def _total(values: tuple[Fraction, ...]) -> Fraction:
     """Exact sum of a row's probabilities (cached: large files repeat the same rows)."""
@@ -179,6 +201,8 @@ class _Row:
     nominal: dict[int, Fraction]
     bounds: dict[int, tuple[Fraction, Fraction]]
     interval: bool = False
+    #: the exact sum of ``nominal`` when the builder knows it (None: sum it)
+    total: Fraction | None = None
 
 
 def _point_row(j: int) -> _Row:
@@ -299,6 +323,19 @@ def _outcome_rows(spec: object, where: str, sidx: dict[str, int]) -> list[_Row]:
     def dist(d: Mapping[str, Any], w: str) -> _Row:
         if not d:
             raise TaskFileError(f"{w}: empty distribution")
+        vals = tuple(d.values())
+        plain = all(type(p) is str or type(p) is float for p in vals)
+        row = _point_row_values(vals) if plain else None
+        if row is not None:  # every value a valid number, seen before or now cached
+            fr, dec_row, tot_row = row
+            js = [state_of(k) for k in d]
+            if len(set(js)) == len(js):
+                _check_sum(tot_row, dec_row, w)
+                out0 = {j: f for j, f in zip(js, fr) if f}
+                if tot_row == 1:
+                    return _Row(out0, {j: (f, f) for j, f in zip(js, fr)}, total=tot_row)
+                return _Row(out0, {j: (f / tot_row, f / tot_row) for j, f in zip(js, fr)},
+                            total=tot_row)
         entries: dict[int, tuple[Fraction, Fraction | None, Fraction]] = {}
         decimal = False
         interval = False
@@ -323,8 +360,8 @@ def _outcome_rows(spec: object, where: str, sidx: dict[str, int]) -> list[_Row]:
         tot = _total(tuple(out.values()))
         _check_sum(tot, decimal, w)
         if tot == 1:  # exact: no renormalising division (Fraction division is the slow part)
-            return _Row(out, {j: (e[0], e[0]) for j, e in entries.items()})
-        return _Row(out, {j: (e[0] / tot, e[0] / tot) for j, e in entries.items()})
+            return _Row(out, {j: (e[0], e[0]) for j, e in entries.items()}, total=tot)
+        return _Row(out, {j: (e[0] / tot, e[0] / tot) for j, e in entries.items()}, total=tot)
 
     if isinstance(spec, str):
         return [_point_row(state_of(spec))]
@@ -650,7 +687,8 @@ def task_and_sets_from_dict(d: Mapping[str, Any], *, source: str = "<dict>"
                 set_rows[(sidx[sn], ai, ci)] = row
                 if row.interval and first_interval is None:
                     first_interval = where
-                tot = _total(tuple(row.nominal.values()))
+                tot = row.total if row.total is not None else sum(row.nominal.values(),
+                                                                      Fraction(0))
                 si = sidx[sn]
                 for t, p in sorted(row.nominal.items()):
                     cols[0].append(si)
@@ -670,8 +708,7 @@ def task_and_sets_from_dict(d: Mapping[str, Any], *, source: str = "<dict>"
     # from_coo sorts lexicographically by (state, action, choice, next); carry exact values along
     s_, a_, c_, t_ = (np.asarray(c, dtype=np.int64) for c in cols)
     order = np.lexsort((t_, c_, a_, s_))
-    fl: dict[Fraction, float] = {}  # the same few values recur: convert each once
-    pf = np.array([fl[p] if p in fl else fl.setdefault(p, float(p)) for p in probs])
+    pf = np.array([p.numerator / p.denominator for p in probs])  # float(p), without a call
     model = from_coo(len(states), len(anames), s_, a_, c_, t_, pf, state_names=states,
                      action_names=anames)
     # the model inserts stay entries for states without actions; rebuild the exact list to match
