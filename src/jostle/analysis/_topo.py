@@ -95,6 +95,12 @@ def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bo
         if not all_proper or 2 * len(states) >= n_f:
             mask = np.zeros(ind.n_states, dtype=bool)
             mask[states] = True
+            if not all_proper and cost > 0:
+                # and every component not reached yet (value still 0: a solved one has >= cost),
+                # so that the engine solves the rest of F once, not once per stiff component
+                # (5 whole-model solves made consensus.2-16's best case slower than the engine
+                # alone); the pass then finds those components converged at the first sweep
+                mask |= F & (v == 0.0)
             certify = None
             if cost == 1.0 and tol is not None:  # stop as soon as the component is certified
                 def certify(vv: np.ndarray, pp: AdversaryPolicy) -> bool:
