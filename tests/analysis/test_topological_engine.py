@@ -1,0 +1,120 @@
+"""The compiled topological engine against the policy-iteration engine (issue 11).
+
+Both certify their values; on every random task (mixed outcome kinds, sensors and strategies,
+so sensor choices, weighted pairs and adversary rows all occur) the two must agree within the
+certified tolerance at every state, infinities included, and each must lie in the other's
+bracket widened by that tolerance.  The kernels are forced on (``use_kernels``) whatever the
+model's size; without numba the module is skipped.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+
+pytest.importorskip("numba")
+
+from catalogue import task_dicts  # noqa: E402
+from jostle.analysis import _topo  # noqa: E402
+from jostle.analysis.expected import expected_steps, reach_probability  # noqa: E402
+from jostle.induced import induce  # noqa: E402
+from jostle.io.convert import task_from_dict  # noqa: E402
+from jostle.planning.optimal import plan_min_expected  # noqa: E402
+from jostle.strategy import uniform  # noqa: E402
+
+TOL = 1e-9
+
+
+def _both(monkeypatch: pytest.MonkeyPatch, fn: Any) -> tuple[Any, Any]:
+    with monkeypatch.context() as m:
+        m.setattr(_topo, "use_kernels", lambda ind: True)
+        m.setattr(_topo, "use_kernels_for", lambda n: True)
+        fast = fn()
+    with monkeypatch.context() as m:
+        m.setattr(_topo, "use_kernels", lambda ind: False)
+        m.setattr(_topo, "use_kernels_for", lambda n: False)
+        slow = fn()
+    return fast, slow
+
+
+def _agree(a: np.ndarray, b: np.ndarray, *, rel: bool) -> None:
+    assert (np.isinf(a) == np.isinf(b)).all()
+    f = np.isfinite(a)
+    scale = np.maximum(1.0, np.abs(b[f])) if rel else 1.0
+    assert (np.abs(a[f] - b[f]) <= 2 * TOL * scale).all(), np.abs(a[f] - b[f]).max()
+
+
+def _strategies(task: Any) -> list[Any]:
+    return [uniform(task), *task.strategies.values()]
+
+
+@settings(max_examples=60, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(task_dicts(max_non_goal=5, max_actions=3))
+def test_expected_steps_and_pmin_agree_with_policy_iteration(
+        monkeypatch: pytest.MonkeyPatch, doc: dict[str, Any]) -> None:
+    task = task_from_dict(doc)
+    for strat in _strategies(task):
+        for adv in ("worst", "best"):
+            fast, slow = _both(monkeypatch, lambda s=strat, a=adv: expected_steps(
+                induce(task, s), adversary=a, tol=TOL))
+            _agree(fast.values, slow.values, rel=True)
+            fin = np.isfinite(slow.values)
+            # each inside the other's certified bracket (widened by the tolerance)
+            assert (fast.values[fin] <= slow.upper[fin] * (1 + TOL) + TOL).all()
+            assert (fast.values[fin] >= slow.lower[fin] * (1 - TOL) - TOL).all()
+        fast, slow = _both(monkeypatch, lambda s=strat: reach_probability(induce(task, s),
+                                                                          tol=TOL))
+        _agree(fast.values, slow.values, rel=False)
+        assert ((fast.values >= 0) & (fast.values <= 1)).all()
+
+
+@settings(max_examples=40, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(task_dicts(max_non_goal=5, max_actions=3, sensors=("perfect",)))
+def test_planner_warm_start_changes_nothing(monkeypatch: pytest.MonkeyPatch,
+                                            doc: dict[str, Any]) -> None:
+    # the game solved by the kernels is only a warm start: the optimum is the same
+    task = task_from_dict(doc)
+    fast, slow = _both(monkeypatch, lambda: plan_min_expected(task, tol=TOL))
+    _agree(fast.values, slow.values, rel=True)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_chains_with_cycles_agree(monkeypatch: pytest.MonkeyPatch, seed: int) -> None:
+    # larger random models with long cycles (stiff components reach policy iteration) and
+    # several rows per pair
+    from jostle.model.builders import from_coo
+    from jostle.model.task import Task
+
+    rng = np.random.default_rng(seed)
+    n = 300
+    S, A, C, T, P = [], [], [], [], []
+    for s in range(1, n):
+        for c in range(int(rng.integers(1, 3))):
+            nxt = sorted({s - 1, int(rng.integers(0, n)), min(s + 1, n - 1)})
+            w = rng.random(len(nxt)) + 0.05
+            w = w / w.sum()
+            for t, p in zip(nxt, w):
+                S.append(s)
+                A.append(0)
+                C.append(c)
+                T.append(t)
+                P.append(p)
+    goal = np.zeros(n, dtype=bool)
+    goal[0] = True
+    model = from_coo(n, 1, np.array(S), np.array(A), np.array(C), np.array(T), np.array(P),
+                     state_names=[f"s{i}" for i in range(n)], action_names=["a0"],
+                     sum_duplicates=True)
+    task = Task("chain", model, goal, ~goal)
+    ind_of = lambda: induce(task, uniform(task))  # noqa: E731
+    for adv in ("worst", "best"):
+        fast, slow = _both(monkeypatch, lambda a=adv: expected_steps(ind_of(), adversary=a,
+                                                                     tol=TOL))
+        assert fast.method.startswith("topological") and slow.method.startswith("policy")
+        _agree(fast.values, slow.values, rel=True)
+    fast, slow = _both(monkeypatch, lambda: reach_probability(ind_of(), tol=TOL))
+    _agree(fast.values, slow.values, rel=False)
