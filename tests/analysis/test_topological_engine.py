@@ -17,13 +17,13 @@ from hypothesis import HealthCheck, given, settings
 
 pytest.importorskip("numba")
 
-from catalogue import task_dicts  # noqa: E402
-from jostle.analysis import _topo  # noqa: E402
-from jostle.analysis.expected import expected_steps, reach_probability  # noqa: E402
-from jostle.induced import induce  # noqa: E402
-from jostle.io.convert import task_from_dict  # noqa: E402
-from jostle.planning.optimal import plan_min_expected  # noqa: E402
-from jostle.strategy import uniform  # noqa: E402
+from catalogue import task_dicts
+from jostle.analysis import _topo
+from jostle.analysis.expected import expected_steps, reach_probability
+from jostle.induced import induce
+from jostle.io.convert import task_from_dict
+from jostle.planning.optimal import plan_min_expected
+from jostle.strategy import uniform
 
 TOL = 1e-9
 
