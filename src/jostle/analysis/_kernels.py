@@ -9,10 +9,11 @@ Three kernels over an induced model's flat arrays (sensor choices ``sc_ptr`` -> 
   state set ``F``, strongly connected component by component in topological order (Tarjan's
   algorithm emits the components sinks first, so each is solved once, after everything it can
   reach): a component of one state without a self-loop is one Bellman step (exact given its
-  successors), a larger one Gauss-Seidel value iteration with alternating sweep directions, and
-  a component predicted to need more sweeps than the budget is handed back to the caller
-  (policy iteration with a sparse LU, :mod:`jostle.analysis._policy`) and the pass resumes after
-  it;
+  successors), a larger one Gauss-Seidel value iteration that solves each state's self-loop,
+  with Aitken jumps on steady geometric tails, and a component predicted to need more sweeps
+  than the budget is handed back to the caller (policy iteration with a sparse LU:
+  :mod:`jostle.analysis._kernels_pi` on the component's own system, or
+  :mod:`jostle.analysis._policy`) and the pass resumes after it;
 * :func:`greedy_residual`: one Bellman pass giving the greedy adversary and the largest
   positive and negative residuals, which the caller turns into the certificate of
   :mod:`jostle.analysis.expected` (no value is trusted without it).
@@ -30,8 +31,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["attractor", "available", "component_policy_iteration", "greedy_residual",
-           "topological_solve", "warm"]
+__all__ = ["attractor", "available", "greedy_residual", "topological_solve", "warm"]
 
 def _plain(*args: Any, **kwargs: Any) -> Any:
     """Stand-in for ``numba.njit`` without numba: the kernels run as (slow) Python."""
@@ -553,6 +553,8 @@ def warm() -> None:
     v = np.zeros(2)
     _topological(2, F, v, 1.0, True, True, 1e-12, 1e-15, 100, 0, order, comp_ptr, loop, sc_ptr,
                  w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
+    from jostle.analysis._kernels_pi import _improve, _policy_system
+
     first = np.array([0], i64)
     _policy_system(first, np.array([0, -1], i64), v, 1.0, sc_ptr[:-1].copy(),
                    pair_ptr[:-1].copy(), w_ptr, w_idx, w_val, row_ptr, succ, prob)
@@ -564,142 +566,3 @@ def warm() -> None:
     _attractor(2, np.array([False, True]), np.ones(2, np.bool_), np.array([0, 1, 3], i64),
                np.array([0, 0, 1], i64), np.array([0, 1], i64), np.array([0, 1, 2], i64),
                np.array([0, 1], i64), np.array([0, 1], i64), one, one, one, one)
-
-
-@_njit(cache=True, nogil=True)
-def _policy_system(states: np.ndarray, local: np.ndarray, v: np.ndarray, cost: float,
-                   sc_choice: np.ndarray, row_choice: np.ndarray, w_ptr: np.ndarray,
-                   w_idx: np.ndarray, w_val: np.ndarray, row_ptr: np.ndarray,
-                   succ: np.ndarray, prob: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """COO triplets of ``P`` restricted to a component under a policy, and the right-hand side.
-
-    ``local[t]`` is the position of state ``t`` in ``states`` (-1 outside the component); mass
-    to outside states goes into ``rhs = cost + P_out v``.
-    """
-    m = len(states)
-    nnz = 0
-    for j in range(m):
-        c = sc_choice[states[j]]
-        for e in range(w_ptr[c], w_ptr[c + 1]):
-            r = row_choice[w_idx[e]]
-            nnz += row_ptr[r + 1] - row_ptr[r]
-    ii = np.empty(nnz, dtype=np.int64)
-    jj = np.empty(nnz, dtype=np.int64)
-    xx = np.empty(nnz, dtype=np.float64)
-    rhs = np.full(m, cost)
-    z = 0
-    for j in range(m):
-        c = sc_choice[states[j]]
-        for e in range(w_ptr[c], w_ptr[c + 1]):
-            r = row_choice[w_idx[e]]
-            w = w_val[e]
-            for k in range(row_ptr[r], row_ptr[r + 1]):
-                t = succ[k]
-                if local[t] >= 0:
-                    ii[z] = j
-                    jj[z] = local[t]
-                    xx[z] = w * prob[k]
-                    z += 1
-                else:
-                    rhs[j] += w * prob[k] * v[t]
-    return ii[:z], jj[:z], xx[:z], rhs
-
-
-@_njit(cache=True, nogil=True)
-def _improve(states: np.ndarray, v: np.ndarray, maximize: bool, sc_choice: np.ndarray,
-             row_choice: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray,
-             w_val: np.ndarray, pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
-             prob: np.ndarray) -> int:
-    """Greedy improvement on strict gains only (rows first, then sensor choices); switches made.
-
-    A choice switches only when it gains more than ``1e-13 + 4 eps |current|`` (ties never
-    cycle), as in :func:`jostle.analysis._policy._gains`.
-    """
-    eps = 2.220446049250313e-16
-    sign = 1.0 if maximize else -1.0
-    switched = 0
-    for j in range(len(states)):
-        s = states[j]
-        for c in range(sc_ptr[s], sc_ptr[s + 1]):
-            for e in range(w_ptr[c], w_ptr[c + 1]):
-                p = w_idx[e]
-                cur_r = row_choice[p]
-                cur = 0.0
-                for k in range(row_ptr[cur_r], row_ptr[cur_r + 1]):
-                    cur += prob[k] * v[succ[k]]
-                best = cur
-                br = cur_r
-                for r in range(pair_ptr[p], pair_ptr[p + 1]):
-                    q = 0.0
-                    for k in range(row_ptr[r], row_ptr[r + 1]):
-                        q += prob[k] * v[succ[k]]
-                    if sign * (q - best) > 0.0:
-                        best = q
-                        br = r
-                if br != cur_r and np.isfinite(best):
-                    fin = abs(cur) if np.isfinite(cur) else 0.0
-                    if not np.isfinite(cur) or sign * (best - cur) > 1e-13 + 4 * eps * fin:
-                        row_choice[p] = br
-                        switched += 1
-        cur_c = sc_choice[s]
-        zc = 0.0
-        bz = 0.0
-        bc = cur_c
-        first = True
-        for c in range(sc_ptr[s], sc_ptr[s + 1]):
-            z = 0.0
-            for e in range(w_ptr[c], w_ptr[c + 1]):
-                r = row_choice[w_idx[e]]
-                q = 0.0
-                for k in range(row_ptr[r], row_ptr[r + 1]):
-                    q += prob[k] * v[succ[k]]
-                z += w_val[e] * q
-            if c == cur_c:
-                zc = z
-            if first or sign * (z - bz) > 0.0:
-                bz = z
-                bc = c
-                first = False
-        if bc != cur_c and np.isfinite(bz):
-            fin = abs(zc) if np.isfinite(zc) else 0.0
-            if not np.isfinite(zc) or sign * (bz - zc) > 1e-13 + 4 * eps * fin:
-                sc_choice[s] = bc
-                switched += 1
-    return switched
-
-
-def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray, cost: float, *,
-                               maximize: bool, sc_choice: np.ndarray, row_choice: np.ndarray,
-                               max_iter: int = 1000, greedy_start: bool = False
-                               ) -> tuple[np.ndarray, int]:
-    """Policy iteration on one component (values elsewhere fixed in ``v``), in place.
-
-    Each evaluation is a sparse LU solve of the component's own system (SciPy's SuperLU, one
-    step of iterative refinement); each improvement switches on strict gains only.  The policy
-    (``sc_choice``, ``row_choice``, global indices) must start proper on the component; with
-    ``greedy_start`` (only where every policy is proper) it starts greedy w.r.t. ``v``.  Stops
-    when an improvement switches nothing; returns ``(v, iterations)``.
-    """
-    import scipy.sparse as sp
-    import scipy.sparse.linalg as spla
-
-    arr = _cached_arrays(ind)
-    states = np.asarray(states, dtype=np.int64)
-    k = len(states)
-    local = np.full(ind.n_states, -1, dtype=np.int64)
-    local[states] = np.arange(k)
-    if greedy_start:  # greedy w.r.t. the values the sweeps reached (every policy proper here)
-        _improve(states, v, bool(maximize), sc_choice, row_choice, *arr)
-    for it in range(1, max_iter + 1):
-        ii, jj, xx, rhs = _policy_system(states, local, v, float(cost), sc_choice, row_choice,
-                                         arr[1], arr[2], arr[3], arr[5], arr[6], arr[7])
-        A = sp.csc_array(sp.eye_array(k, format="csc")
-                         - sp.csc_array((xx, (ii, jj)), shape=(k, k)))
-        lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A")
-        y = lu.solve(rhs)
-        y = y + lu.solve(rhs - A @ y)
-        v[states] = y
-        if _improve(states, v, bool(maximize), sc_choice, row_choice, *arr) == 0:
-            return v, it
-    return v, max_iter

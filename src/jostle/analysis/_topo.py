@@ -79,10 +79,10 @@ def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bo
     to the policy-iteration engine of :mod:`jostle.analysis._policy` (allowed choices, warm start
     by the mixing adversary, banded/triangular/PARDISO solves: the shapes it was tuned on, e.g. a
     10^5-state corridor); otherwise to
-    :func:`jostle.analysis._kernels.component_policy_iteration` on the component's own system,
+    :func:`jostle.analysis._kernels_pi.component_policy_iteration` on the component's own system,
     starting greedy w.r.t. the swept values.
     """
-    from jostle.analysis import _kernels
+    from jostle.analysis import _kernels_pi
     from jostle.analysis._policy import policy_iteration
 
     sc = np.asarray(sc0, dtype=np.int64).copy()
@@ -111,7 +111,7 @@ def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bo
                                          allowed_sc=allowed_sc, linear_solver=linear_solver,
                                          certify=certify)
             return np.asarray(out, dtype=np.float64).copy()
-        out, _ = _kernels.component_policy_iteration(ind, states, v, cost, maximize=maximize,
+        out, _ = _kernels_pi.component_policy_iteration(ind, states, v, cost, maximize=maximize,
                                                      sc_choice=sc, row_choice=rows,
                                                      greedy_start=True, max_iter=100)
         return out

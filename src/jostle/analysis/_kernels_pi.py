@@ -1,0 +1,156 @@
+"""Policy iteration on one strongly connected component, compiled (issue 11).
+
+Split from :mod:`jostle.analysis._kernels` (whose conventions, flat arrays and numba stand-in it
+shares): the component's policy system and the strict-gain improvement as kernels, and
+:func:`component_policy_iteration`, which :mod:`jostle.analysis._topo` calls for a stiff
+component the Gauss-Seidel sweeps give up on.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from jostle.analysis._kernels import _cached_arrays, _njit
+
+__all__ = ["component_policy_iteration"]
+
+
+@_njit(cache=True, nogil=True)
+def _policy_system(states: np.ndarray, local: np.ndarray, v: np.ndarray, cost: float,
+                   sc_choice: np.ndarray, row_choice: np.ndarray, w_ptr: np.ndarray,
+                   w_idx: np.ndarray, w_val: np.ndarray, row_ptr: np.ndarray,
+                   succ: np.ndarray, prob: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """COO triplets of ``P`` restricted to a component under a policy, and the right-hand side.
+
+    ``local[t]`` is the position of state ``t`` in ``states`` (-1 outside the component); mass
+    to outside states goes into ``rhs = cost + P_out v``.
+    """
+    m = len(states)
+    nnz = 0
+    for j in range(m):
+        c = sc_choice[states[j]]
+        for e in range(w_ptr[c], w_ptr[c + 1]):
+            r = row_choice[w_idx[e]]
+            nnz += row_ptr[r + 1] - row_ptr[r]
+    ii = np.empty(nnz, dtype=np.int64)
+    jj = np.empty(nnz, dtype=np.int64)
+    xx = np.empty(nnz, dtype=np.float64)
+    rhs = np.full(m, cost)
+    z = 0
+    for j in range(m):
+        c = sc_choice[states[j]]
+        for e in range(w_ptr[c], w_ptr[c + 1]):
+            r = row_choice[w_idx[e]]
+            w = w_val[e]
+            for k in range(row_ptr[r], row_ptr[r + 1]):
+                t = succ[k]
+                if local[t] >= 0:
+                    ii[z] = j
+                    jj[z] = local[t]
+                    xx[z] = w * prob[k]
+                    z += 1
+                else:
+                    rhs[j] += w * prob[k] * v[t]
+    return ii[:z], jj[:z], xx[:z], rhs
+
+
+@_njit(cache=True, nogil=True)
+def _improve(states: np.ndarray, v: np.ndarray, maximize: bool, sc_choice: np.ndarray,
+             row_choice: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray,
+             w_val: np.ndarray, pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
+             prob: np.ndarray) -> int:
+    """Greedy improvement on strict gains only (rows first, then sensor choices); switches made.
+
+    A choice switches only when it gains more than ``1e-13 + 4 eps |current|`` (ties never
+    cycle), as in :func:`jostle.analysis._policy._gains`.
+    """
+    eps = 2.220446049250313e-16
+    sign = 1.0 if maximize else -1.0
+    switched = 0
+    for j in range(len(states)):
+        s = states[j]
+        for c in range(sc_ptr[s], sc_ptr[s + 1]):
+            for e in range(w_ptr[c], w_ptr[c + 1]):
+                p = w_idx[e]
+                cur_r = row_choice[p]
+                cur = 0.0
+                for k in range(row_ptr[cur_r], row_ptr[cur_r + 1]):
+                    cur += prob[k] * v[succ[k]]
+                best = cur
+                br = cur_r
+                for r in range(pair_ptr[p], pair_ptr[p + 1]):
+                    q = 0.0
+                    for k in range(row_ptr[r], row_ptr[r + 1]):
+                        q += prob[k] * v[succ[k]]
+                    if sign * (q - best) > 0.0:
+                        best = q
+                        br = r
+                if br != cur_r and np.isfinite(best):
+                    fin = abs(cur) if np.isfinite(cur) else 0.0
+                    if not np.isfinite(cur) or sign * (best - cur) > 1e-13 + 4 * eps * fin:
+                        row_choice[p] = br
+                        switched += 1
+        cur_c = sc_choice[s]
+        zc = 0.0
+        bz = 0.0
+        bc = cur_c
+        first = True
+        for c in range(sc_ptr[s], sc_ptr[s + 1]):
+            z = 0.0
+            for e in range(w_ptr[c], w_ptr[c + 1]):
+                r = row_choice[w_idx[e]]
+                q = 0.0
+                for k in range(row_ptr[r], row_ptr[r + 1]):
+                    q += prob[k] * v[succ[k]]
+                z += w_val[e] * q
+            if c == cur_c:
+                zc = z
+            if first or sign * (z - bz) > 0.0:
+                bz = z
+                bc = c
+                first = False
+        if bc != cur_c and np.isfinite(bz):
+            fin = abs(zc) if np.isfinite(zc) else 0.0
+            if not np.isfinite(zc) or sign * (bz - zc) > 1e-13 + 4 * eps * fin:
+                sc_choice[s] = bc
+                switched += 1
+    return switched
+
+
+def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray, cost: float, *,
+                               maximize: bool, sc_choice: np.ndarray, row_choice: np.ndarray,
+                               max_iter: int = 1000, greedy_start: bool = False
+                               ) -> tuple[np.ndarray, int]:
+    """Policy iteration on one component (values elsewhere fixed in ``v``), in place.
+
+    Each evaluation is a sparse LU solve of the component's own system (SciPy's SuperLU, one
+    step of iterative refinement); each improvement switches on strict gains only.  The policy
+    (``sc_choice``, ``row_choice``, global indices) must start proper on the component; with
+    ``greedy_start`` (only where every policy is proper) it starts greedy w.r.t. ``v``.  Stops
+    when an improvement switches nothing; returns ``(v, iterations)``.
+    """
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    arr = _cached_arrays(ind)
+    states = np.asarray(states, dtype=np.int64)
+    k = len(states)
+    local = np.full(ind.n_states, -1, dtype=np.int64)
+    local[states] = np.arange(k)
+    if greedy_start:  # greedy w.r.t. the values the sweeps reached (every policy proper here)
+        _improve(states, v, bool(maximize), sc_choice, row_choice, *arr)
+    for it in range(1, max_iter + 1):
+        ii, jj, xx, rhs = _policy_system(states, local, v, float(cost), sc_choice, row_choice,
+                                         arr[1], arr[2], arr[3], arr[5], arr[6], arr[7])
+        A = sp.csc_array(sp.eye_array(k, format="csc")
+                         - sp.csc_array((xx, (ii, jj)), shape=(k, k)))
+        lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A")
+        y = lu.solve(rhs)
+        y = y + lu.solve(rhs - A @ y)
+        v[states] = y
+        if _improve(states, v, bool(maximize), sc_choice, row_choice, *arr) == 0:
+            return v, it
+    return v, max_iter
