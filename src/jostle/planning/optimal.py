@@ -40,7 +40,7 @@ from jostle.strategy.finite import FiniteMemoryStrategy
 from jostle.strategy.tabular import StationaryStrategy
 
 __all__ = ["MaxWithin", "MinExpected", "almost_sure_region", "plan_max_within",
-           "plan_min_expected"]
+           "plan_min_expected", "region_fixpoint"]
 
 
 def _pair_tables(task: Task) -> tuple[np.ndarray, np.ndarray]:
@@ -60,31 +60,43 @@ def almost_sure_region(task: Task) -> tuple[np.ndarray, np.ndarray]:
         Pairs at states of W all of whose rows stay in W (goal states count as in W).
     """
     m = task.model
-    goal = np.asarray(task.goal, bool)
     real, ps = _pair_tables(task)
-    W = np.ones(m.n_states, dtype=bool)
-    compiled = _compiled_attractor(task)
+    return region_fixpoint(
+        np.asarray(task.goal, bool), real, ps, m.pair_ptr,
+        leaves=lambda W: (m.rows @ (~W).astype(np.float64)) > 0,
+        reaches=lambda A: (m.rows @ A.astype(np.float64)) > 0,
+        attractor=_compiled_attractor(task))
+
+
+def region_fixpoint(goal: np.ndarray, real: np.ndarray, ps: np.ndarray, pair_ptr: np.ndarray, *,
+                    leaves: Any, reaches: Any, attractor: Any = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The almost-sure region W (a greatest fixpoint) around a positive-probability attractor.
+
+    ``leaves(W)`` says per row whether it may leave W and ``reaches(A)`` whether it surely gives
+    A positive probability (point rows here; every member of an ambiguity set in
+    :func:`jostle.planning.robust.robust_almost_sure_region`).  Pairs are *safe* at states of W
+    when they are real and no row leaves W; W keeps the states from which safe pairs force a
+    positive-probability path to the goal (``attractor(goal, W, safe)`` computes that attractor
+    in one pass when given, else it is iterated here), until W is stable.
+    """
+    ptr = pair_ptr[:-1].astype(np.int64)
+    W = np.ones(len(goal), dtype=bool)
     while True:
-        outside = (m.rows @ (~W).astype(np.float64)) > 0  # per row: may leave W
-        leave = np.maximum.reduceat(outside.astype(np.float64), m.pair_ptr[:-1].astype(np.int64))
+        leave = np.maximum.reduceat(leaves(W).astype(np.float64), ptr)
         safe = real & (leave < 0.5) & W[ps]
-        if compiled is not None:  # the same attractor by one linear-time work-list pass
-            A = compiled(goal, W, safe)
-            if (A == W).all():
-                return W, safe
-            W = A
-            continue
-        # positive-probability attractor of the goal with safe actions
-        A = goal.copy()
-        while True:
-            hit = (m.rows @ A.astype(np.float64)) > 0  # per row: reaches A with positive prob
-            allrows = np.minimum.reduceat(hit.astype(np.float64), m.pair_ptr[:-1].astype(np.int64))
-            good = safe & (allrows > 0.5)
-            newA = A.copy()
-            newA[ps[good]] = True
-            if (newA == A).all():
-                break
-            A = newA
+        if attractor is not None:  # the same attractor by one linear-time work-list pass
+            A = attractor(goal, W, safe)
+        else:  # positive-probability attractor of the goal with safe actions
+            A = goal.copy()
+            while True:
+                allrows = np.minimum.reduceat(reaches(A).astype(np.float64), ptr)
+                good = safe & (allrows > 0.5)
+                newA = A.copy()
+                newA[ps[good]] = True
+                if (newA == A).all():
+                    break
+                A = newA
         if (A == W).all():
             return W, safe
         W = A

@@ -42,6 +42,7 @@ from jostle.induced import induce
 from jostle.model.ambiguity import IntervalSet, L1BallSet, row_expectation
 from jostle.model.sparse import STAY_ACTION
 from jostle.model.task import Task
+from jostle.planning.optimal import region_fixpoint
 from jostle.strategy.tabular import StationaryStrategy
 
 __all__ = ["RobustMinExpected", "plan_robust_min_expected", "robust_almost_sure_region"]
@@ -88,29 +89,14 @@ def robust_almost_sure_region(task: Task, ambiguity: IntervalSet | L1BallSet
     m = task.model
     goal = np.asarray(task.goal, bool)
     real, ps = _real_pairs(task)
-    ptr = m.pair_ptr[:-1].astype(np.int64)
-    everywhere = np.ones(m.n_states, dtype=bool)
-    may = ambiguity.possible_within(everywhere)  # entries some member makes positive
-    W = everywhere.copy()
-    while True:
+    may = ambiguity.possible_within(np.ones(m.n_states, dtype=bool))  # some member's positives
+    rp = ambiguity.row_ptr[:-1]
+    return region_fixpoint(
+        goal, real, ps, m.pair_ptr,
         # a row may leave W when some member puts mass outside it
-        out = np.add.reduceat((may & ~W[ambiguity.succ]).astype(np.float64), ambiguity.row_ptr[:-1])
-        leave = np.maximum.reduceat((out > 0).astype(np.float64), ptr) > 0
-        safe = real & ~leave & W[ps]
-        A = goal.copy()
-        while True:
-            # every member of the row gives A positive mass: no member lies within the rest
-            hit = ~ambiguity.feasible_within(~A)
-            allrows = np.minimum.reduceat(hit.astype(np.float64), ptr) > 0
-            good = safe & allrows
-            newA = A.copy()
-            newA[ps[good]] = True
-            if (newA == A).all():
-                break
-            A = newA
-        if (A == W).all():
-            return W, safe
-        W = A
+        leaves=lambda W: np.add.reduceat((may & ~W[ambiguity.succ]).astype(np.float64), rp) > 0,
+        # every member gives A positive mass: no member lies within the rest
+        reaches=lambda A: ~ambiguity.feasible_within(~A))
 
 
 @dataclass(frozen=True, eq=False)
