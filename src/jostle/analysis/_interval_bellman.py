@@ -1,0 +1,242 @@
+"""Inner problem by sorting, interval Bellman operator (entry: :mod:`jostle.analysis.interval`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+from jostle.analysis._interval_model import IntervalModel
+from jostle.model.ambiguity import IntervalSet, L1BallSet
+
+__all__: list[str] = []
+
+
+# -- the inner problem, fast --------------------------------------------------------------------
+class _Inner:
+    """The adversary's exact inner problem for every row at once, cached per ambiguity set.
+
+    Same optimum as :meth:`IntervalSet.extreme` / :meth:`L1BallSet.extreme` (ties broken by
+    successor, so the same vertex), computed faster and more accurately:
+
+    * rows without freedom (interval rows whose slack or free budget is zero, e.g. point
+      intervals; L1 balls of radius 0) are never sorted: their member is ``l`` (or the centre);
+    * the other rows are grouped by size (power-of-two buckets, padded), each bucket a 2-D array
+      sorted along its rows by a stable ``argsort``, and the per-row cumulative sums are taken
+      along the rows (exact per row, where one global cumulative sum loses ~1e-16 x nnz);
+    * the member depends on the values only through the row's order, so the last order and
+      member of every row are kept: a call checks the orders (one gather and one comparison per
+      entry) and sorts and recomputes only the rows whose order the new values break (value and
+      policy iteration change few orders per step).
+    """
+
+    def __init__(self, aset: IntervalSet | L1BallSet) -> None:
+        self.aset = aset
+        self.interval = isinstance(aset, IntervalSet)
+        ptr = aset.row_ptr
+        size = np.diff(ptr)
+        if isinstance(aset, IntervalSet):
+            self.base = np.append(np.asarray(aset.lower, dtype=np.float64), 0.0)
+            self.slack = np.append(aset.upper - aset.lower, 0.0)
+            budget = 1.0 - np.add.reduceat(aset.lower, ptr[:-1])
+            free = (budget > 0) & (np.add.reduceat(self.slack[:-1], ptr[:-1]) > 0)
+        else:
+            self.base = np.append(np.asarray(aset.center_prob, dtype=np.float64), 0.0)
+            self.slack = self.base
+            budget = np.minimum(aset.radius / 2.0, 1.0)
+            free = (aset.radius > 0) & (size > 1)
+        self.buckets: list[dict[str, Any]] = []
+        self.out: dict[bool, np.ndarray] = {}
+        # the sets' sparsity pattern as a matrix whose data each product replaces
+        self.pattern = sp.csr_array((np.zeros(aset.nnz), aset.succ, ptr),
+                                    shape=(aset.n_rows, aset.n_states))
+        rows = np.flatnonzero(free)
+        if len(rows) == 0:
+            return
+        bk = np.ceil(np.log2(size[rows])).astype(np.int64)
+        for b in np.unique(bk):
+            rb = rows[bk == b]
+            width = int(size[rb].max())
+            offs = np.arange(width)
+            valid = offs[None, :] < size[rb][:, None]
+            ent = np.where(valid, ptr[rb][:, None] + offs[None, :], aset.nnz)  # nnz: padding
+            boundary = np.zeros(ent.size - 1, dtype=bool)
+            boundary[width - 1::width] = True
+            self.buckets.append({"ent": ent, "budget": budget[rb], "state": {}, "width": width,
+                                 "boundary": boundary})
+
+    def extreme(self, values: np.ndarray, *, maximize: bool) -> np.ndarray:
+        """Per-entry probabilities of the adversary's optimal member of every row's set."""
+        aset = self.aset
+        v = np.asarray(values, dtype=np.float64)
+        big = np.finfo(np.float64).max
+        # sort key: intervals best first (padding last), L1 balls worst first (padding first)
+        sign = -1.0 if maximize == self.interval else 1.0
+        if self.interval:
+            key = np.append(sign * v[aset.succ], np.inf)
+        else:
+            key = np.append(np.clip(sign * v[aset.succ], -big, big), -np.inf)
+        out = self.out.get(maximize)
+        if out is None:
+            out = self.base.copy()
+            self.out[maximize] = out
+        for bk in self.buckets:
+            st = bk["state"].get(maximize)
+            if st is None:
+                perm = np.argsort(key[bk["ent"]], axis=1, kind="stable")
+                rr = np.arange(len(perm))[:, None]
+                inc = np.zeros(perm.size - 1, dtype=bool)
+                st = {"gidx": bk["ent"][rr, perm], "inc": inc}
+                self._set_inc(bk, inc, np.arange(len(perm)), perm)
+                bk["state"][maximize] = st
+                self._member(bk, st, None, out)
+                continue
+            # flat comparisons of neighbours; pairs across a row boundary count as in order
+            ks = key[st["gidx"].ravel()]
+            ok = (ks[1:] > ks[:-1]) | ((ks[1:] == ks[:-1]) & st["inc"]) | bk["boundary"]
+            bad = np.flatnonzero(~ok)
+            if len(bad):
+                bad = np.unique(bad // bk["width"])
+                ent = bk["ent"][bad]
+                perm = np.argsort(key[ent], axis=1, kind="stable")
+                rr = np.arange(len(bad))[:, None]
+                st["gidx"][bad] = ent[rr, perm]
+                inc = st["inc"].reshape(-1)
+                self._set_inc(bk, inc, bad, perm)
+                self._member(bk, st, bad, out)
+        res: np.ndarray = out[:-1].copy()
+        return res
+
+    @staticmethod
+    def _set_inc(bk: dict[str, Any], inc: np.ndarray, rows: np.ndarray, perm: np.ndarray) -> None:
+        """Flat flags "entry k+1 follows entry k in the row's original order" for ``rows``."""
+        w = bk["width"]
+        if w < 2:
+            return
+        pos = (rows[:, None] * w + np.arange(w - 1)[None, :]).ravel()
+        inc[pos] = (perm[:, 1:] > perm[:, :-1]).ravel()
+
+    def _member(self, bk: dict[str, Any], st: dict[str, Any], sel: np.ndarray | None,
+                out: np.ndarray) -> None:
+        """Write the greedy member of the bucket's rows ``sel`` (all: None) into ``out``."""
+        g = st["gidx"] if sel is None else st["gidx"][sel]
+        budget = bk["budget"] if sel is None else bk["budget"][sel]
+        if self.interval:
+            lo, sl = self.base[g], self.slack[g]
+            before = np.cumsum(sl, axis=1) - sl
+            p = lo + np.clip(budget[:, None] - before, 0.0, sl)
+        else:
+            c = self.base[g]
+            eps = np.maximum(np.minimum(budget, 1.0 - c[:, -1]), 0.0)
+            before = np.cumsum(c, axis=1) - c
+            take = np.clip(eps[:, None] - before, 0.0, c)
+            take[:, -1] = 0.0
+            p = c - take
+            p[:, -1] += eps
+        out[g] = p
+        out[-1] = 0.0
+
+
+def _inner(im: IntervalModel) -> _Inner:
+    inner = im.__dict__.get("_inner_cache")
+    if inner is None:
+        inner = _Inner(im.ambiguity)
+        object.__setattr__(im, "_inner_cache", inner)
+    return inner
+
+
+# -- Bellman operator ----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Choice:
+    sc: np.ndarray     # chosen sensor choice per state (global index)
+    rows: np.ndarray   # chosen row per pair
+    probs: np.ndarray  # per-entry distribution of every row
+
+
+def _first_hit(vals: np.ndarray, best: np.ndarray, ptr: np.ndarray) -> np.ndarray:
+    grp = np.repeat(np.arange(len(ptr) - 1), np.diff(ptr))
+    hit = np.flatnonzero((vals == best[grp]) | (np.isnan(vals)))
+    g, first = np.unique(grp[hit], return_index=True)
+    out = ptr[:-1].copy()
+    out[g] = hit[first]
+    return out
+
+
+def _row_values(aset: IntervalSet | L1BallSet, probs: np.ndarray, v: np.ndarray,
+                inner: _Inner | None = None) -> np.ndarray:
+    """``row_expectation`` (``0 * inf = 0``): a sparse product on the set's fixed pattern when
+    ``v`` is finite, else one product and one segment sum."""
+    if inner is not None and np.isfinite(v).all():
+        A = inner.pattern
+        A.data = probs
+        return np.asarray(A @ v)
+    vs = v[aset.succ]
+    if np.isfinite(vs).all():
+        terms = probs * vs
+    else:
+        with np.errstate(invalid="ignore"):
+            terms = probs * vs
+        terms[probs == 0] = 0.0
+    return np.add.reduceat(terms, aset.row_ptr[:-1])
+
+
+def _pair_values(im: IntervalModel, v: np.ndarray, *, maximize: bool
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(member probabilities, row values, pair values) of the adversary's extremal choices."""
+    m = im.induced.model
+    inner = _inner(im)
+    probs = inner.extreme(v, maximize=maximize)
+    q = _row_values(im.ambiguity, probs, v, inner)
+    if m.n_rows == m.n_pairs:
+        return probs, q, q
+    red = np.maximum if maximize else np.minimum
+    return probs, q, red.reduceat(q, m.pair_ptr[:-1])
+
+
+def _state_values(im: IntervalModel, pm: np.ndarray, *, maximize: bool
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """(per sensor choice, per state) values from pair values: ``W`` mixes, then the extremum."""
+    ind = im.induced
+    W = ind.W
+    if ind.deterministic_w:
+        z = pm[W.indices]
+    else:
+        inf = np.isinf(pm)
+        z = np.asarray(W @ np.where(inf, 0.0, pm))
+        if inf.any():
+            hit = np.asarray(sp.csr_array((np.ones_like(W.data), W.indices, W.indptr),
+                                          shape=W.shape) @ inf.astype(np.float64)) > 0
+            z = np.where(hit, np.inf, z)
+    if len(z) == ind.n_states:
+        return z, z
+    red = np.maximum if maximize else np.minimum
+    return z, red.reduceat(z, ind.sc_ptr[:-1])
+
+
+def _sweep(im: IntervalModel, v: np.ndarray, *, maximize: bool, cost: float = 1.0,
+           fixed: np.ndarray | None = None) -> np.ndarray:
+    """The Bellman step of :func:`_bellman` without the choice bookkeeping."""
+    _, _, pm = _pair_values(im, v, maximize=maximize)
+    _, y = _state_values(im, pm, maximize=maximize)
+    out = cost + y
+    out[im.goal] = 0.0
+    if fixed is not None:
+        out[fixed] = v[fixed]
+    return out
+
+
+def _bellman(im: IntervalModel, v: np.ndarray, *, maximize: bool, cost: float = 1.0,
+             fixed: np.ndarray | None = None) -> tuple[np.ndarray, _Choice]:
+    """One robot step: ``cost + ext_sc W ext_rows ext_{p in set} p . v``; goal states 0."""
+    ind, m = im.induced, im.induced.model
+    probs, q, pm = _pair_values(im, v, maximize=maximize)
+    rows = m.pair_ptr[:-1].copy() if m.n_rows == m.n_pairs else _first_hit(q, pm, m.pair_ptr)
+    z, y = _state_values(im, pm, maximize=maximize)
+    sc = ind.sc_ptr[:-1].copy() if len(z) == ind.n_states else _first_hit(z, y, ind.sc_ptr)
+    out = cost + y
+    out[im.goal] = 0.0
+    if fixed is not None:
+        out[fixed] = v[fixed]
+    return out, _Choice(sc=sc, rows=rows, probs=probs)

@@ -1,0 +1,356 @@
+"""Certified expected steps by policy iteration (entry module: :mod:`jostle.analysis.interval`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from jostle._segments import ranges
+from jostle._validate import check_choice
+from jostle.analysis._interval_bellman import _bellman, _Choice, _sweep
+from jostle.analysis._interval_model import IntervalModel, _entries_matrix, _pair_of_row, _reach_back
+from jostle.analysis._interval_qual import IntervalQualitative, interval_qualitative
+from jostle.analysis._linalg import factorize
+from jostle.errors import ConvergenceError
+
+__all__ = ["IntervalSteps", "interval_expected_steps"]
+
+
+#: Rows a chain may differ in from the last factorised one for a preconditioned GMRES solve
+_STALE_ROWS = 8
+
+
+def _n_sweeps(n_transient: int) -> int:
+    """Bellman sweeps before each policy improvement (modified policy iteration).
+
+    Sweeps trade against sparse LU evaluations, whose cost grows faster than the model: a
+    deterministic rule of thumb (measured on the grid family and walks with point and wide
+    intervals, benchmarks/bench_learn.py --compare), ``sqrt(n) / 5`` clipped to [2, 40].
+    """
+    return int(min(40, max(2, round(np.sqrt(n_transient) / 5))))
+
+def _csr_rows(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray, sel: np.ndarray,
+              n_cols: int) -> sp.csr_array:
+    """Rows ``sel`` of a CSR matrix given by its arrays (a gather, no scipy fancy indexing)."""
+    lo, hi = indptr[sel], indptr[sel + 1]
+    _, pos = ranges(lo, hi)
+    ptr = np.concatenate([[0], np.cumsum(hi - lo)])
+    return sp.csr_array((data[pos], indices[pos], ptr), shape=(len(sel), n_cols))
+
+
+def _chain(im: IntervalModel, ch: _Choice) -> sp.csr_array:
+    """The Markov chain of a fixed adversary choice (n_states x n_states)."""
+    ind, a = im.induced, im.ambiguity
+    R = _csr_rows(a.row_ptr, a.succ, ch.probs, ch.rows, a.n_states)  # pairs x states
+    W = ind.W
+    if ind.deterministic_w:
+        pairs = W.indices[W.indptr[ch.sc]]
+        return _csr_rows(R.indptr, R.indices, R.data, pairs, a.n_states)
+    Ws = _csr_rows(W.indptr, W.indices, W.data, ch.sc, W.shape[1])
+    return sp.csr_array(Ws @ R)
+
+
+def _same(a: _Choice, b: _Choice) -> bool:
+    return bool(np.array_equal(a.sc, b.sc) and np.array_equal(a.rows, b.rows)
+                and np.array_equal(a.probs, b.probs))
+
+
+def _mixture_chain(im: IntervalModel) -> sp.csr_array:
+    """The chain of the adversary mixing uniformly over sensor choices and rows, each row's
+    member the set's centre (a member of every set)."""
+    ind, m = im.induced, im.induced.model
+    n_sc = len(ind.sc_state)
+    sc_w = 1.0 / np.diff(ind.sc_ptr)[ind.sc_state]
+    S2SC = sp.csr_array((sc_w, (ind.sc_state, np.arange(n_sc))), shape=(im.n_states, n_sc))
+    row_w = 1.0 / np.diff(m.pair_ptr)[_pair_of_row(m)]
+    P2R = sp.csr_array((row_w, (_pair_of_row(m), np.arange(m.n_rows))), shape=(m.n_pairs, m.n_rows))
+    R = _entries_matrix(im, np.asarray(im.ambiguity.center(), dtype=np.float64))
+    return sp.csr_array(S2SC @ (ind.W @ (P2R @ R)))
+
+
+def _solve_reusing(A: sp.csc_array, b: np.ndarray, cache: dict[str, Any] | None) -> np.ndarray:
+    """Solve ``A x = b`` to a residual below ``1e-13 max(1, |x|)``.
+
+    With a ``cache`` from an earlier call whose matrix differs in at most ``_STALE_ROWS`` rows or
+    1 % of them (policy iteration changes few choices per step), GMRES preconditioned by the
+    earlier factorisation converges in about as many steps as rows changed (restarts of at most
+    40 steps, two of them); otherwise (or when it misses the residual) a fresh factorisation by
+    :func:`jostle.analysis._linalg.factorize`
+    (banded, triangular or SuperLU by structure), iteratively refined.
+    """
+    tol = 1e-13
+    if cache is not None and "lu" in cache and cache["A"].shape == A.shape:
+        D = sp.csr_array(A - cache["A"])
+        D.eliminate_zeros()
+        changed = int((np.diff(D.indptr) > 0).sum())
+        if changed <= max(_STALE_ROWS, A.shape[0] // 100):
+            lu = cache["lu"]
+            M = spla.LinearOperator(A.shape, matvec=lu.solve, dtype=np.float64)
+            x0 = cache.get("x")
+            y, _ = spla.gmres(A, b, x0=x0, M=M, rtol=1e-15, atol=0.0,
+                              restart=min(changed + 2, 40), maxiter=2)
+            if np.abs(b - A @ y).max() <= tol * max(1.0, float(np.abs(y).max())):
+                cache["x"] = y
+                return np.asarray(y)
+    lu = factorize(A)
+    x = lu.solve(b)
+    # iterative refinement: long-horizon chains (values ~1e8 and more) need the residual of the
+    # solve well below 1 for the certificate of interval_expected_steps
+    for _ in range(4):
+        r = b - A @ x
+        if np.abs(r).max() <= tol * max(1.0, float(np.abs(x).max())):
+            break
+        x = x + lu.solve(r)
+    if cache is not None:
+        cache.update(A=A, lu=lu, x=x)
+    return np.asarray(x)
+
+
+def _evaluate(im: IntervalModel, ch: _Choice | sp.csr_array, F: np.ndarray, *,
+              outside_ok: bool = True, check_proper: bool = True,
+              cache: dict[str, Any] | None = None) -> np.ndarray | None:
+    """Expected steps of a fixed choice (or chain) on ``F`` (None when some F state is not
+    absorbed, or, with ``outside_ok=False``, when it leaves ``F`` and the goal).  With
+    ``check_proper=False`` the caller guarantees that every F state is absorbed; ``cache``
+    carries a factorisation between calls (see :func:`_solve_reusing`)."""
+    P = _chain(im, ch) if isinstance(ch, _Choice) else ch
+    n = im.n_states
+    idx = np.flatnonzero(F)
+    if not outside_ok:
+        out = ~(F | im.goal)
+        if (np.asarray(P[idx] @ out.astype(np.float64)) > 0).any():
+            return None
+    if check_proper:
+        # properness: every F state reaches the goal in the chain's graph
+        reach = _reach_back(P, im.goal, np.zeros(n, dtype=bool))
+        if not reach[idx].all():
+            return None
+    P = sp.csr_array(P)
+    pos = np.full(n, -1, dtype=np.int64)
+    pos[idx] = np.arange(len(idx))
+    row = np.repeat(np.arange(n), np.diff(P.indptr))
+    keep = (pos[row] >= 0) & (pos[P.indices] >= 0)
+    k = len(idx)
+    A = sp.csc_array(sp.coo_array(
+        (np.concatenate([-P.data[keep], np.ones(k)]),
+         (np.concatenate([pos[row[keep]], np.arange(k)]),
+          np.concatenate([pos[P.indices[keep]], np.arange(k)]))), shape=(k, k)))
+    b = np.ones(len(idx))
+    x = _solve_reusing(A, b, cache)
+    if not np.isfinite(x).all() or (x < 1.0 - 1e-6).any():
+        raise ConvergenceError(
+            f"policy evaluation on {len(idx)} states is numerically singular (values "
+            f"{float(np.min(x)):.3g} .. {float(np.max(x)):.3g}; expected finite values >= 1): the "
+            "adversary's expected times exceed what float64 solves resolve", n_iter=0,
+            gap=float("inf"), tol=0.0)
+    v = np.full(n, np.inf)
+    v[im.goal] = 0.0
+    v[idx] = np.atleast_1d(x)
+    return v
+
+
+@dataclass(frozen=True, eq=False)
+class IntervalSteps:
+    """Certified worst or best expected robot steps on an interval model.
+
+    Attributes
+    ----------
+    values, lower, upper : ndarray, shape (n_states,)
+        The value and its certified bracket (``inf`` where the goal is not reached with
+        probability 1 under this quantifier).
+    adversary : {"worst", "best"}
+    method : str
+    n_iter : int
+        Policy evaluations (plus value-iteration sweeps for the best case's first proper choice).
+    converged : bool
+    tol : float
+    start_mask : ndarray of bool
+    state_names : tuple of str
+    """
+
+    values: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    adversary: str
+    method: str
+    n_iter: int
+    converged: bool
+    tol: float
+    start_mask: np.ndarray
+    state_names: tuple[str, ...]
+
+    @property
+    def start(self) -> float:
+        """Largest value over the start knowledge state (the adversary picks the start)."""
+        return float(self.values[self.start_mask].max())
+
+    def value_of(self, state: str) -> float:
+        """Value at the state named ``state``."""
+        return float(self.values[self.state_names.index(state)])
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary."""
+        return {"adversary": self.adversary, "method": self.method, "n_iter": self.n_iter,
+                "converged": self.converged, "tol": self.tol, "start": self.start,
+                "values": dict(zip(self.state_names, self.values.tolist(), strict=True)),
+                "lower": dict(zip(self.state_names, self.lower.tolist(), strict=True)),
+                "upper": dict(zip(self.state_names, self.upper.tolist(), strict=True))}
+
+
+def interval_expected_steps(im: IntervalModel, *, adversary: str = "worst", tol: float = 1e-9,
+                            max_iter: int = 1000, qual: IntervalQualitative | None = None
+                            ) -> IntervalSteps:
+    """Expected robot steps to the goal against the worst or best member of the ambiguity sets.
+
+    Parameters
+    ----------
+    im : IntervalModel
+    adversary : {"worst", "best"}
+        The adversary maximises ("worst") or minimises ("best") the expected steps.
+    tol : float
+        Stop when ``upper - lower <= tol * max(1, lower)`` on every state where the value is
+        finite.
+    max_iter : int
+        Limit on policy evaluations (and, for ``"best"``, on the value-iteration sweeps that find
+        the first proper choice).
+    qual : IntervalQualitative, optional
+        Precomputed qualitative sets.
+
+    Returns
+    -------
+    IntervalSteps
+
+    Raises
+    ------
+    ConvergenceError
+        When the certified gap is still above ``tol`` after ``max_iter`` evaluations.
+
+    Notes
+    -----
+    Finite exactly on Pmin = 1 (worst) or Pmax = 1 (best), ``inf`` elsewhere; for the best case
+    the rows are restricted to members on that set (mass elsewhere would make the time infinite).
+    Modified policy iteration: each step takes the adversary's greedy choice (the sorted vertex of
+    every row's set, the best row per pair, the best sensor choice) for the values swept
+    ``k = clip(sqrt(|F|) / 5, 2, 40)`` more times by ``T`` (monotone: the greedy choice for
+    ``T^k v`` is at least as good as the one for ``v``), and solves its chain
+    ``(I - P_FF) v = 1`` sparsely (a structure-aware LU, or GMRES preconditioned by the last LU
+    when the chain changed in few rows; the residual is checked either way).  The worst case
+    starts from the chain mixing uniformly over sensor choices and rows with the sets' centres
+    (proper: every adversary is, on Pmin = 1).  The Bellman operator ``T`` is monotone and
+    positively homogeneous apart from its unit cost, ``T(a v) = 1 + a (T v - 1)``, so with
+    ``rho+ = max(Tv - v, 0)`` and ``rho- = max(v - Tv, 0)`` over the finite states,
+    ``T(v / (1 - rho+)) <= v / (1 - rho+)`` and ``T(v / (1 + rho-)) >= v / (1 + rho-)``: as ``T``'s
+    iterates converge to the value from any start (every worst-case choice is proper on Pmin = 1;
+    improper best-case choices cost infinity), ``lower = v / (1 + rho-)`` and
+    ``upper = v / (1 - rho+)`` bracket it.  The best case needs a proper first choice: the sets'
+    centres (the nominal rows of a learned task), mixed uniformly over rows and sensor choices or
+    else on the first ones, when their chain stays in the finite set and reaches the goal (its
+    values ``v`` have ``T v <= v``, so the greedy choice for them is proper), else the greedy
+    choice once value iteration from 0 has a residual below 1/2 (a greedy improper choice would
+    need a residual of at least 1 on its closed set).
+
+    Examples
+    --------
+    >>> import jostle.tasks
+    >>> from jostle.induced import induce
+    >>> from jostle.strategy import uniform
+    >>> from jostle.model.ambiguity import IntervalSet
+    >>> task = jostle.tasks.three_state()
+    >>> ind = induce(task, uniform(task))
+    >>> m = ind.model
+    >>> iset = IntervalSet(m.n_states, m.row_ptr, m.succ, m.prob, m.prob)
+    >>> round(interval_expected_steps(IntervalModel(ind, iset)).start, 9)
+    2.0
+    """
+    adversary = check_choice("adversary", adversary, ("worst", "best"))
+    maximize = adversary == "worst"
+    q = qual if qual is not None else interval_qualitative(im)
+    fin = q.almost_sure if maximize else q.almost_sure_some
+    F = fin & ~im.goal
+    n = im.n_states
+    v = np.full(n, np.inf)
+    v[im.goal] = 0.0
+    v[F] = 0.0
+    fixed = ~F  # inf outside F, 0 on goal
+    n_iter = 0
+    names = im.induced.state_names
+    if not F.any():
+        return IntervalSteps(v, v.copy(), v.copy(), adversary, "qualitative", 0, True, tol,
+                             np.asarray(im.induced.start), names)
+    vc: np.ndarray | None = None
+    if maximize:
+        # warm start: every adversary is proper on Pmin = 1, the uniform mixture of centres too
+        vc = _evaluate(im, _mixture_chain(im), F, check_proper=False)
+        n_iter += 1
+        assert vc is not None
+        v = vc
+    else:
+        # a proper first choice without value iteration: the uniform mixture of sensor choices
+        # and rows with each set's centre (the nominal point of a learned task), else the first
+        # sensor choice and row with the centres; when the chain stays in F and is proper, its
+        # values v satisfy T v <= v (the min is below the average), so the greedy choice for v
+        # is proper too
+        m = im.induced.model
+        vc = _evaluate(im, _mixture_chain(im), F, outside_ok=False)
+        if vc is None:
+            ctr = _Choice(sc=im.induced.sc_ptr[:-1].copy(), rows=m.pair_ptr[:-1].copy(),
+                          probs=np.asarray(im.ambiguity.center(), dtype=np.float64))
+            vc = _evaluate(im, ctr, F, outside_ok=False)
+        if vc is not None:
+            v = vc
+            n_iter += 1
+    if not maximize and vc is None:
+        sweeps = 0
+        while True:
+            tv = _sweep(im, v, maximize=False, fixed=fixed)
+            sweeps += 1
+            res = np.abs(tv[F] - v[F]).max()
+            if res < 0.5:
+                break  # keep v: its greedy choice is proper (see Notes)
+            v = tv
+            if sweeps >= max_iter * 100:
+                raise ConvergenceError(
+                    f"best-case value iteration: residual {res:g} after {sweeps} sweeps; expected "
+                    "below 0.5 to start policy iteration", n_iter=sweeps, gap=float(res), tol=tol)
+        n_iter += sweeps
+    lower = upper = v
+    gap = np.inf
+    prev: _Choice | None = None
+    n_sweeps = _n_sweeps(int(F.sum()))
+    lu_cache: dict[str, Any] = {}
+    tv = _sweep(im, v, maximize=maximize, fixed=fixed)
+    for _ in range(max_iter):
+        d = tv[F] - v[F]
+        rp, rm = max(float(d.max()), 0.0), max(float(-d.min()), 0.0)
+        if rp < 1.0:
+            lower = v.copy()
+            upper = v.copy()
+            lower[F] = v[F] / (1.0 + rm)
+            upper[F] = v[F] / (1.0 - rp)
+            gap = float(((upper[F] - lower[F]) / np.maximum(1.0, lower[F])).max())
+            if gap <= tol:
+                return IntervalSteps(v, lower, upper, adversary, "policy-iteration", n_iter, True,
+                                     tol, np.asarray(im.induced.start), names)
+        # modified policy iteration: greedy on a few more sweeps (monotone, see Notes)
+        w = tv
+        for _ in range(n_sweeps):
+            w = _sweep(im, w, maximize=maximize, fixed=fixed)
+        _, ch = _bellman(im, w, maximize=maximize, fixed=fixed)
+        if prev is not None and _same(prev, ch):
+            break  # the greedy choice is stable: another evaluation cannot tighten the gap
+        prev = ch
+        nv = _evaluate(im, ch, F, check_proper=not maximize, cache=lu_cache)
+        n_iter += 1
+        if nv is None:  # cannot happen for a greedy choice of a proper one; be safe
+            raise ConvergenceError("policy iteration met an improper choice", n_iter=n_iter,
+                                   gap=float("inf"), tol=tol)
+        v = nv
+        tv = _sweep(im, v, maximize=maximize, fixed=fixed)
+    raise ConvergenceError(
+        f"interval expected steps ({adversary}): certified gap {gap:g} after {n_iter} "
+        f"iterations (largest finite value {float(np.max(v[F])):.3g}); expected at most "
+        f"tol={tol:g}", n_iter=n_iter, gap=gap, tol=tol)
