@@ -478,8 +478,7 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float, outside: np.ndarray,
     rmax = maximize if row_max is None else row_max
     n = len(arr[0]) - 1
     Fm = np.ascontiguousarray(F, dtype=np.bool_)
-    ptr, adj, loop = _adjacency(n, Fm, arr[0], arr[1], arr[2], arr[4], arr[5], arr[6])
-    order, comp_ptr = _tarjan(n, Fm, ptr, adj)
+    loop, order, comp_ptr = _components(ind, Fm, arr)
     v = np.where(Fm, 0.0, outside).astype(np.float64)
     info = {"components": len(comp_ptr) - 1, "sweeps": 0, "stiff": 0,
             "largest": int(np.diff(comp_ptr).max()) if len(comp_ptr) > 1 else 0}
@@ -496,6 +495,29 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float, outside: np.ndarray,
             return v, info
         v = np.asarray(stiff(order[comp_ptr[i]:comp_ptr[i + 1]], v), dtype=np.float64)
         start = i + 1
+
+
+def _components(ind: Any, Fm: np.ndarray, arr: tuple[np.ndarray, ...]
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(self-loop flags, states in component order, component pointers) of the graph on F.
+
+    Kept on the model for the last F (Pmin solves its time bound and its value on the same F:
+    the graph and its components are built once, not twice).
+    """
+    key = Fm.tobytes()
+    got = getattr(ind, "_kernel_components", None) if ind is not None else None
+    if got is not None and got[0] == key and got[1] is arr:
+        return got[2]
+    n = len(arr[0]) - 1
+    ptr, adj, loop = _adjacency(n, Fm, arr[0], arr[1], arr[2], arr[4], arr[5], arr[6])
+    order, comp_ptr = _tarjan(n, Fm, ptr, adj)
+    out = (loop, order, comp_ptr)
+    if ind is not None:
+        try:
+            object.__setattr__(ind, "_kernel_components", (key, arr, out))
+        except (AttributeError, TypeError):  # pragma: no cover - slotted models
+            pass
+    return out
 
 
 def greedy_residual(ind: Any, F: np.ndarray, v: np.ndarray, cost: float, *, maximize: bool,
