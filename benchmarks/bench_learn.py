@@ -7,7 +7,8 @@
    ``jostle.analysis.expected_steps`` on the same induced model with the point distributions,
    and prints the ratio (target: within 2x).
 3. ``--compare``: the same comparison on larger models (the grid family G(N) and a biased walk),
-   each with point intervals ``[p, p]`` and with intervals ``[p - w, p + w]`` (clipped), timing
+   each with point intervals ``[p, p]`` and with intervals ``[p - w, p + w]`` (w = 0.02, 0.05;
+   clipped), timing
    the whole analysis on both sides (qualitative sets included; a fresh model each run, so no
    cache is reused; best of ``--repeat`` interleaved runs, as the machine may be shared).
 
@@ -80,13 +81,14 @@ def _compare(repeat: int) -> None:
 
     print("interval analysis vs point engine, same induced model (qualitative sets included; "
           f"best of {repeat})")
-    print(f"  {'model':<24}{'states':>8}{'point':>10}{'interval':>10}{'ratio':>8}  agree")
+    print(f"  {'model':<32}{'states':>8}{'point':>10}{'interval':>10}{'ratio':>8}  agree")
     for label, task in (("grid G(30)", jostle.tasks.grid(30)), ("grid G(100)", jostle.tasks.grid(100)),
+                        ("grid G(150)", jostle.tasks.grid(150)),
                         ("walk n=2000, p=3/5", jostle.tasks.random_walk(2000, "3/5")),
                         ("walk n=20000, p=3/5", jostle.tasks.random_walk(20000, "3/5"))):
         ind = induce(task, uniform(task))
         m = ind.model
-        for wlabel, w in (("[p,p]", 0.0), ("[p-.02,p+.02]", 0.02)):
+        for wlabel, w in (("[p,p]", 0.0), ("[p-.02,p+.02]", 0.02), ("[p-.05,p+.05]", 0.05)):
             lo, hi = np.maximum(m.prob - w, 0.0), np.minimum(m.prob + w, 1.0)
 
             def interval(lo: np.ndarray = lo, hi: np.ndarray = hi, ind: object = ind) -> object:
@@ -101,7 +103,7 @@ def _compare(repeat: int) -> None:
             agree = ""
             if w == 0.0:
                 agree = f"{_rel_diff(interval().values, point().values):.1e}"  # type: ignore[attr-defined]
-            print(f"  {label + ' ' + wlabel:<24}{m.n_states:>8}{t_p:>9.3f}s{t_i:>9.3f}s"
+            print(f"  {label + ' ' + wlabel:<32}{m.n_states:>8}{t_p:>9.3f}s{t_i:>9.3f}s"
                   f"{t_i / t_p:>7.2f}x  {agree}")
 
 

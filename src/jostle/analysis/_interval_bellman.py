@@ -47,6 +47,7 @@ class _Inner:
             self.slack = self.base
             budget = np.minimum(aset.radius / 2.0, 1.0)
             free = (aset.radius > 0) & (size > 1)
+        self.key = np.empty(aset.nnz + 1)
         self.buckets: list[dict[str, Any]] = []
         self.out: dict[bool, np.ndarray] = {}
         # the sets' sparsity pattern as a matrix whose data each product replaces
@@ -67,17 +68,24 @@ class _Inner:
             self.buckets.append({"ent": ent, "budget": budget[rb], "state": {}, "width": width,
                                  "boundary": boundary})
 
-    def extreme(self, values: np.ndarray, *, maximize: bool) -> np.ndarray:
-        """Per-entry probabilities of the adversary's optimal member of every row's set."""
+    def extreme(self, values: np.ndarray, *, maximize: bool, copy: bool = True) -> np.ndarray:
+        """Per-entry probabilities of the adversary's optimal member of every row's set (with
+        ``copy=False``, a view of the cached member: read only, valid until the next call)."""
         aset = self.aset
         v = np.asarray(values, dtype=np.float64)
         big = np.finfo(np.float64).max
         # sort key: intervals best first (padding last), L1 balls worst first (padding first)
         sign = -1.0 if maximize == self.interval else 1.0
+        key = self.key  # one buffer for every call: nnz entries and the padding's slot
+        body = key[:-1]
+        np.take(v, aset.succ, out=body)
+        if sign != 1.0:
+            np.negative(body, out=body)
         if self.interval:
-            key = np.append(sign * v[aset.succ], np.inf)
+            key[-1] = np.inf
         else:
-            key = np.append(np.clip(sign * v[aset.succ], -big, big), -np.inf)
+            np.clip(body, -big, big, out=body)
+            key[-1] = -np.inf
         out = self.out.get(maximize)
         if out is None:
             out = self.base.copy()
@@ -106,7 +114,7 @@ class _Inner:
                 inc = st["inc"].reshape(-1)
                 self._set_inc(bk, inc, bad, perm)
                 self._member(bk, st, bad, out)
-        res: np.ndarray = out[:-1].copy()
+        res: np.ndarray = out[:-1].copy() if copy else out[:-1]
         return res
 
     @staticmethod
@@ -182,16 +190,24 @@ def _row_values(aset: IntervalSet | L1BallSet, probs: np.ndarray, v: np.ndarray,
     return np.add.reduceat(terms, aset.row_ptr[:-1])
 
 
-def _pair_values(im: IntervalModel, v: np.ndarray, *, maximize: bool
+def _pair_values(im: IntervalModel, v: np.ndarray, *, maximize: bool, copy: bool = True
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(member probabilities, row values, pair values) of the adversary's extremal choices."""
-    m = im.induced.model
+    """(member probabilities, row values, pair values) of the adversary's extremal choices;
+    with ``copy=False`` the probabilities are the inner problem's own buffer (read only)."""
+    ind, m = im.induced, im.induced.model
     inner = _inner(im)
-    probs = inner.extreme(v, maximize=maximize)
+    probs = inner.extreme(v, maximize=maximize, copy=copy)
     q = _row_values(im.ambiguity, probs, v, inner)
     if m.n_rows == m.n_pairs:
         return probs, q, q
     red = np.maximum if maximize else np.minimum
+    pad = ind.pair_padding
+    if pad is not None:  # few rows per pair: gathers and elementwise extrema beat reduceat
+        qq = np.append(q, -np.inf if maximize else np.inf)
+        pv = qq[pad[0]]
+        for col in pad[1:]:
+            red(pv, qq[col], out=pv)
+        return probs, q, pv
     return probs, q, red.reduceat(q, m.pair_ptr[:-1])
 
 
@@ -218,7 +234,7 @@ def _state_values(im: IntervalModel, pm: np.ndarray, *, maximize: bool
 def _sweep(im: IntervalModel, v: np.ndarray, *, maximize: bool, cost: float = 1.0,
            fixed: np.ndarray | None = None) -> np.ndarray:
     """The Bellman step of :func:`_bellman` without the choice bookkeeping."""
-    _, _, pm = _pair_values(im, v, maximize=maximize)
+    _, _, pm = _pair_values(im, v, maximize=maximize, copy=False)
     _, y = _state_values(im, pm, maximize=maximize)
     out = cost + y
     out[im.goal] = 0.0

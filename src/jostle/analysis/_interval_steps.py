@@ -12,7 +12,13 @@ import scipy.sparse.linalg as spla
 from jostle._segments import ranges
 from jostle._validate import check_choice
 from jostle.analysis._interval_bellman import _bellman, _Choice, _sweep
-from jostle.analysis._interval_model import IntervalModel, _entries_matrix, _pair_of_row, _reach_back
+from jostle.analysis._interval_model import (
+    IntervalModel,
+    _adjacency,
+    _entries_matrix,
+    _pair_of_row,
+    _reach_back,
+)
 from jostle.analysis._interval_qual import IntervalQualitative, interval_qualitative
 from jostle.analysis._linalg import factorize
 from jostle.errors import ConvergenceError
@@ -22,6 +28,12 @@ __all__ = ["IntervalSteps", "interval_expected_steps"]
 
 #: Rows a chain may differ in from the last factorised one for a preconditioned GMRES solve
 _STALE_ROWS = 8
+
+#: Transient states from which evaluations go to MKL PARDISO (extra ``fast``) with one symbolic
+#: analysis of the union pattern for the whole policy iteration (measured on the grid family,
+#: python benchmarks/bench_learn.py --compare: at 2,500 unknowns a numerical factorisation costs
+#: 31 ms against SuperLU's 5 ms; at 10^4, 11 ms plus a 19 ms analysis against 24 ms)
+_PARDISO_MIN = 8_000
 
 
 def _n_sweeps(n_transient: int) -> int:
@@ -83,6 +95,11 @@ def _solve_reusing(A: sp.csc_array, b: np.ndarray, cache: dict[str, Any] | None)
     (banded, triangular or SuperLU by structure), iteratively refined.
     """
     tol = 1e-13
+    ps = None if cache is None else cache.get("pardiso")
+    if ps is not None and ps.n == A.shape[0]:
+        y = ps.solve(A, b)
+        if y is not None and np.abs(b - A @ y).max() <= tol * max(1.0, float(np.abs(y).max())):
+            return np.asarray(y)
     if cache is not None and "lu" in cache and cache["A"].shape == A.shape:
         D = sp.csr_array(A - cache["A"])
         D.eliminate_zeros()
@@ -276,15 +293,49 @@ def interval_expected_steps(im: IntervalModel, *, adversary: str = "worst", tol:
     v[im.goal] = 0.0
     v[F] = 0.0
     fixed = ~F  # inf outside F, 0 on goal
-    n_iter = 0
-    names = im.induced.state_names
     if not F.any():
         return IntervalSteps(v, v.copy(), v.copy(), adversary, "qualitative", 0, True, tol,
-                             np.asarray(im.induced.start), names)
+                             np.asarray(im.induced.start), im.induced.state_names)
+    lu_cache = _solver_cache(im, F)
+    try:
+        return _policy_iteration(im, F, v, fixed, maximize=maximize, adversary=adversary,
+                                 tol=tol, max_iter=max_iter, lu_cache=lu_cache)
+    finally:
+        if "pardiso" in lu_cache:
+            lu_cache["pardiso"].close()
+
+
+def _solver_cache(im: IntervalModel, F: np.ndarray) -> dict[str, Any]:
+    """The evaluations' solver state: a PARDISO pattern solver (analysis of the union of every
+    choice's pattern on ``F``, done once) when ``F`` is large and pypardiso is installed."""
+    cache: dict[str, Any] = {}
+    k = int(F.sum())
+    if k < _PARDISO_MIN:
+        return cache
+    from jostle.analysis import _pardiso
+
+    if not _pardiso.available():
+        return cache
+    idx = np.flatnonzero(F)
+    adj = _adjacency(im, np.ones(im.ambiguity.nnz, dtype=bool))
+    pat = sp.eye_array(k, format="csr") + sp.csr_array(adj[idx][:, idx])
+    try:
+        cache["pardiso"] = _pardiso.PatternSolver(pat)
+    except Exception:  # any PARDISO failure: SuperLU serves instead (as in _policy)
+        pass
+    return cache
+
+
+def _policy_iteration(im: IntervalModel, F: np.ndarray, v: np.ndarray, fixed: np.ndarray, *,
+                      maximize: bool, adversary: str, tol: float, max_iter: int,
+                      lu_cache: dict[str, Any]) -> IntervalSteps:
+    """The policy iteration of :func:`interval_expected_steps` from its first values ``v``."""
+    n_iter = 0
+    names = im.induced.state_names
     vc: np.ndarray | None = None
     if maximize:
         # warm start: every adversary is proper on Pmin = 1, the uniform mixture of centres too
-        vc = _evaluate(im, _mixture_chain(im), F, check_proper=False)
+        vc = _evaluate(im, _mixture_chain(im), F, check_proper=False, cache=lu_cache)
         n_iter += 1
         assert vc is not None
         v = vc
@@ -295,11 +346,11 @@ def interval_expected_steps(im: IntervalModel, *, adversary: str = "worst", tol:
         # values v satisfy T v <= v (the min is below the average), so the greedy choice for v
         # is proper too
         m = im.induced.model
-        vc = _evaluate(im, _mixture_chain(im), F, outside_ok=False)
+        vc = _evaluate(im, _mixture_chain(im), F, outside_ok=False, cache=lu_cache)
         if vc is None:
             ctr = _Choice(sc=im.induced.sc_ptr[:-1].copy(), rows=m.pair_ptr[:-1].copy(),
                           probs=np.asarray(im.ambiguity.center(), dtype=np.float64))
-            vc = _evaluate(im, ctr, F, outside_ok=False)
+            vc = _evaluate(im, ctr, F, outside_ok=False, cache=lu_cache)
         if vc is not None:
             v = vc
             n_iter += 1
@@ -321,7 +372,6 @@ def interval_expected_steps(im: IntervalModel, *, adversary: str = "worst", tol:
     gap = np.inf
     prev: _Choice | None = None
     n_sweeps = _n_sweeps(int(F.sum()))
-    lu_cache: dict[str, Any] = {}
     tv = _sweep(im, v, maximize=maximize, fixed=fixed)
     for _ in range(max_iter):
         d = tv[F] - v[F]
