@@ -72,6 +72,12 @@ class _Inner:
         """Per-entry probabilities of the adversary's optimal member of every row's set (with
         ``copy=False``, a view of the cached member: read only, valid until the next call)."""
         aset = self.aset
+        out = self.out.get(maximize)
+        if out is None:
+            out = self.base.copy()
+            self.out[maximize] = out
+        if not self.buckets:  # no row has freedom (point intervals, radius 0): the member is fixed
+            return out[:-1].copy() if copy else out[:-1]
         v = np.asarray(values, dtype=np.float64)
         big = np.finfo(np.float64).max
         # sort key: intervals best first (padding last), L1 balls worst first (padding first)
@@ -86,10 +92,6 @@ class _Inner:
         else:
             np.clip(body, -big, big, out=body)
             key[-1] = -np.inf
-        out = self.out.get(maximize)
-        if out is None:
-            out = self.base.copy()
-            self.out[maximize] = out
         for bk in self.buckets:
             st = bk["state"].get(maximize)
             if st is None:
