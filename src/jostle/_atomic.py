@@ -75,8 +75,10 @@ def json_safe(obj: Any) -> Any:
         return obj if math.isfinite(obj) else ("nan" if obj != obj else ("inf" if obj > 0 else "-inf"))
     if t is str or t is int or t is bool or obj is None:
         return obj
-    if t is dict:
-        return {str(k): json_safe(v) for k, v in obj.items()}
+    if t is dict:  # leaves inline: finite floats (x - x == 0), strings and ints pass as they are
+        return {(k if type(k) is str else str(k)):
+                (v if (type(v) is float and v - v == 0.0) or type(v) is str or type(v) is int
+                 else json_safe(v)) for k, v in obj.items()}
     if isinstance(obj, dict):
         return {str(k): json_safe(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):

@@ -81,4 +81,7 @@ def test_corridor_100k_analyze(tmp_path: Path, capsys: pytest.CaptureFixture[str
     doc, seconds = _analyze_json(path, capsys, "--tol", tol)
     want = float(corridor_expected_steps(n, p))
     assert doc["start"]["expected_steps_worst"] == pytest.approx(want, rel=float(tol))
+    assert doc["start"]["expected_steps_best"] == pytest.approx(want, rel=float(tol))
     print(f"jostle analyze, {n}-state corridor p={p}: {seconds:.1f} s")
+    # 4.4 s from a fresh process on a shared 2-core machine (docs/taskfile.md); was > 120 s
+    assert seconds < 30, f"jostle analyze on {n} states took {seconds:.1f} s"

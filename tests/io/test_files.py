@@ -228,3 +228,38 @@ def test_shipped_example_files_load_and_round_trip(path: Path, tmp_path: Path) -
     task = load_task(path)
     save_task(task, tmp_path / "again.json")
     assert load_task(tmp_path / "again.json").model.equals(task.model)
+
+
+# -- large TOML documents: rtoml first, tomllib on any refusal ----------------------------------
+def _padded(body: str) -> str:
+    """``body`` after a comment that takes it past the rtoml threshold."""
+    from jostle.io.files import _RTOML_MIN_CHARS
+
+    return "# " + "x" * _RTOML_MIN_CHARS + "\n" + body
+
+
+def test_large_toml_reads_the_same_through_rtoml(tmp_path: Path) -> None:
+    pytest.importorskip("rtoml")
+    import tomllib
+
+    from jostle.io.files import _loads_toml
+
+    text = _padded('a = "1/3"\nb = [1, 2.5, "x"]\n[t]\nu = { v = 0.25 }\n')
+    assert _loads_toml(text) == tomllib.loads(text)
+
+
+@pytest.mark.parametrize(("body", "want"), [
+    ("x = 99999999999999999999999\n", {"x": 99999999999999999999999}),  # beyond rtoml's i64
+    ("x = 1e999\n", {"x": float("inf")}),  # rtoml refuses the overflow, tomllib reads inf
+])
+def test_large_toml_that_rtoml_refuses_goes_to_tomllib(body: str, want: dict) -> None:
+    from jostle.io.files import _loads_toml
+
+    assert _loads_toml(_padded(body)) == want
+
+
+def test_large_bad_toml_keeps_tomllibs_message(tmp_path: Path) -> None:
+    p = tmp_path / "big.toml"
+    p.write_text(_padded("a = 1\na = 2\n"), encoding="utf-8")
+    with pytest.raises(TaskFileError, match=r"invalid TOML: Cannot overwrite a value"):
+        read_document(p)

@@ -38,13 +38,38 @@ _EPS = float(np.finfo(np.float64).eps)
 _MIN_ENTRIES = 4_000
 
 
+#: a model whose transitions all stay within this many states of their source is banded: the
+#: NumPy engine's banded LU solves it in linear time (bandwidth <= 8, as in
+#: :func:`jostle.analysis._linalg.banded_lu`)
+_BANDED = 8
+
+
 def use_kernels(ind: InducedModel) -> bool:
     """Whether the compiled topological engine should run on ``ind``.
 
     Yes when numba is installed (and ``JOSTLE_NO_JIT`` is unset) and either the kernels are
-    loaded already or the model has at least ``_MIN_ENTRIES`` transitions.
+    loaded already or the model has at least ``_MIN_ENTRIES`` transitions and is not banded.
+    A banded model (every transition within ``_BANDED`` states of its source: corridors,
+    chains) is served in linear time by the NumPy engine, and loading the kernels in a fresh
+    process (importing numba, loading each kernel from its cache: 1.5-2 s) would cost more than
+    they save: measured on the 10^5-state corridor, ``jostle analyze --json`` takes 4.6-4.9 s
+    without them against 6.7 s with them.
     """
+    import sys
+
+    if "jostle.analysis._kernels" not in sys.modules and _banded(ind):
+        return False
     return use_kernels_for(len(ind.model.succ))
+
+
+def _banded(ind: InducedModel) -> bool:
+    m = ind.model
+    b = ind.__dict__.get("_banded_cache")
+    if b is None:
+        src = np.repeat(np.arange(m.n_states), np.diff(m.row_ptr[m.pair_ptr[m.state_ptr]]))
+        b = bool(len(m.succ) == 0 or np.abs(m.succ - src).max() <= _BANDED)
+        object.__setattr__(ind, "_banded_cache", b)
+    return b
 
 
 def use_kernels_for(n_entries: int) -> bool:

@@ -35,35 +35,23 @@ USAGE = 2
 CHECK_FAILED = 3
 
 
-#: outputs with more values than this are printed without indentation (the C encoder: the
-#: indenting one is pure Python, 4 s for a 10^5-state analysis)
-COMPACT_JSON_AT = 200_000
+#: outputs whose compact text is longer than this are printed without indentation (the C
+#: encoder: the indenting one is pure Python, 4 s for a 10^5-state analysis)
+COMPACT_JSON_AT = 4_000_000
 
 
 def emit_json(obj: Any) -> None:
     """Print ``obj`` as JSON on stdout (infinity as "inf", numpy values converted).
 
-    Indented by two spaces, except for very large outputs (more than :data:`COMPACT_JSON_AT`
-    values), which are printed on one line.
+    Indented by two spaces, except for very large outputs (compact text of more than
+    :data:`COMPACT_JSON_AT` characters, about 2·10^5 values), which are printed on one line
+    (encoded once: the compact text is the one printed).
     """
     safe = json_safe(obj)
-    indent = None if _count(safe, COMPACT_JSON_AT) > COMPACT_JSON_AT else 2
-    sys.stdout.write(json.dumps(safe, indent=indent) + "\n")
-
-
-def _count(obj: Any, limit: int) -> int:
-    """Number of leaf values in a JSON-ready object, counting up to just past ``limit``."""
-    n = 0
-    stack = [obj]
-    while stack and n <= limit:
-        x = stack.pop()
-        if isinstance(x, dict):
-            stack.extend(x.values())
-        elif isinstance(x, list):
-            stack.extend(x)
-        else:
-            n += 1
-    return n
+    text = json.dumps(safe)
+    if len(text) <= COMPACT_JSON_AT:
+        text = json.dumps(safe, indent=2)
+    sys.stdout.write(text + "\n")
 
 
 def info(msg: str) -> None:

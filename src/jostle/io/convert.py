@@ -28,6 +28,7 @@ import numpy as np
 
 from jostle._validate import shorten as _s
 from jostle.errors import ModelValidationError, TaskFileError
+from jostle.io._bulk import point_rows
 from jostle.io._numbers import DECIMAL_SUM_ATOL as DECIMAL_SUM_ATOL
 from jostle.io._numbers import _check_sum, _fmt_prob, _is_decimal, parse_probability
 from jostle.io._sets import _ambiguity, _outcome_rows, _radii, _Row, _set_row, parse_radius
@@ -249,7 +250,10 @@ def task_and_sets_from_dict(d: Mapping[str, Any], *, source: str = "<dict>"
     set_rows: dict[tuple[int, int, int], _Row] = {}
     n_rows: dict[tuple[str, str], int] = {}
     first_interval: str | None = None
-    for ai, an in enumerate(anames):
+    # plain distributions only (the common large file): one pass, exact arithmetic per distinct
+    # row; anything else (or any error) is read by the general loop below
+    bulk = point_rows(actions, sidx) if "radius" not in d else None
+    for ai, an in enumerate(anames if bulk is None else ()):
         table = actions[an]
         if not isinstance(an, str) or not an:
             raise TaskFileError(f"{src}: action name {_s(an)} is not a non-empty string")
@@ -281,12 +285,15 @@ def task_and_sets_from_dict(d: Mapping[str, Any], *, source: str = "<dict>"
             f"{first_interval}: intervals in a task with L1-ball radii (radius of action "
             f"{_s(an)}, state {_s(sn)}); a task's sets are all intervals or all L1 balls")
     sensor = _sensor(d, src, states, goal)
-    if not cols[0]:
-        raise TaskFileError(f"{src}: no action applies in any state")
+    if bulk is not None:
+        s_, a_, c_, t_, probs, pf = bulk
+    else:
+        if not cols[0]:
+            raise TaskFileError(f"{src}: no action applies in any state")
+        s_, a_, c_, t_ = (np.asarray(c, dtype=np.int64) for c in cols)
+        pf = np.array([p.numerator / p.denominator for p in probs])  # float(p), without a call
     # from_coo sorts lexicographically by (state, action, choice, next); carry exact values along
-    s_, a_, c_, t_ = (np.asarray(c, dtype=np.int64) for c in cols)
     order = np.lexsort((t_, c_, a_, s_))
-    pf = np.array([p.numerator / p.denominator for p in probs])  # float(p), without a call
     model = from_coo(len(states), len(anames), s_, a_, c_, t_, pf, state_names=states,
                      action_names=anames)
     # the model inserts stay entries for states without actions; rebuild the exact list to match
@@ -317,18 +324,23 @@ def task_and_sets_from_dict(d: Mapping[str, Any], *, source: str = "<dict>"
 
 def _align_exact(model: Any, s: np.ndarray, a: np.ndarray, c: np.ndarray, t: np.ndarray,
                  exact_sorted: list[Fraction]) -> tuple[Fraction, ...]:
-    """Exact probabilities in model order (implicit stays get 1)."""
-    out: list[Fraction] = []
-    k = 0
-    for st in range(model.n_states):
-        if model.implicit_stay[st]:
-            out.append(Fraction(1))
-            continue
-        lo = int(model.row_ptr[model.pair_ptr[model.state_ptr[st]]])
-        hi = int(model.row_ptr[model.pair_ptr[model.state_ptr[st + 1]]])
-        out.extend(exact_sorted[k:k + hi - lo])
-        k += hi - lo
-    return tuple(out)
+    """Exact probabilities in model order (implicit stays get 1).
+
+    The model's entries are the given ones in sorted order with one stay entry inserted for each
+    state without actions, so the given list fills every other position in order.
+    """
+    stay = np.asarray(model.implicit_stay, dtype=bool)
+    if not stay.any():
+        return tuple(exact_sorted)
+    lo = model.row_ptr[model.pair_ptr[model.state_ptr[:-1]]]
+    hi = model.row_ptr[model.pair_ptr[model.state_ptr[1:]]]
+    is_stay = np.repeat(stay, hi - lo)
+    out = np.empty(len(is_stay), dtype=object)
+    out[is_stay] = Fraction(1)
+    given = np.empty(len(exact_sorted), dtype=object)
+    given[:] = exact_sorted
+    out[~is_stay] = given
+    return tuple(out.tolist())
 
 
 def task_to_dict(task: Task, *, strategies: Mapping[str, StationaryStrategy] | None = None,
