@@ -60,11 +60,10 @@ def point_rows(actions: Mapping[str, Any], sidx: dict[str, int]
                 return None
             vals = tuple(spec.values())
             try:
-                ent = cache.get(vals, False)
+                known = vals in cache
             except TypeError:  # an unhashable value: an interval (a list), a table, ...
                 return None
-            if ent is False:
-                ent = cache[vals] = _row_entry(vals)
+            ent = cache[vals] if known else cache.setdefault(vals, _row_entry(vals))
             if ent is None:
                 return None
             row_s.append(si)
