@@ -233,7 +233,7 @@ def test_shipped_example_files_load_and_round_trip(path: Path, tmp_path: Path) -
 # -- large TOML documents: rtoml first, tomllib on any refusal ----------------------------------
 def _padded(body: str) -> str:
     """``body`` after a comment that takes it past the rtoml threshold."""
-    from jostle.io.files import _RTOML_MIN_CHARS
+    from jostle.io._toml import _RTOML_MIN_CHARS
 
     return "# " + "x" * _RTOML_MIN_CHARS + "\n" + body
 
@@ -242,10 +242,10 @@ def test_large_toml_reads_the_same_through_rtoml(tmp_path: Path) -> None:
     pytest.importorskip("rtoml")
     import tomllib
 
-    from jostle.io.files import _loads_toml
+    from jostle.io._toml import loads_toml
 
     text = _padded('a = "1/3"\nb = [1, 2.5, "x"]\n[t]\nu = { v = 0.25 }\n')
-    assert _loads_toml(text) == tomllib.loads(text)
+    assert loads_toml(text) == tomllib.loads(text)
 
 
 @pytest.mark.parametrize(("body", "want"), [
@@ -253,9 +253,9 @@ def test_large_toml_reads_the_same_through_rtoml(tmp_path: Path) -> None:
     ("x = 1e999\n", {"x": float("inf")}),  # rtoml refuses the overflow, tomllib reads inf
 ])
 def test_large_toml_that_rtoml_refuses_goes_to_tomllib(body: str, want: dict) -> None:
-    from jostle.io.files import _loads_toml
+    from jostle.io._toml import loads_toml
 
-    assert _loads_toml(_padded(body)) == want
+    assert loads_toml(_padded(body)) == want
 
 
 def test_large_bad_toml_keeps_tomllibs_message(tmp_path: Path) -> None:
@@ -263,3 +263,25 @@ def test_large_bad_toml_keeps_tomllibs_message(tmp_path: Path) -> None:
     p.write_text(_padded("a = 1\na = 2\n"), encoding="utf-8")
     with pytest.raises(TaskFileError, match=r"invalid TOML: Cannot overwrite a value"):
         read_document(p)
+
+
+@pytest.mark.parametrize("text", [
+    ".".join(["a"] * 50_000) + " = 1\n",                  # a dotted key (tomllib: ~45 s)
+    "x = 1\n[" + ".".join(["a"] * 50_000) + "]\ny = 2\n",  # a table header
+])
+def test_long_dotted_keys_are_refused_at_once(text: str, tmp_path: Path) -> None:
+    import time
+
+    p = tmp_path / "keys.toml"
+    p.write_text(text, encoding="utf-8")
+    t0 = time.perf_counter()
+    with pytest.raises(TaskFileError, match=r"keys.toml: line \d: a key of more than 1000 dotted"):
+        read_document(p)
+    assert time.perf_counter() - t0 < 2.0
+
+
+def test_many_dots_elsewhere_are_fine(tmp_path: Path) -> None:
+    from jostle.io._toml import loads_toml
+
+    text = "a.b.c = 1\nx = [" + ", ".join(["0.5"] * 5000) + "]\ns = \"" + "." * 5000 + "\"\n"
+    assert loads_toml(text)["x"][0] == 0.5

@@ -20,6 +20,9 @@ import numpy as np
 from jostle._atomic import atomic_write_text
 from jostle._validate import shorten
 from jostle.errors import ModelValidationError, TaskFileError
+from jostle.io._toml import _RTOML_MIN_CHARS as _RTOML_MIN_CHARS
+from jostle.io._toml import MAX_KEY_PARTS as MAX_KEY_PARTS
+from jostle.io._toml import loads_toml
 from jostle.io.convert import parse_probability, task_and_sets_from_dict, task_from_dict, task_to_dict
 from jostle.model.ambiguity import AmbiguitySet, IntervalSet, L1BallSet
 from jostle.model.sparse import STAY_ACTION
@@ -131,32 +134,6 @@ def _json_constant(p: str) -> Any:
     return parse
 
 
-#: TOML documents from this size are parsed by rtoml (extra ``io``) when it is installed
-_RTOML_MIN_CHARS = 1 << 16
-
-
-def _loads_toml(text: str) -> Any:
-    """``tomllib.loads``, through the compiled rtoml parser first on large documents.
-
-    rtoml (Rust, TOML 1.0) gives the same document on what it accepts, about 7x faster (a
-    10^5-state task file: 0.5 s against 3.6 s, measured); it refuses some valid documents that
-    tomllib reads (integers beyond 64 bits, floats that overflow) and stops at a recursion limit.
-    On any refusal the document goes to tomllib, so every error message (and every edge case)
-    is tomllib's.
-    """
-    if len(text) >= _RTOML_MIN_CHARS:
-        try:
-            import rtoml
-        except ImportError:
-            pass
-        else:
-            try:
-                return rtoml.loads(text)
-            except Exception:  # any refusal: tomllib decides, with its own message
-                pass
-    return tomllib.loads(text)
-
-
 def read_document(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Parse a TOML (``.toml``) or JSON (``.json``) document, with one-line errors.
 
@@ -180,7 +157,7 @@ def read_document(path: str | os.PathLike[str]) -> dict[str, Any]:
             doc = json.loads(text, object_pairs_hook=_no_duplicates(p),
                              parse_int=_json_int(shown), parse_constant=_json_constant(shown))
         else:
-            doc = _loads_toml(text)
+            doc = loads_toml(text, shown)
     except json.JSONDecodeError as exc:
         raise TaskFileError(f"{shown}: invalid JSON at line {exc.lineno}: {exc.msg}") from None
     except tomllib.TOMLDecodeError as exc:

@@ -28,7 +28,8 @@ from typing import Any
 import numpy as np
 
 from jostle.continuous.navigation.world import MAX_CELLS, GridWorld, builtin_world, rasterize_polygons
-from jostle.errors import ModelValidationError, ParameterError
+from jostle.errors import ModelValidationError, ParameterError, TaskFileError
+from jostle.io._toml import loads_toml
 
 __all__ = ["MAX_WORLD_BYTES", "load_world", "parse_moving_ai", "world_from_dict"]
 
@@ -200,8 +201,10 @@ def load_world(spec: str | os.PathLike[str], *, start: Sequence[float] | None = 
     else:
         raw = _read(path)
         try:
-            data = tomllib.loads(raw.decode("utf-8")) if suffix == ".toml" else json.loads(raw)
-        except (tomllib.TOMLDecodeError, json.JSONDecodeError, UnicodeDecodeError, ValueError) as exc:
+            data = (loads_toml(raw.decode("utf-8"), "") if suffix == ".toml"
+                    else json.loads(raw))
+        except (tomllib.TOMLDecodeError, json.JSONDecodeError, UnicodeDecodeError, ValueError,
+                TaskFileError) as exc:
             raise ModelValidationError(f"world file {path.name!r}: {exc}"[:300]) from None
         if not isinstance(data, dict):
             raise ModelValidationError(f"world file {path.name!r}: expected a table at the top level")
