@@ -63,6 +63,7 @@ from jostle.analysis._policy import (
     residual_extended,
 )
 from jostle.analysis.qualitative import Qualitative, attractor, qualitative
+from jostle.errors import ParameterError
 from jostle.induced import InducedModel
 
 __all__ = ["AdversaryPolicy", "ExpectedSteps", "ReachProbability", "expected_steps",
@@ -280,6 +281,7 @@ def expected_steps(
 def reach_probability(
     ind: InducedModel,
     *,
+    adversary: str = "worst",
     tol: float = 1e-9,
     max_iter: int = 1000,
     exact: bool = False,
@@ -287,9 +289,14 @@ def reach_probability(
 ) -> ReachProbability:
     """Probability of eventually reaching the goal against the worst adversary (Pmin).
 
+    With ``adversary="best"``: the maximal probability (Pmax), certified by
+    :func:`jostle.analysis.maxreach.max_reach_probability`.
+
     Parameters
     ----------
     ind : InducedModel
+    adversary : {"worst", "best"}
+        The adversary minimises ("worst", Pmin) or maximises ("best", Pmax) the probability.
     tol : float
         Absolute certified gap required on every state.
     max_iter : int
@@ -312,6 +319,14 @@ def reach_probability(
     >>> reach_probability(induce(t, uniform(t))).start
     1.0
     """
+    check_choice("adversary", adversary, ("worst", "best"))
+    if adversary == "best":
+        if exact:
+            raise ParameterError("exact=True with adversary='best': exact Pmax is not "
+                                 "implemented; expected exact=False")
+        from jostle.analysis.maxreach import max_reach_probability
+
+        return max_reach_probability(ind, tol=tol, max_iter=max_iter, qual=qual)
     q = qual if qual is not None else qualitative(ind)
     one = q.almost_sure
     F = q.positive & ~one

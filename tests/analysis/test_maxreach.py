@@ -1,0 +1,365 @@
+"""Certified maximal reach probability, Pmax (issue 11): ``reach_probability(adversary="best")``.
+
+Golden values come from independent derivations: closed forms of hand models (one where the best
+adversary must leave an end component, gambler's ruins with a choice, 0/1/intermediate mixes),
+the exact brute-force reference (:func:`jostle.analysis._reference.reference`, every memoryless
+deterministic adversary evaluated in rational arithmetic, the max taken per state) on random
+models, and Storm's ``Pmax=? [F "goal"]`` (exact engine) on exported models and stormpy's
+shipped examples.  The certificate is tested on its own: a deliberately wrong upper bound fails.
+"""
+
+from __future__ import annotations
+
+import re
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from _shapes import task_of
+from hypothesis import HealthCheck, assume, given, settings
+
+from catalogue import cases, induced, task_dicts
+from jostle.analysis import maxreach
+from jostle.analysis._mec import flatten, maximal_end_components
+from jostle.analysis._reference import count_policies, reference
+from jostle.analysis.expected import reach_probability
+from jostle.analysis.maxreach import max_reach_probability, upper_violation
+from jostle.analysis.qualitative import qualitative
+from jostle.errors import ConvergenceError, ParameterError
+from jostle.induced import InducedModel, induce
+from jostle.io.convert import task_from_dict
+from jostle.io.files import load_strategy
+from jostle.strategy import uniform
+
+
+def _ind(n: int, rows: list[tuple[int, int, int, int, float]], goal: list[int],
+         n_actions: int = 1) -> InducedModel:
+    """Induced model (uniform strategy) from (state, action, choice, next, prob) entries."""
+    s, a, c, t, p = (np.array(x) for x in zip(*rows))
+    g = np.zeros(n, dtype=bool)
+    g[goal] = True
+    task = task_of("hand", n, (s.astype(np.int64), a.astype(np.int64), c.astype(np.int64),
+                               t.astype(np.int64), p.astype(np.float64)), g,
+                   np.ones(n, dtype=bool), n_actions=n_actions)
+    return induce(task, uniform(task))
+
+
+def _check_certificate(r: Any, tol: float = 1e-9) -> None:
+    assert (r.lower <= r.values).all() and (r.values <= r.upper).all()
+    assert float((r.upper - r.lower).max()) <= tol
+    assert (r.lower >= 0).all() and (r.upper <= 1).all()
+
+
+# -- hand models with closed forms -------------------------------------------------------------------
+def _leave_ec() -> InducedModel:
+    # 0 goal, 1 trap; 2 <-> 3 form an end component (choice 0 at each); the exits are
+    # 2: 1/2 goal, 1/2 trap and 3: 4/5 goal, 1/5 trap.  Pmax = 4/5 on {2, 3}: the best adversary
+    # walks to 3 and leaves there.  (Staying forever has probability 0; value iteration from
+    # above would keep 1, the greatest fixed point.)
+    rows = [(2, 0, 0, 3, 1.0), (2, 0, 1, 0, 0.5), (2, 0, 1, 1, 0.5),
+            (3, 0, 0, 2, 1.0), (3, 0, 1, 0, 0.8), (3, 0, 1, 1, 0.2)]
+    return _ind(4, rows, [0])
+
+
+def test_best_adversary_leaves_the_end_component() -> None:
+    ind = _leave_ec()
+    r = reach_probability(ind, adversary="best")
+    np.testing.assert_allclose(r.values, [1.0, 0.0, 0.8, 0.8], rtol=0, atol=1e-12)
+    _check_certificate(r)
+    assert r.adversary == "best"
+    # the returned adversary attains the value
+    ref = reference(ind, exact=True)
+    assert ref.p_max[2] == ref.p_max[3] == Fraction(4, 5)
+    # the worst adversary loops forever: Pmin = 0 (the default path is unchanged)
+    np.testing.assert_array_equal(reach_probability(ind).values, [1.0, 0.0, 0.0, 0.0])
+
+
+def test_end_components_found_on_the_flat_model() -> None:
+    ind = _leave_ec()
+    flat = flatten(ind)
+    q = qualitative(ind)
+    M = q.possible & ~q.almost_sure_some
+    wpos = ind.W.copy()
+    used = (wpos.T @ M[ind.sc_state].astype(np.float64)) > 0
+    label, internal, k = maximal_end_components(flat, np.concatenate([M, used]))
+    assert k == 1
+    assert label[2] == label[3] == 0 and label[0] == label[1] == -1
+    # internal choices: the sensor choices of 2 and 3 and the rows 2 -> 3, 3 -> 2
+    rows_internal = np.flatnonzero(internal[flat.n_sc:])
+    assert sorted(int(ind.model.rows[[r]].indices[0]) for r in rows_internal) == [2, 3]
+
+
+def _ruin(n: int, ps: tuple[float, ...], stay: bool) -> InducedModel:
+    """Gambler's ruin: goal 0, ruin n + 1; inner i steps to i - 1 w.p. p (one choice per p),
+    else to i + 1, or (``stay``) holds in place."""
+    rows = []
+    for i in range(1, n + 1):
+        for c, p in enumerate(ps):
+            rows += [(i, 0, c, i - 1, p), (i, 0, c, i + 1, 1.0 - p)]
+        if stay:
+            rows.append((i, 0, len(ps), i, 1.0))
+    return _ind(n + 2, rows, [0])
+
+
+def _ruin_closed_form(n: int, p: float) -> np.ndarray:
+    # f(i) = P[hit 0 before N = n + 1], f(i) = p f(i-1) + (1-p) f(i+1): f = (r^i - r^N)/(1 - r^N)
+    # with r = p/(1-p) (p != 1/2)
+    N = n + 1
+    r = p / (1.0 - p)
+    i = np.arange(N + 1, dtype=np.float64)
+    return (r ** i - r ** N) / (1.0 - r ** N)
+
+
+@pytest.mark.parametrize("stay", [False, True])
+def test_gamblers_ruin_with_a_choice(stay: bool) -> None:
+    n = 30
+    ind = _ruin(n, (0.4, 0.7), stay)
+    r = reach_probability(ind, adversary="best")
+    np.testing.assert_allclose(r.values, _ruin_closed_form(n, 0.7), rtol=0, atol=1e-10)
+    _check_certificate(r)
+    # Pmin: the worst adversary takes p = 0.4 (or stays forever)
+    lo = reach_probability(ind).values
+    np.testing.assert_allclose(lo, np.where(np.arange(n + 2) == 0, 1.0, 0.0) if stay
+                               else _ruin_closed_form(n, 0.4), rtol=0, atol=1e-10)
+
+
+def test_zero_one_and_intermediate_states() -> None:
+    # 0 goal; 1 -> goal (Pmax 1); 2 -> trap 3 (Pmax 0); 4: 0.3 to 1, 0.7 to 2, or stays
+    # (Pmax 0.3); 5: to 4 or to 1 with 1/2 and to 3 with 1/2 (Pmax 1/2); 6 loops only (0)
+    rows = [(1, 0, 0, 0, 1.0), (2, 0, 0, 3, 1.0), (3, 0, 0, 3, 1.0),
+            (4, 0, 0, 1, 0.3), (4, 0, 0, 2, 0.7), (4, 0, 1, 4, 1.0),
+            (5, 0, 0, 4, 1.0), (5, 0, 1, 1, 0.5), (5, 0, 1, 3, 0.5), (6, 0, 0, 6, 1.0)]
+    ind = _ind(7, rows, [0])
+    r = reach_probability(ind, adversary="best")
+    np.testing.assert_allclose(r.values, [1, 1, 0, 0, 0.3, 0.5, 0], rtol=0, atol=1e-12)
+    _check_certificate(r)
+    assert r.start == 0.0  # the start is still the minimum over K0 (the adversary picks it)
+
+
+def test_mixed_pairs_inside_an_end_component() -> None:
+    # two actions mixed 1/2-1/2 by the uniform strategy at state 2 (sensor choice = the state):
+    # action 0 may loop (row 0) or fall into the trap 1 (row 1); action 1 reaches the goal.
+    # The best adversary loops on action 0 and waits for action 1: Pmax(2) = 1 ... only with
+    # the loop; with the loop removed at 3 (action 0 -> trap or 2) Pmax(3) = 1/2 + 1/2 Pmax(2).
+    rows = [(2, 0, 0, 2, 1.0), (2, 0, 1, 1, 1.0), (2, 1, 0, 0, 1.0),
+            (3, 0, 0, 1, 1.0), (3, 0, 1, 4, 1.0), (3, 1, 0, 0, 0.5), (3, 1, 0, 3, 0.5),
+            (4, 0, 0, 1, 0.5), (4, 0, 0, 0, 0.5), (4, 1, 0, 4, 1.0)]
+    ind = _ind(5, rows, [0], n_actions=2)
+    r = reach_probability(ind, adversary="best")
+    ref = reference(ind, exact=True)
+    np.testing.assert_allclose(r.values, ref.p_max_values, rtol=0, atol=1e-12)
+    assert ref.p_max[2] == 1
+    _check_certificate(r)
+
+
+# -- brute force: every memoryless deterministic adversary (the exact reference) --------------------
+def _random_ind(seed: int) -> InducedModel:
+    """A random model: goal 0, trap 1, self-loops and deterministic inner moves often (end
+    components), 1-2 actions mixed by the uniform strategy, 1-3 adversary rows per pair, 1-3
+    successors per row."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(4, 8))
+    na = int(rng.integers(1, 3))
+    rows = []
+    for s in range(2, n):
+        for a in range(na):
+            for c in range(int(rng.integers(1, 3))):
+                succ = rng.choice(n, size=int(rng.integers(1, 4)), replace=False)
+                if rng.random() < 0.5:
+                    succ = np.unique(np.append(succ[:1], s))
+                pr = rng.integers(1, 4, size=len(succ)).astype(np.float64)
+                pr /= pr.sum()
+                rows += [(s, a, c, int(t), float(p)) for t, p in zip(succ, pr)]
+            if rng.random() < 0.4:  # a deterministic move among the inner states (cycles)
+                rows.append((s, a, 2, int(rng.integers(2, n)), 1.0))
+    return _ind(n, rows, [0], n_actions=na)
+
+
+def _assert_matches_reference(ind: InducedModel, r: Any, ref: Any) -> None:
+    np.testing.assert_allclose(r.values, ref.p_max_values, rtol=0, atol=1e-9)
+    # the certified bracket holds the exact value (up to the float model's own rounding)
+    for s in range(ind.n_states):
+        assert Fraction(r.lower[s]) <= ref.p_max[s] + Fraction(1, 10**13), s
+        assert Fraction(r.upper[s]) >= ref.p_max[s] - Fraction(1, 10**13), s
+
+
+def test_random_models_match_brute_force() -> None:
+    solved = 0
+    with_mec = 0
+    for seed in range(120):
+        ind = _random_ind(seed)
+        if count_policies(ind) > 3000:
+            continue
+        ref = reference(ind, exact=True)
+        r = reach_probability(ind, adversary="best")
+        _assert_matches_reference(ind, r, ref)
+        _check_certificate(r)
+        if r.method != "qualitative":
+            solved += 1
+            q = qualitative(ind)
+            M = q.possible & ~q.almost_sure_some
+            used = (ind.W.T @ M[ind.sc_state].astype(np.float64)) > 0
+            with_mec += maximal_end_components(flatten(ind), np.concatenate([M, used]))[2] > 0
+    # the sample must exercise the numeric path and end components in the maybe set
+    assert solved >= 50 and with_mec >= 10, (solved, with_mec)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(task_dicts())
+def test_random_tasks_with_sensors_match_brute_force(doc: dict[str, Any]) -> None:
+    task = task_from_dict(doc, source="hypothesis")
+    for name in ["uniform", *sorted(task.strategies)]:
+        ind = induce(task, load_strategy(task, name))
+        assume(count_policies(ind) <= 600)
+        ref = reference(ind, exact=True)
+        r = reach_probability(ind, adversary="best")
+        _assert_matches_reference(ind, r, ref)
+
+
+@pytest.mark.parametrize(("entry", "strategy"), cases())
+def test_catalogue_matches_brute_force(entry: str, strategy: str) -> None:
+    ind = induced(entry, strategy)
+    if count_policies(ind) > 5000:
+        pytest.skip("too many adversaries to enumerate")
+    _assert_matches_reference(ind, reach_probability(ind, adversary="best"),
+                              reference(ind, exact=True))
+
+
+def test_lifted_adversary_attains_the_value() -> None:
+    from jostle.analysis._reference import evaluate_adversary
+
+    for seed in range(40):
+        ind = _random_ind(seed)
+        r = reach_probability(ind, adversary="best")
+        va = evaluate_adversary(ind, r.policy.sc_choice, r.policy.row_choice, exact=True)
+        np.testing.assert_allclose(np.array([float(x) for x in va.reach]), r.values,
+                                   rtol=0, atol=1e-9)
+
+
+# -- the certificate on its own ---------------------------------------------------------------------
+def test_certificate_rejects_a_wrong_upper_bound() -> None:
+    ind = _ruin(12, (0.4, 0.7), True)
+    q = qualitative(ind)
+    one, zero = q.almost_sure_some, ~q.possible
+    r = reach_probability(ind, adversary="best", qual=q)
+    # the certified super-fixed point (extended precision) passes; the float upper bound is it
+    # rounded up
+    sc, rows = maxreach._policy_on_targets(ind, q)
+    *_, u = maxreach._solve(ind, ~one & ~zero, one, zero, sc, rows, tol=1e-9, max_iter=100)
+    assert u is not None
+    assert upper_violation(ind, u, target=one, zero=zero) <= 0
+    assert (r.upper >= u).all() and (r.upper.astype(np.longdouble) - u).max() < 1e-15
+    assert upper_violation(ind, np.where(zero, 0.0, 1.0), target=one, zero=zero) <= 0
+    # below the value at one state: T u > u there
+    bad = r.upper.copy()
+    bad[6] -= 1e-6
+    assert upper_violation(ind, bad, target=one, zero=zero) > 0
+    # the exact value of the worse walk (p = 0.4) is a fixed point of that walk, not of T
+    assert upper_violation(ind, _ruin_closed_form(12, 0.4), target=one, zero=zero) > 0
+    # value below 1 on the target
+    bad = r.upper.copy()
+    bad[0] = 0.5
+    assert upper_violation(ind, bad, target=one, zero=zero) > 0
+
+
+def test_certificate_rejects_zero_on_an_end_component() -> None:
+    # u = 0 on the end component {2, 3} is a fixed point of the staying choices only
+    ind = _leave_ec()
+    q = qualitative(ind)
+    u = np.array([1.0, 0.0, 0.0, 0.0])
+    assert upper_violation(ind, u, target=q.almost_sure_some, zero=~q.possible) > 0
+    u = np.array([1.0, 0.0, 0.8, 0.8])
+    assert upper_violation(ind, u, target=q.almost_sure_some, zero=~q.possible) <= 0
+
+
+def test_gap_above_tol_raises() -> None:
+    ind = _ruin(30, (0.4, 0.7), True)
+    with pytest.raises(ConvergenceError, match=re.escape("exceeds tol=1e-18")):
+        max_reach_probability(ind, tol=1e-18)
+
+
+def test_options_are_validated() -> None:
+    ind = _leave_ec()
+    with pytest.raises(ParameterError, match=re.escape("adversary='good'")):
+        reach_probability(ind, adversary="good")
+    with pytest.raises(ParameterError, match=re.escape("exact Pmax is not implemented")):
+        reach_probability(ind, adversary="best", exact=True)
+
+
+def test_long_horizon_is_certified_in_extended_precision() -> None:
+    # the best adversary's exit time is ~n^2 flat steps where it may take the fair walk: in
+    # double precision the residual (~1e-16) times that horizon would miss 1e-9
+    import time
+
+    n = 1400
+    ind = _ruin(n, (0.5, 0.6), False)
+    t0 = time.perf_counter()
+    r = reach_probability(ind, adversary="best")
+    assert time.perf_counter() - t0 < 10.0
+    np.testing.assert_allclose(r.values, _ruin_closed_form(n, 0.6), rtol=0, atol=1e-12)
+    _check_certificate(r)
+    fair = reach_probability(_ruin(700, (0.5,), False), adversary="best")
+    np.testing.assert_allclose(fair.values, 1.0 - np.arange(702) / 701, rtol=0, atol=1e-12)
+    _check_certificate(fair)
+
+
+# -- Storm ------------------------------------------------------------------------------------------
+def _storm_pmax(model: Any, stormpy: Any, label: str = "goal") -> np.ndarray:
+    prop = stormpy.parse_properties(f'Pmax=? [F "{label}"]')[0]
+    res = stormpy.model_checking(model, prop, environment=stormpy.environments.exact())
+    return np.array([float(Fraction(str(res.get_value(s)))) for s in range(model.nr_states)])
+
+
+@pytest.mark.storm
+@pytest.mark.parametrize("seed", range(8))
+def test_against_storm_on_exported_models(seed: int, tmp_path: Path) -> None:
+    stormpy = pytest.importorskip("stormpy")
+    from jostle.io.export import write_drn
+
+    ind = _random_ind(seed) if seed < 6 else (_leave_ec() if seed == 6 else _ruin(20, (0.4, 0.7), True))
+    ex = write_drn(ind, tmp_path / "m.drn")
+    model = stormpy.build_model_from_drn[stormpy.Rational](str(ex.paths[0]))
+    prop = stormpy.parse_properties('Pmax=? [F "goal"]')[0]
+    res = stormpy.model_checking(model, prop, environment=stormpy.environments.exact())
+    r = reach_probability(ind, adversary="best")
+    names = ind.state_names
+    for node, label in enumerate(ex.sidecar["state_nodes"]):
+        s = names.index(label)
+        assert abs(float(Fraction(str(res.get_value(node)))) - r.values[s]) <= 1e-9, label
+
+
+@pytest.mark.storm
+@pytest.mark.parametrize(("example", "goal", "numeric"),
+                         [("prism_mdp_coin_2_2", "all_coins_equal_1", True),
+                          ("prism_mdp_coin_2_2", "agree", True),
+                          ("prism_mdp_coin_2_2", "init", True),
+                          ("prism_mdp_maze", "goal", False),
+                          ("prism_mdp_slipgrid", "target", False)])
+def test_against_storm_on_shipped_examples(example: str, goal: str, numeric: bool,
+                                           tmp_path: Path) -> None:
+    stormpy = pytest.importorskip("stormpy")
+    files = pytest.importorskip("stormpy.examples.files")
+    sio = pytest.importorskip("stormpy.io")
+    from stormpy.developer import DirectEncodingExporterOptions
+
+    from jostle.io.explicit import read_drn
+
+    model = stormpy.build_model(stormpy.parse_prism_program(getattr(files, example)))
+    states = model.labeling.get_states(goal)
+    model.labeling.add_label("target_set")
+    model.labeling.set_states("target_set", states)
+    path = tmp_path / "m.drn"
+    opts = DirectEncodingExporterOptions()
+    opts.output_precision = 17
+    opts.allow_placeholders = False
+    sio.export_to_drn(model, str(path), options=opts)
+    theirs = _storm_pmax(stormpy.build_model_from_drn[stormpy.Rational](str(path)), stormpy,
+                         "target_set")
+    task = read_drn(path, goal="target_set").task
+    r = reach_probability(induce(task, uniform(task)), adversary="best")
+    # the coin examples have states with 0 < Pmax < 1 (the maze's are all 0 or 1)
+    assert (int(((theirs > 0) & (theirs < 1)).sum()) > 0) == numeric
+    np.testing.assert_allclose(r.values, theirs, rtol=0, atol=1e-9)
+    _check_certificate(r)
