@@ -91,6 +91,62 @@ def test_end_components_found_on_the_flat_model() -> None:
     assert sorted(int(ind.model.rows[[r]].indices[0]) for r in rows_internal) == [2, 3]
 
 
+def _naive_mecs(flat: Any, region: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The textbook fixpoint without the frontier cascade: (partition key per node, internal)."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+
+    C = flat.C
+    nc, N = C.shape
+    ec = np.repeat(np.arange(nc), np.diff(C.indptr))
+    es = C.indices
+    eo = flat.owner[ec]
+    allowed = region[flat.owner] & ~(np.bincount(ec[~region[es]], minlength=nc) > 0)
+    while True:
+        cand = np.bincount(flat.owner[allowed], minlength=N) > 0
+        live = allowed[ec] & cand[es]
+        G = sp.csr_array((np.ones(int(live.sum())), (eo[live], es[live])), shape=(N, N))
+        _, lab = connected_components(G, directed=True, connection="strong")
+        bad = ~cand[es] | (lab[es] != lab[eo])
+        new = allowed & ~(np.bincount(ec[bad], minlength=nc) > 0)
+        if np.array_equal(new, allowed):
+            return np.where(cand, lab, -1), allowed
+        allowed = new
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_mecs_equal_the_textbook_fixpoint_on_larger_models(seed: int) -> None:
+    # 3000 states: chains with stay choices, random jumps, so that the cascade's vectorised
+    # frontiers (> 256 nodes) and its work-list tail both run
+    rng = np.random.default_rng(seed)
+    n = 3000
+    rows = []
+    for s in range(2, n):
+        rows += [(s, 0, 0, s - 1, 0.5), (s, 0, 0, min(s + 1, n - 1), 0.5)]
+        if rng.random() < 0.5:
+            rows.append((s, 0, 1, s, 1.0))
+        t1, t2 = int(rng.integers(0, n)), int(rng.integers(2, n))
+        if rng.random() < 0.3 and t1 != t2:
+            rows += [(s, 0, 2, t1, 0.5), (s, 0, 2, t2, 0.5)]
+        if rng.random() < 0.2:
+            rows.append((s, 1, 0, 1, 1.0))
+    ind = _ind(n, rows, [0], n_actions=2)
+    flat = flatten(ind)
+    region = np.zeros(flat.n_nodes, dtype=bool)
+    region[2:n] = True
+    region[n:] = (ind.W.T @ region[:n][ind.sc_state].astype(np.float64)) > 0
+    label, internal, _ = maximal_end_components(flat, region)
+    ref_lab, ref_internal = _naive_mecs(flat, region)
+    np.testing.assert_array_equal(internal, ref_internal)
+    assert np.array_equal(label < 0, ref_lab < 0)
+    inside = label >= 0
+    # the same partition: the pairs (ours, theirs) are in one-to-one correspondence
+    pairs = np.unique(np.stack([label[inside], ref_lab[inside]]), axis=1)
+    assert len(np.unique(pairs[0])) == len(np.unique(pairs[1])) == pairs.shape[1]
+    r = reach_probability(ind, adversary="best")
+    _check_certificate(r)
+
+
 def _ruin(n: int, ps: tuple[float, ...], stay: bool) -> InducedModel:
     """Gambler's ruin: goal 0, ruin n + 1; inner i steps to i - 1 w.p. p (one choice per p),
     else to i + 1, or (``stay``) holds in place."""

@@ -24,6 +24,7 @@ from jostle.io.convert import task_and_sets_from_dict
 def _general(d: dict, monkeypatch: pytest.MonkeyPatch):  # type: ignore[no-untyped-def]
     with monkeypatch.context() as m:
         m.setattr(convert, "point_rows", lambda actions, sidx: None)
+        m.setattr(convert, "interval_rows", lambda actions, sidx: None)
         return task_and_sets_from_dict(d)
 
 
@@ -115,3 +116,66 @@ def test_zero_entries_are_dropped() -> None:
     x = got.model.state_names.index("x")
     lo, hi = m.row_ptr[m.pair_ptr[m.state_ptr[x]]], m.row_ptr[m.pair_ptr[m.state_ptr[x + 1]]]
     assert [m.state_names[t] for t in m.succ[lo:hi]] == ["y"]
+
+
+# -- interval rows ------------------------------------------------------------------------------
+_IV = st.sampled_from([
+    (["1/4", "3/4"], ["1/4", "3/4"]),
+    (["0.2", "0.5"], ["0.5", "0.8"]),
+    (["0.1", "0.3", "0.5"], ["0.5", "0.7", "0.9"]),     # with nominals
+    (["0.1", "0.3"], "0.7"),                             # an interval beside a point entry
+    ("1/2", "1/2"),                                      # a point row in an interval task
+    (["0", "1"], ["0", "1"], ["0", "1"]),
+    (["1/3", "1/3"], ["1/3", "1/3"], ["1/3", "1/3"]),    # degenerate intervals
+])
+
+
+@st.composite
+def _interval_tasks(draw: st.DrawFn) -> dict:
+    n = draw(st.integers(4, 12))
+    states = [f"s{i}" for i in range(n)]
+    actions: dict[str, dict[str, dict[str, object]]] = {}
+    for an in draw(st.lists(st.sampled_from(["a", "b"]), min_size=1, max_size=2, unique=True)):
+        table: dict[str, dict[str, object]] = {}
+        for s in draw(st.lists(st.sampled_from(states[1:]), min_size=1, unique=True)):
+            vals = draw(_IV)
+            nxt = draw(st.lists(st.sampled_from(states), min_size=len(vals), max_size=len(vals),
+                                unique=True))
+            table[s] = dict(zip(nxt, vals, strict=True))
+        actions[an] = table
+    actions.setdefault("a", {})[states[1]] = {"s0": ["1/4", "3/4"], states[2]: ["1/4", "3/4"]}
+    return {"format": "jostle-task/1", "name": "t", "states": states, "goal": ["s0"],
+            "actions": actions}
+
+
+@settings(max_examples=150, deadline=None)
+@given(_interval_tasks())
+def test_bulk_interval_rows_equal_general_path(d: dict) -> None:
+    from jostle.io._bulk import interval_rows
+
+    with pytest.MonkeyPatch.context() as mp:
+        ref, ref_set = _general(d, mp)
+    assert interval_rows(d["actions"], {s: i for i, s in enumerate(d["states"])}) is not None
+    got, got_set = task_and_sets_from_dict(d)
+    _same(got, ref)
+    assert got_set is not None and ref_set is not None
+    for f in ("row_ptr", "succ", "lower", "upper"):
+        np.testing.assert_array_equal(getattr(got_set, f), getattr(ref_set, f), err_msg=f)
+
+
+@pytest.mark.parametrize("actions", [
+    {"a": {"x": {"g": ["1/2", "1/4"], "y": ["1/4", "3/4"]}}},   # lower > upper
+    {"a": {"x": {"g": ["0.1", "0.2"], "y": ["0.1", "0.2"]}}},   # upper bounds sum below 1
+    {"a": {"x": {"g": ["1/4"], "y": ["1/4", "3/4"]}}},          # one entry
+    {"a": {"x": {"g": [["1/4"], "1"], "y": ["1/4", "3/4"]}}},   # nested
+])
+def test_bulk_intervals_decline_bad_rows_and_the_error_is_the_general_one(
+        actions: dict, monkeypatch: pytest.MonkeyPatch) -> None:
+    from jostle.io._bulk import interval_rows
+
+    assert interval_rows(actions, {"g": 0, "x": 1, "y": 2}) is None
+    with pytest.raises(TaskFileError) as bulk_err:
+        task_and_sets_from_dict(_doc(actions))
+    with pytest.raises(TaskFileError) as ref_err:
+        _general(_doc(actions), monkeypatch)
+    assert str(bulk_err.value) == str(ref_err.value)

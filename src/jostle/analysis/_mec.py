@@ -44,6 +44,8 @@ class FlatMDP:
         Choices of node ``x`` are ``choice_ptr[x]:choice_ptr[x+1]`` (at least one each).
     owner : ndarray of int64, shape (n_choices,)
         Node owning each choice.
+    pair_state : ndarray of int64, shape (n_pairs,)
+        State of each pair (the group of its node).
     """
 
     n_states: int
@@ -52,6 +54,7 @@ class FlatMDP:
     C: sp.csr_array
     choice_ptr: np.ndarray
     owner: np.ndarray
+    pair_state: np.ndarray
 
     @property
     def n_nodes(self) -> int:
@@ -81,7 +84,8 @@ def flatten(ind: InducedModel) -> FlatMDP:
                                  nsc + np.asarray(m.pair_ptr[1:], np.int64)])
     owner = np.concatenate([np.asarray(ind.sc_state, np.int64),
                             n + np.asarray(m.row_pair, np.int64)])
-    return FlatMDP(n, npairs, nsc, C, choice_ptr, owner)
+    return FlatMDP(n, npairs, nsc, C, choice_ptr, owner,
+                   np.asarray(m.pair_state, dtype=np.int64))
 
 
 def maximal_end_components(flat: FlatMDP, region: np.ndarray
@@ -112,7 +116,18 @@ def maximal_end_components(flat: FlatMDP, region: np.ndarray
     ent_owner = flat.owner[ent_choice]
     out_ent = ~region[ent_succ]
     allowed = region[flat.owner] & ~(np.bincount(ent_choice[out_ent], minlength=nc) > 0)
+    # groups: a state node with the nodes of its pairs
+    group = np.concatenate([np.arange(flat.n_states, dtype=np.int64), flat.pair_state])
+    local = ~(np.bincount(ent_choice[group[ent_succ] != group[ent_owner]], minlength=nc) > 0)
+    gnodes = np.argsort(group, kind="stable").astype(np.int64)
+    gptr = np.concatenate([[0], np.cumsum(np.bincount(group, minlength=flat.n_states))])
+    CT = sp.csr_array((np.ones(len(ent_succ), dtype=np.int8), (ent_succ, ent_choice)),
+                      shape=(N, nc))
+    rounds = 0
     while True:
+        if rounds:  # (the first pass alone is often the fixpoint: no cascade then)
+            allowed = _cascade(flat, allowed, local, group, gptr, gnodes, CT)
+        rounds += 1
         cand = np.bincount(flat.owner[allowed], minlength=N) > 0
         live = allowed[ent_choice] & cand[ent_succ]
         G = sp.csr_array((np.ones(int(live.sum())), (ent_owner[live], ent_succ[live])),
@@ -131,3 +146,95 @@ def maximal_end_components(flat: FlatMDP, region: np.ndarray
         label[cand] = inv
     k = int(label.max()) + 1 if cand.any() else 0
     return label, allowed, k
+
+
+
+
+def _cascade(flat: FlatMDP, allowed: np.ndarray, local: np.ndarray, group: np.ndarray,
+             gptr: np.ndarray, gnodes: np.ndarray, CT: sp.csr_array) -> np.ndarray:
+    """Remove, frontier by frontier, the choices into *settled* nodes (ours, against peeling).
+
+    Nodes are grouped by state (a state node with its pairs' nodes; group ``g`` is
+    ``gnodes[gptr[g]:gptr[g+1]]``).  A node is settled when it has no allowed choice (it lies in
+    no end component) or when every allowed choice of its group stays in the group (its maximal
+    end component lies inside the group).  A choice from another group (or, into a node of the
+    first kind, from any other node) into a settled node can never be internal, so it goes, and
+    its owner may become settled in turn.  Without this the component fixpoint peels a chain of
+    the maybe set one state per strongly connected component pass from each end (n/2 passes over
+    the whole model); here each frontier costs only its own in-edges: vectorised while it is
+    large, a plain work list once it is small (numpy's per-call overhead dominates there).
+    Returns the new allowed mask.
+    """
+    N = flat.n_nodes
+    G = len(gptr) - 1
+    allowed = allowed.copy()
+    owner = flat.owner
+    n_all = np.bincount(owner[allowed], minlength=N)
+    n_far = np.bincount(group[owner[allowed & ~local]], minlength=G)
+    dead = n_all == 0
+    settled = dead | (n_far == 0)[group]
+    frontier = np.flatnonzero(settled)
+    while len(frontier) > 256:
+        lo, hi = CT.indptr[frontier], CT.indptr[frontier + 1]
+        lens = hi - lo
+        total = int(lens.sum())
+        if not total:
+            return allowed
+        offs = np.concatenate([[0], np.cumsum(lens)[:-1]])
+        ch = CT.indices[np.arange(total) + np.repeat(lo - offs, lens)].astype(np.int64)
+        tgt = np.repeat(frontier, lens)
+        own = owner[ch]
+        hit = allowed[ch] & ((group[own] != group[tgt]) | (dead[tgt] & (own != tgt)))
+        ch = np.unique(ch[hit])
+        if not len(ch):
+            return allowed
+        allowed[ch] = False
+        own = owner[ch]
+        np.subtract.at(n_all, own, 1)
+        np.subtract.at(n_far, group[own[~local[ch]]], 1)
+        own = np.unique(own)
+        newly_dead = own[(n_all[own] == 0) & ~dead[own]]
+        dead[newly_dead] = True
+        grp = np.unique(group[own])
+        grp = grp[n_far[grp] == 0]
+        lens_g = gptr[grp + 1] - gptr[grp]
+        offs_g = np.concatenate([[0], np.cumsum(lens_g)[:-1]])
+        mem = gnodes[np.arange(int(lens_g.sum())) + np.repeat(gptr[grp] - offs_g, lens_g)]
+        cand = np.unique(mem)
+        new = np.union1d(cand[~settled[cand]], newly_dead)
+        settled[new] = True
+        frontier = new
+    if not len(frontier):
+        return allowed
+    # the small-frontier tail as a work list on Python lists
+    ip, ix = CT.indptr.tolist(), CT.indices.tolist()
+    own_l, grp_l, loc_l = owner.tolist(), group.tolist(), local.tolist()
+    al, na, nf = allowed.tolist(), n_all.tolist(), n_far.tolist()
+    dd, st = dead.tolist(), settled.tolist()
+    gp, gn = gptr.tolist(), gnodes.tolist()
+    work = frontier.tolist()
+    while work:
+        y = work.pop()
+        gy, dy = grp_l[y], dd[y]
+        for j in range(ip[y], ip[y + 1]):
+            a = ix[j]
+            if not al[a]:
+                continue
+            x = own_l[a]
+            if grp_l[x] == gy and not (dy and x != y):
+                continue
+            al[a] = False
+            na[x] -= 1
+            if na[x] == 0 and not dd[x]:
+                dd[x] = True
+                work.append(x)  # re-examined as a dead node even if settled by its group
+                st[x] = True
+            if not loc_l[a]:
+                g = grp_l[x]
+                nf[g] -= 1
+                if nf[g] == 0:
+                    for z in gn[gp[g]:gp[g + 1]]:
+                        if not st[z]:
+                            st[z] = True
+                            work.append(z)
+    return np.array(al, dtype=bool)

@@ -32,7 +32,13 @@ from jostle.analysis.interval import (
 )
 from jostle.errors import ParameterError
 
-__all__ = ["IntervalTimeToSuccess", "interval_time_to_success"]
+__all__ = ["MAX_WORK", "IntervalTimeToSuccess", "interval_time_to_success"]
+
+#: Default work budget of the default horizon, in set entries processed (one robot step costs
+#: the sets' ``nnz``).  An interval step sorts and costs about 10x a point step per entry
+#: (measured: 3 ms for 2·10^5 entries), so this is a tenth of
+#: :data:`jostle.analysis.distribution.MAX_WORK`: about half a second per envelope.
+MAX_WORK = 40_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,6 +60,10 @@ class IntervalTimeToSuccess:
         (upper end of its certified bracket), 1 for the best case.
     kind : str
         ``"envelope"``: a pointwise bound over adversaries, not one adversary's distribution.
+    stopped : str
+        Why the curve ends: ``"horizon"`` (the one asked for), ``"limit"`` (within ``tail_tol``
+        of ``limit``), ``"fixed point"`` (constant from there), ``"max_horizon"`` or
+        ``"work budget"`` (the default horizon cut short: the curve is incomplete).
     """
 
     cdf: np.ndarray
@@ -62,6 +72,7 @@ class IntervalTimeToSuccess:
     expected_steps: float
     limit: float
     kind: str = "envelope"
+    stopped: str = "horizon"
 
     @property
     def horizon(self) -> int:
@@ -142,7 +153,8 @@ class IntervalTimeToSuccess:
         """
         out = {"kind": self.kind, "adversary": self.adversary, "start_state": self.start_state,
                "horizon": self.horizon, "expected_steps": self.expected_steps,
-               "limit": self.limit, "tail": self.tail, "median": self.quantile(0.5),
+               "limit": self.limit, "stopped": self.stopped, "tail": self.tail,
+               "median": self.quantile(0.5),
                "p90": self.quantile(0.9), "p95": self.quantile(0.95),
                "p99": self.quantile(0.99), "eps": eps, "horizon_eps": self.horizon_for(eps)}
         if curve:
@@ -180,6 +192,7 @@ def interval_time_to_success(
     qual: IntervalQualitative | None = None,
     max_horizon: int = 100_000,
     tail_tol: float = 1e-9,
+    max_work: int = MAX_WORK,
 ) -> IntervalTimeToSuccess:
     """Worst- or best-case probability of success within t robot steps, t = 0..horizon.
 
@@ -203,6 +216,10 @@ def interval_time_to_success(
         Limit on the default horizon.
     tail_tol : float
         Default-horizon stopping distance to the limit.
+    max_work : int
+        Work budget of the default horizon, in set entries processed (each step costs the
+        sets' ``nnz``); the curve then ends with ``stopped="work budget"``.  Not applied to an
+        explicit ``horizon``.
 
     Returns
     -------
@@ -241,6 +258,7 @@ def interval_time_to_success(
     if horizon is not None:
         check_nonnegative_int("horizon", horizon)
     check_nonnegative_int("max_horizon", max_horizon)
+    check_nonnegative_int("max_work", max_work)
     maximize = adversary == "best"
     q = qual if qual is not None else interval_qualitative(im)
     names = im.induced.state_names
@@ -273,15 +291,27 @@ def interval_time_to_success(
             limit = 1.0
     f = goal.astype(np.float64)
     out = [float(f[s0])]
-    kmax = horizon if horizon is not None else max_horizon
+    stopped = "horizon"
+    if horizon is not None:
+        kmax = horizon
+    else:
+        by_work = max_work // max(1, im.ambiguity.nnz)
+        kmax = min(max_horizon, by_work)
+        stopped = "work budget" if by_work < max_horizon else "max_horizon"
     for _ in range(kmax):
         if horizon is None and limit - out[-1] <= tail_tol:
+            stopped = "limit"
             break
         nf = _sweep(im, f, maximize=maximize, cost=0.0)
         nf[goal] = 1.0
         np.clip(nf, 0.0, 1.0, out=nf)
         if horizon is None and np.array_equal(nf, f):
-            break  # a fixed point: the curve is constant from here
+            stopped = "fixed point"  # the curve is constant from here
+            break
         f = nf
         out.append(float(f[s0]))
-    return IntervalTimeToSuccess(np.array(out), adversary, names[s0], float(es.values[s0]), limit)
+    else:
+        if horizon is None and limit - out[-1] <= tail_tol:
+            stopped = "limit"
+    return IntervalTimeToSuccess(np.array(out), adversary, names[s0], float(es.values[s0]), limit,
+                                 stopped=stopped)

@@ -17,16 +17,22 @@ helps (Storm's ``Pmax=? [F "goal"]`` on the benchmark's mapping).  Method:
 
    * **lower**: the quotient's policy is lifted to a concrete memoryless adversary (inside a
      component, each node takes an internal choice one step closer, by breadth-first distance, to
-     the member owning the chosen exit) and evaluated by sparse LU, with its expected time ``h``
-     in ``M``.  With ``e = T_pi v - v`` and ``r = 1 + P h - h`` (rounding slack added to both),
-     ``l = max(0, v - d h)``, ``d = max(-e)^+ / (1 - max r^+)``, satisfies ``l <= T_pi l``; since
-     the adversary is proper, ``l <= v_pi <= Pmax``.
+     the member owning the chosen exit) and evaluated by sparse LU, refined in extended precision
+     (``np.longdouble`` residuals), with its expected time ``h`` in ``M``.  With
+     ``e = T_pi v - v`` and ``r = 1 + P h - h`` (rounding slack added to both),
+     ``l = max(0, v - d h)``, ``d = max(-e)^+ / (1 - max r^+)``; ``l <= T_pi l`` is checked, and
+     since the adversary is proper, ``l <= v_pi <= Pmax``.
    * **upper**: ``u = min(1, v' + eta t)``, ``v'`` the value made constant on each component,
      ``eta`` the largest positive residual ``T v' - v'`` on the flat nodes (slack added, divided
      by ``1 - max(1 + P_a t - t)^+`` over exits).  Internal choices give ``T u = u``, exits give
      ``T u <= v' + eta + eta (t - 1)``, so ``T u <= u``; :func:`upper_violation` checks this by
-     **one Bellman pass of the original model** with the rounding slack of
-     :func:`jostle.analysis._policy.residual`.  By Knaster–Tarski ``Pmax = lfp T <= u``.
+     **one Bellman pass of the original model** in extended precision.  By Knaster–Tarski
+     ``Pmax = lfp T <= u``.  When the largest exit time over every exit is too long (near-ties),
+     ``t`` is recomputed over the exits within ``delta`` of optimal (``tol/4``, ``tol/1000``): an
+     excluded exit only needs ``eta max(t) <= delta``, and the check decides.
+
+   Both bounds are computed in extended precision and rounded outward to float64 (in double
+   precision a residual of ~1e-16 times horizons of 10^6 flat steps would miss 1e-9).
 
    The answer is returned only when ``max(upper - lower) <= tol`` (absolute), else
    :class:`~jostle.errors.ConvergenceError` names the gap reached; values are clipped to their
@@ -51,8 +57,13 @@ from jostle.induced import InducedModel
 __all__ = ["max_reach_probability", "upper_violation"]
 
 _EPS = float(np.finfo(np.float64).eps)
-#: value-iteration sweeps before the first policy of the quotient is chosen
+#: value-iteration sweeps before the first policy of the quotient is chosen: 30 on small
+#: quotients, 200 from 10^4 nodes (measured: zeroconf.20-2-false, 75 758 quotient nodes, 19
+#: policy-iteration steps and 3.2 s with 30 sweeps, 2 steps and 1.4 s with 200; tireworld.17,
+#: 3 000 nodes, 0.095 s with 30 and 0.13 s with 200)
 _WARM_SWEEPS = 30
+_WARM_SWEEPS_LARGE = 200
+_LARGE = 10_000
 
 
 _LD = np.longdouble
@@ -73,6 +84,21 @@ def _ld_csr(A: Any) -> sp.csr_array:
     """``A`` (CSR) with its values in extended precision (the float64 values are exact there)."""
     A = sp.csr_array(A)
     return sp.csr_array((A.data.astype(_LD), A.indices, A.indptr), shape=A.shape)
+
+
+def _row_defect(ind: InducedModel) -> float:
+    """Largest ``|sum - 1|`` of the model's rows and of W's rows, in extended precision.
+
+    The float64 probabilities of a row need not sum to exactly 1 (they do within a few eps):
+    on a row whose successors share one value ``c`` the Bellman pass gives ``c * sum``, not
+    ``c``.  The certificates are stated for the rows normalised to 1, so this defect (times the
+    largest value) joins their slack.
+    """
+    m = ind.model
+    rs = np.add.reduceat(np.asarray(m.prob).astype(_LD), m.row_ptr[:-1])
+    W = sp.csr_array(ind.W)
+    ws = np.add.reduceat(W.data.astype(_LD), W.indptr[:-1]) if W.nnz else np.ones(1, _LD)
+    return float(max(np.abs(rs - 1).max(), np.abs(ws - 1).max()))
 
 
 def _round(x: np.ndarray, *, down: bool) -> np.ndarray:
@@ -102,7 +128,9 @@ def upper_violation(ind: InducedModel, u: np.ndarray, *, target: np.ndarray,
     Bellman operator of reachability (Knaster–Tarski: the least fixed point, Pmax, lies below
     every such ``u``).  One Bellman pass of the original model in extended precision
     (``np.longdouble``, on the model's own float64 probabilities); its rounding is covered by a
-    slack of ``16 eps_ld (max|u| + 1)``.
+    slack of ``16 eps_ld (max|u| + 1)``, plus twice the rows' own deviation of their sums from 1
+    (a few float64 eps at most: the certificate holds for the rows normalised to 1) times
+    ``max|u|``.
 
     Parameters
     ----------
@@ -132,7 +160,8 @@ def upper_violation(ind: InducedModel, u: np.ndarray, *, target: np.ndarray,
     if rest.any():
         tu = _sweep_ld(ind, u)
         gap = (tu[rest] - u[rest].astype(_LD)).max()
-        worst = max(worst, float(gap) - _slack_ld(float(np.abs(u).max())))
+        scale = float(np.abs(u).max())
+        worst = max(worst, float(gap) - _slack_ld(scale) - 2 * _row_defect(ind) * scale)
     return worst
 
 
@@ -147,7 +176,7 @@ def _quotient_pi(Q: sp.csr_array, qptr: np.ndarray, r: np.ndarray, *, max_iter: 
     """
     K = len(qptr) - 1
     x = np.zeros(K)
-    for _ in range(_WARM_SWEEPS):
+    for _ in range(_WARM_SWEEPS_LARGE if K >= _LARGE else _WARM_SWEEPS):
         x = np.maximum.reduceat(r + Q @ x, qptr[:-1])
     _, pol = segment_argbest(r + Q @ x, qptr, maximize=True)
     for it in range(1, max_iter + 1):

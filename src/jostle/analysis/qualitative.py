@@ -266,6 +266,11 @@ def _attractor_layered(
     return _Attractor(inside, rank, sc_w, pair_w)
 
 
+#: from this many states the Pmax = 1 set starts from :mod:`jostle.analysis._prob1e` (below, the
+#: fixpoint rounds alone are as fast: the end-component pass costs a few milliseconds)
+_PROB1E_BY_COMPONENTS = 1000
+
+
 class Qualitative:
     """Qualitative reachability sets of an induced model (boolean masks over states).
 
@@ -314,6 +319,15 @@ class Qualitative:
         ind = self._ind
         goal = ind.goal
         u = self.possible.copy()
+        if ind.n_states >= _PROB1E_BY_COMPONENTS:
+            # the set itself by end components and one attractor (near-linear where the
+            # rounds below peel one state each: a ruin whose states may stay put took 7.5 s
+            # at 1 400 states, over 300 s at 20 000); the rounds then verify it (one round
+            # leaves a fixpoint unchanged; from a superset they would shrink it to the set)
+            # and give the witness
+            from jostle.analysis._prob1e import prob1e_by_components
+
+            u &= prob1e_by_components(ind)
         wpos = ind.W.copy()
         wpos.data[:] = 1.0
         while True:

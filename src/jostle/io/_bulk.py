@@ -88,3 +88,121 @@ def point_rows(actions: Mapping[str, Any], sidx: dict[str, int]
         s_, a_, t_, pf = s_[keep], a_[keep], t_[keep], pf[keep]
         exact = list(compress(exact, keep.tolist()))
     return s_, a_, np.zeros_like(s_), t_, exact, pf
+
+
+def _interval_entry_rows(vals: tuple[object, ...], js: list[int]
+                         ) -> tuple[list[tuple[int, Fraction, float]],
+                                    list[tuple[int, float, float]]] | None:
+    """One row of an interval task: (nominal entries (successor, exact, float) normalised,
+    set entries (successor, lower, upper) sorted by successor), or None."""
+    from jostle.io._sets import _interval_row_by_rank
+
+    if not any(type(p) is list for p in vals):  # a point row of an interval task: [p, p]
+        ent = _row_entry(vals)
+        if ent is None or len(set(js)) != len(js):
+            return None
+        nom = [(j, q, f) for j, q, f in zip(js, ent[0], ent[1], strict=True) if f > 0]
+        return nom, sorted((j, f, f) for j, f in zip(js, ent[1], strict=True))
+    if len(set(js)) != len(js):
+        return None
+    order = sorted(range(len(js)), key=js.__getitem__)
+    ranks = [0] * len(js)
+    for r, i in enumerate(order):
+        ranks[i] = r
+    try:
+        row = _interval_row_by_rank((tuple(tuple(p) if type(p) is list else p for p in vals),
+                                     tuple(ranks)))
+    except TypeError:  # unhashable: a nested list or a table
+        return None
+    if row is None or row.total is None or row.bounds_f is None:
+        return None
+    by_rank = [js[i] for i in order]
+    tot = row.total
+    nom = [(by_rank[r], q if tot == 1 else q / tot, 0.0) for r, q in sorted(row.nominal.items())]
+    nom = [(j, q, q.numerator / q.denominator) for j, q, _ in nom]
+    return nom, [(by_rank[r], lo, hi) for r, lo, hi in row.bounds_f]
+
+
+def interval_rows(actions: Mapping[str, Any], sidx: dict[str, int]
+                  ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[Fraction],
+                                   np.ndarray],
+                             tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+                             ] | None:
+    """The nominal entries (as :func:`point_rows`) and the set entries ``(state, action, next,
+    lower, upper)`` of an ``actions`` table of distributions with intervals (``[l, u]`` or
+    ``[l, nominal, u]``) and plain entries, or None on anything else; the same rows as the
+    general path's :func:`jostle.io._sets._interval_row`, from a cache per distinct row."""
+    ns: list[int] = []
+    na: list[int] = []
+    nt: list[int] = []
+    exact: list[Fraction] = []
+    floats: list[float] = []
+    bs: list[int] = []
+    ba: list[int] = []
+    bt: list[int] = []
+    blo: list[float] = []
+    bhi: list[float] = []
+    for ai, an in enumerate(actions):
+        table = actions[an]
+        if not isinstance(an, str) or not an or type(table) is not dict:
+            return None
+        for sn, spec in table.items():
+            si = sidx.get(sn)
+            if si is None or type(spec) is not dict or not spec:
+                return None
+            try:
+                js = [sidx[k] for k in spec]
+            except (KeyError, TypeError):
+                return None
+            got = _interval_entry_rows(tuple(spec.values()), js)
+            if got is None:
+                return None
+            nom, bnd = got
+            for j, q, f in nom:
+                ns.append(si)
+                na.append(ai)
+                nt.append(j)
+                exact.append(q)
+                floats.append(f)
+            for j, lo, hi in bnd:
+                bs.append(si)
+                ba.append(ai)
+                bt.append(j)
+                blo.append(lo)
+                bhi.append(hi)
+    if not ns:
+        return None
+    s_ = np.asarray(ns, dtype=np.int64)
+    nominal = (s_, np.asarray(na, dtype=np.int64), np.zeros_like(s_),
+               np.asarray(nt, dtype=np.int64), exact, np.asarray(floats, dtype=np.float64))
+    sets = (np.asarray(bs, dtype=np.int64), np.asarray(ba, dtype=np.int64),
+            np.asarray(bt, dtype=np.int64), np.asarray(blo, dtype=np.float64),
+            np.asarray(bhi, dtype=np.float64))
+    return nominal, sets
+
+
+def interval_set(model: Any, sets: tuple[np.ndarray, ...]) -> Any:
+    """The :class:`~jostle.model.ambiguity.IntervalSet` parallel to ``model``'s rows from the set
+    entries of :func:`interval_rows` (one row per (state, action); implicit stays ``[1, 1]``)."""
+    from jostle.model.ambiguity import IntervalSet
+    from jostle.model.sparse import STAY_ACTION
+
+    bs, ba, bt, blo, bhi = sets
+    stay = np.flatnonzero(np.asarray(model.pair_action) == STAY_ACTION)
+    st_s = np.asarray(model.pair_state, dtype=np.int64)[stay]
+    s = np.concatenate([bs, st_s])
+    a = np.concatenate([ba, np.full(len(st_s), -1, dtype=np.int64)])
+    t = np.concatenate([bt, st_s])
+    lo = np.concatenate([blo, np.ones(len(st_s))])
+    hi = np.concatenate([bhi, np.ones(len(st_s))])
+    order = np.lexsort((t, a, s))
+    s, a, t, lo, hi = s[order], a[order], t[order], lo[order], hi[order]
+    new_row = np.ones(len(s), dtype=bool)
+    new_row[1:] = (s[1:] != s[:-1]) | (a[1:] != a[:-1])
+    row_ptr = np.append(np.flatnonzero(new_row), len(s))
+    if len(row_ptr) - 1 != model.n_rows:  # cannot happen for a table the model was built from
+        from jostle.errors import ModelValidationError
+
+        raise ModelValidationError(f"internal: {len(row_ptr) - 1} interval rows for a model of "
+                                   f"{model.n_rows} rows")
+    return IntervalSet(model.n_states, row_ptr, t, lo, hi)

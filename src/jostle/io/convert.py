@@ -28,7 +28,7 @@ import numpy as np
 
 from jostle._validate import shorten as _s
 from jostle.errors import ModelValidationError, TaskFileError
-from jostle.io._bulk import point_rows
+from jostle.io._bulk import interval_rows, interval_set, point_rows
 from jostle.io._numbers import DECIMAL_SUM_ATOL as DECIMAL_SUM_ATOL
 from jostle.io._numbers import _check_sum, _fmt_prob, _is_decimal, parse_probability
 from jostle.io._sets import _ambiguity, _outcome_rows, _radii, _Row, _set_row, parse_radius
@@ -253,6 +253,12 @@ def task_and_sets_from_dict(d: Mapping[str, Any], *, source: str = "<dict>"
     # plain distributions only (the common large file): one pass, exact arithmetic per distinct
     # row; anything else (or any error) is read by the general loop below
     bulk = point_rows(actions, sidx) if "radius" not in d else None
+    bulk_sets = None
+    if bulk is None and "radius" not in d:
+        both = interval_rows(actions, sidx)
+        if both is not None:
+            bulk, bulk_sets = both
+            first_interval = f"{src}: intervals"
     for ai, an in enumerate(anames if bulk is None else ()):
         table = actions[an]
         if not isinstance(an, str) or not an:
@@ -301,7 +307,9 @@ def task_and_sets_from_dict(d: Mapping[str, Any], *, source: str = "<dict>"
     exact_full = _align_exact(model, s_[order], a_[order], c_[order], t_[order], exact_sorted)
     task = Task(name, model, goal, start, sensor, exact_full)
     aset: AmbiguitySet | None = None
-    if first_interval is not None or radii:
+    if bulk_sets is not None:
+        aset = interval_set(model, bulk_sets)
+    if aset is None and (first_interval is not None or radii):
         rad = None if first_interval is not None else {
             (sidx[sn], anames.index(an)): r for (an, sn), r in radii.items()}
         aset = _ambiguity(model, set_rows, rad)

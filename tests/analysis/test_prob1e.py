@@ -1,0 +1,67 @@
+"""The Pmax = 1 set by end components (jostle.analysis._prob1e) against the Prob1E fixpoint.
+
+Golden values: the fixpoint rounds of ``Qualitative._prob1e`` from ``possible`` (de Alfaro's
+Prob1E, Baier & Katoen alg. 45) are the reference; on hand shapes the set is known in closed
+form (a ruin: only the goal; a corridor that reflects: every state).
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+
+import numpy as np
+import pytest
+from _shapes import corridor
+from test_maxreach import _random_ind, _ruin
+
+from jostle.analysis import _prob1e
+from jostle.analysis._prob1e import prob1e_by_components
+from jostle.induced import induce
+from jostle.strategy import uniform
+
+qualitative_mod = importlib.import_module("jostle.analysis.qualitative")
+
+
+def _fixpoint_only(ind, monkeypatch: pytest.MonkeyPatch) -> np.ndarray:  # type: ignore[no-untyped-def]
+    with monkeypatch.context() as m:
+        m.setattr(qualitative_mod, "_PROB1E_BY_COMPONENTS", 10**12)
+        return qualitative_mod.qualitative(ind).almost_sure_some.copy()
+
+
+@pytest.mark.parametrize("seed", range(150))
+def test_components_equal_the_fixpoint_on_random_models(seed: int,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    ind = _random_ind(seed)
+    ref = _fixpoint_only(ind, monkeypatch)
+    np.testing.assert_array_equal(prob1e_by_components(ind), ref)
+    with monkeypatch.context() as m:  # the work list from the first layer on
+        m.setattr(_prob1e, "_LAYERS", 0)
+        np.testing.assert_array_equal(prob1e_by_components(ind), ref)
+
+
+@pytest.mark.parametrize("stay", [False, True])
+def test_ruin_has_pmax_one_only_at_the_goal(stay: bool, monkeypatch: pytest.MonkeyPatch) -> None:
+    ind = _ruin(300, (0.4, 0.7), stay)
+    want = np.zeros(302, dtype=bool)
+    want[0] = True
+    np.testing.assert_array_equal(prob1e_by_components(ind), want)
+    np.testing.assert_array_equal(_fixpoint_only(ind, monkeypatch), want)
+
+
+def test_lazy_corridor_has_pmax_one_everywhere() -> None:
+    task = corridor(3000)
+    ind = induce(task, uniform(task))
+    assert prob1e_by_components(ind).all()
+    assert qualitative_mod.qualitative(ind).almost_sure_some.all()
+
+
+def test_ruin_that_may_stay_is_linear() -> None:
+    # the fixpoint rounds peel one state each here: 5.4 s at 1 400 states, 32 s at 5 000
+    # (NumPy), 38 s at 20 000 (compiled); by end components 0.16 s at 20 000 (measured)
+    ind = _ruin(20_000, (0.4, 0.7), True)
+    t0 = time.perf_counter()
+    u = qualitative_mod.qualitative(ind).almost_sure_some
+    seconds = time.perf_counter() - t0
+    assert u.sum() == 1 and u[0]
+    assert seconds < 10, f"Pmax = 1 on a 20 000-state ruin took {seconds:.1f} s"
