@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from jostle._validate import check_int, check_real
 from jostle.analysis._interval_bellman import _sweep
 from jostle.analysis._interval_model import IntervalModel
 from jostle.analysis._interval_qual import IntervalQualitative, interval_qualitative
@@ -75,6 +76,8 @@ def interval_reach_probability(im: IntervalModel, *, tol: float = 1e-9, max_iter
     makes the fixpoint unique for minimum reachability, Haddad and Monmege 2018) and the Pmin = 1
     states at 1; both are iterated by the same sorted inner optimisation.
     """
+    check_real("tol", tol, positive=True)
+    check_int("max_iter", max_iter, minimum=0)
     q = qual if qual is not None else interval_qualitative(im)
     n = im.n_states
     fixed = q.avoidable | q.almost_sure | im.goal

@@ -10,7 +10,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from jostle._segments import ranges
-from jostle._validate import check_choice
+from jostle._validate import check_choice, check_int, check_real
 from jostle.analysis._interval_bellman import _bellman, _Choice, _sweep
 from jostle.analysis._interval_model import (
     IntervalModel,
@@ -284,6 +284,8 @@ def interval_expected_steps(im: IntervalModel, *, adversary: str = "worst", tol:
     2.0
     """
     adversary = check_choice("adversary", adversary, ("worst", "best"))
+    check_real("tol", tol, positive=True)
+    check_int("max_iter", max_iter, minimum=0)
     maximize = adversary == "worst"
     q = qual if qual is not None else interval_qualitative(im)
     fin = q.almost_sure if maximize else q.almost_sure_some

@@ -47,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from jostle._validate import check_choice
+from jostle._validate import check_choice, check_int, check_real
 from jostle.analysis import _topo
 from jostle.analysis._exact import exact_policy_iteration
 from jostle.analysis._linalg import segment_argbest
@@ -214,6 +214,8 @@ def expected_steps(
     2.0
     """
     check_choice("adversary", adversary, ("worst", "best"))
+    check_real("tol", tol, positive=True)
+    check_int("max_iter", max_iter, minimum=0)
     check_choice("linear_solver", linear_solver, ("auto", "superlu", "pardiso"))
     q = qual if qual is not None else qualitative(ind)
     maximize = adversary == "worst"
@@ -320,6 +322,8 @@ def reach_probability(
     1.0
     """
     check_choice("adversary", adversary, ("worst", "best"))
+    check_real("tol", tol, positive=True)
+    check_int("max_iter", max_iter, minimum=0)
     if adversary == "best":
         if exact:
             raise ParameterError("exact=True with adversary='best': exact Pmax is not "

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from jostle._validate import check_int, check_real
 from jostle.analysis.expected import expected_steps
 from jostle.errors import ConvergenceError, ParameterError
 from jostle.induced import induce
@@ -151,6 +152,8 @@ def plan_min_expected(task: Task, *, tol: float = 1e-9, max_iter: int = 200) -> 
     >>> r.values.tolist()   # A1 at s1, A2 at s2: one step (perfect information)
     [1.0, 1.0, 0.0]
     """
+    check_real("tol", tol, positive=True)
+    check_int("max_iter", max_iter, minimum=0)
     m = task.model
     n = m.n_states
     goal = np.asarray(task.goal, bool)
