@@ -13,7 +13,7 @@ a file both accept: ``tests/io/test_bulk.py`` holds them equal.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from fractions import Fraction
 from itertools import compress
 from typing import Any
@@ -23,6 +23,25 @@ import numpy as np
 from jostle.io._numbers import DECIMAL_SUM_ATOL, _point_row_values
 
 __all__: list[str] = []
+
+
+class _Decline(Exception):
+    """A table the bulk readers do not read (the general reader then does)."""
+
+
+def _tables(actions: Mapping[str, Any], sidx: dict[str, int]
+            ) -> Iterator[tuple[int, int, dict[str, Any]]]:
+    """``(action index, state index, distribution)`` of every entry of an ``actions`` table of
+    distributions, raising :class:`_Decline` on a bad action name, table, state or outcome."""
+    for ai, an in enumerate(actions):
+        table = actions[an]
+        if not isinstance(an, str) or not an or type(table) is not dict:
+            raise _Decline
+        for sn, spec in table.items():
+            si = sidx.get(sn)
+            if si is None or type(spec) is not dict or not spec:
+                raise _Decline
+            yield ai, si, spec
 
 
 def _row_entry(vals: tuple[object, ...]) -> tuple[tuple[Fraction, ...], tuple[float, ...]] | None:
@@ -50,14 +69,8 @@ def point_rows(actions: Mapping[str, Any], sidx: dict[str, int]
     exact: list[Fraction] = []
     floats: list[float] = []
     cache: dict[tuple[object, ...], tuple[tuple[Fraction, ...], tuple[float, ...]] | None] = {}
-    for ai, an in enumerate(actions):
-        table = actions[an]
-        if not isinstance(an, str) or not an or type(table) is not dict:
-            return None
-        for sn, spec in table.items():
-            si = sidx.get(sn)
-            if si is None or type(spec) is not dict or not spec:
-                return None
+    try:
+        for ai, si, spec in _tables(actions, sidx):
             vals = tuple(spec.values())
             try:
                 known = vals in cache
@@ -72,6 +85,8 @@ def point_rows(actions: Mapping[str, Any], sidx: dict[str, int]
             names.extend(spec)
             exact.extend(ent[0])
             floats.extend(ent[1])
+    except _Decline:
+        return None
     if not row_s:
         return None
     try:
@@ -142,14 +157,8 @@ def interval_rows(actions: Mapping[str, Any], sidx: dict[str, int]
     bt: list[int] = []
     blo: list[float] = []
     bhi: list[float] = []
-    for ai, an in enumerate(actions):
-        table = actions[an]
-        if not isinstance(an, str) or not an or type(table) is not dict:
-            return None
-        for sn, spec in table.items():
-            si = sidx.get(sn)
-            if si is None or type(spec) is not dict or not spec:
-                return None
+    try:
+        for ai, si, spec in _tables(actions, sidx):
             try:
                 js = [sidx[k] for k in spec]
             except (KeyError, TypeError):
@@ -170,6 +179,8 @@ def interval_rows(actions: Mapping[str, Any], sidx: dict[str, int]
                 bt.append(j)
                 blo.append(lo)
                 bhi.append(hi)
+    except _Decline:
+        return None
     if not ns:
         return None
     s_ = np.asarray(ns, dtype=np.int64)
