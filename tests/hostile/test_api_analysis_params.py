@@ -16,6 +16,7 @@ from jostle.analysis.interval import (
     interval_expected_steps,
     interval_reach_probability,
 )
+from jostle.analysis.maxreach import max_reach_probability
 from jostle.errors import ParameterError
 from jostle.induced import induce
 from jostle.model.ambiguity import IntervalSet
@@ -33,6 +34,7 @@ _CALLS = {
     "reach_probability": lambda **k: reach_probability(_IND, **k),
     "reach_probability(best)": lambda **k: reach_probability(_IND, adversary="best", **k),
     "plan_min_expected": lambda **k: plan_min_expected(_TASK, **k),
+    "max_reach_probability": lambda **k: max_reach_probability(_IND, **k),
     "interval_expected_steps": lambda **k: interval_expected_steps(_IM, **k),
     "interval_reach_probability": lambda **k: interval_reach_probability(_IM, **k),
 }

@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from jostle._validate import check_int, check_real
 from jostle.analysis._linalg import chain_matrix, factorize, segment_argbest
 from jostle.analysis._mec import FlatMDP, flatten, maximal_end_components
 from jostle.analysis._policy import AdversaryPolicy, default_policy, gap_error
@@ -288,6 +289,8 @@ def max_reach_probability(ind: InducedModel, *, tol: float = 1e-9, max_iter: int
     >>> max_reach_probability(induce(t, uniform(t))).start
     1.0
     """
+    check_real("tol", tol, positive=True)
+    check_int("max_iter", max_iter, minimum=0)
     q = qual if qual is not None else qualitative(ind)
     one = np.asarray(q.almost_sure_some, dtype=bool)
     zero = ~np.asarray(q.possible, dtype=bool)
