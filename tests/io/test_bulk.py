@@ -179,3 +179,33 @@ def test_bulk_intervals_decline_bad_rows_and_the_error_is_the_general_one(
     with pytest.raises(TaskFileError) as ref_err:
         _general(_doc(actions), monkeypatch)
     assert str(bulk_err.value) == str(ref_err.value)
+
+
+@pytest.mark.parametrize(("good", "other"), [
+    ({"g": 1.0}, {"g": 1}),                                              # 1 == 1.0, same hash
+    ({"g": 1.0}, {"g": True}),
+    ({"g": ["0.5", 1.0], "y": ["0", "0.5"]}, {"g": ["0.5", 1], "y": ["0", "0.5"]}),
+    ({"g": ["0.5", 1.0], "y": ["0", "0.5"]}, {"g": ["0.5", True], "y": ["0", "0.5"]}),
+])
+def test_caches_do_not_take_an_integer_or_bool_for_the_float_they_saw(
+        good: dict, other: dict, monkeypatch: pytest.MonkeyPatch) -> None:
+    # 1, 1.0 and True hash alike: a cache keyed on raw values would answer for the float row
+    task_and_sets_from_dict(_doc({"a": {"x": good}}))  # fills the caches with the float row
+    d = _doc({"a": {"x": other}})
+    try:
+        ref = _general(d, monkeypatch)
+    except TaskFileError as exc:
+        with pytest.raises(TaskFileError) as bulk_err:
+            task_and_sets_from_dict(d)
+        assert str(bulk_err.value) == str(exc)
+        return
+    got = task_and_sets_from_dict(d)
+    _same(got[0], ref[0])
+
+
+def test_a_table_among_the_values_is_declined() -> None:
+    from jostle.io._bulk import interval_rows
+
+    sidx = {"g": 0, "x": 1, "y": 2}
+    assert interval_rows({"a": {"x": {"g": {"p": "1"}}}}, sidx) is None
+    assert point_rows({"a": {"x": {"g": {"p": "1"}}}}, sidx) is None

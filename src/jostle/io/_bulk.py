@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from jostle.io._numbers import DECIMAL_SUM_ATOL, _point_row_values
+from jostle.io._numbers import DECIMAL_SUM_ATOL, _plain, _plain_or_interval, _point_row_values
 
 __all__: list[str] = []
 
@@ -46,6 +46,8 @@ def _tables(actions: Mapping[str, Any], sidx: dict[str, int]
 
 def _row_entry(vals: tuple[object, ...]) -> tuple[tuple[Fraction, ...], tuple[float, ...]] | None:
     """Normalised exact and float probabilities of one distinct value row, or None."""
+    if not _plain(vals):
+        return None
     r = _point_row_values(vals)
     if r is None:
         return None
@@ -72,10 +74,9 @@ def point_rows(actions: Mapping[str, Any], sidx: dict[str, int]
     try:
         for ai, si, spec in _tables(actions, sidx):
             vals = tuple(spec.values())
-            try:
-                known = vals in cache
-            except TypeError:  # an unhashable value: an interval (a list), a table, ...
+            if not _plain(vals):  # an interval (a list), an integer, a table, ...
                 return None
+            known = vals in cache
             ent = cache[vals] if known else cache.setdefault(vals, _row_entry(vals))
             if ent is None:
                 return None
@@ -112,6 +113,8 @@ def _interval_entry_rows(vals: tuple[object, ...], js: list[int]
     set entries (successor, lower, upper) sorted by successor), or None."""
     from jostle.io._sets import _interval_row_by_rank
 
+    if not _plain_or_interval(vals):
+        return None
     if not any(type(p) is list for p in vals):  # a point row of an interval task: [p, p]
         ent = _row_entry(vals)
         if ent is None or len(set(js)) != len(js):

@@ -31,6 +31,19 @@ def _is_decimal_text(x: str) -> bool:
     return is_decimal_text(x)
 
 
+def _plain(vals: tuple[object, ...]) -> bool:
+    """Every value a string or a float: checked before any cache lookup, since ``1 == 1.0 ==
+    True`` hash alike and a cache would take an integer for the float it once saw."""
+    return all(type(p) is str or type(p) is float for p in vals)
+
+
+def _plain_or_interval(vals: tuple[object, ...]) -> bool:
+    """Every value a string, a float or a list of strings and floats (see :func:`_plain`)."""
+    return all(type(p) is str or type(p) is float
+               or (type(p) is list and all(type(x) is str or type(x) is float for x in p))
+               for p in vals)
+
+
 @lru_cache(maxsize=1 << 14)
 def _point_row_values(values: tuple[object, ...]
                       ) -> tuple[tuple[Fraction, ...], bool, Fraction] | None:

@@ -20,6 +20,7 @@ from jostle.io._numbers import (
     _fmt_prob,
     _frac,
     _is_decimal,
+    _plain_or_interval,
     _point_row_values,
     _total,
     _valid_probability,
@@ -160,7 +161,7 @@ def _interval_row_fast(vals: tuple[object, ...], js: list[int]) -> _Row | None:
     successors' relative order (a large file repeats a few rows: a corridor's 10^5 rows are one),
     or None when the row is not cacheable or not valid (the caller then reads it entry by entry,
     with the one-line error naming the entry)."""
-    if len(set(js)) != len(js):
+    if len(set(js)) != len(js) or not _plain_or_interval(vals):  # types before the cache
         return None
     ranks = [0] * len(js)
     for r, i in enumerate(sorted(range(len(js)), key=js.__getitem__)):
