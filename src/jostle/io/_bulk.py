@@ -15,12 +15,21 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
 from fractions import Fraction
+from functools import lru_cache
 from itertools import compress
 from typing import Any
 
 import numpy as np
 
-from jostle.io._numbers import DECIMAL_SUM_ATOL, _plain, _plain_or_interval, _point_row_values
+from jostle.errors import TaskFileError
+from jostle.io._numbers import (
+    DECIMAL_SUM_ATOL,
+    _is_decimal,
+    _plain,
+    _plain_or_interval,
+    _point_row_values,
+    _valid_probability,
+)
 
 __all__: list[str] = []
 
@@ -111,8 +120,6 @@ def _interval_entry_rows(vals: tuple[object, ...], js: list[int]
                                     list[tuple[int, float, float]]] | None:
     """One row of an interval task: (nominal entries (successor, exact, float) normalised,
     set entries (successor, lower, upper) sorted by successor), or None."""
-    from jostle.io._sets import _interval_row_by_rank
-
     if not _plain_or_interval(vals):
         return None
     if not any(type(p) is list for p in vals):  # a point row of an interval task: [p, p]
@@ -127,18 +134,46 @@ def _interval_entry_rows(vals: tuple[object, ...], js: list[int]
     ranks = [0] * len(js)
     for r, i in enumerate(order):
         ranks[i] = r
-    try:
-        row = _interval_row_by_rank((tuple(tuple(p) if type(p) is list else p for p in vals),
-                                     tuple(ranks)))
-    except TypeError:  # unhashable: a nested list or a table
-        return None
-    if row is None or row.total is None or row.bounds_f is None:
+    got = _rank_row((tuple(tuple(p) if type(p) is list else p for p in vals), tuple(ranks)))
+    if got is None:
         return None
     by_rank = [js[i] for i in order]
-    tot = row.total
-    nom = [(by_rank[r], q if tot == 1 else q / tot, 0.0) for r, q in sorted(row.nominal.items())]
-    nom = [(j, q, q.numerator / q.denominator) for j, q, _ in nom]
-    return nom, [(by_rank[r], lo, hi) for r, lo, hi in row.bounds_f]
+    return ([(by_rank[r], q, f) for r, q, f in got[0]],
+            [(by_rank[r], lo, hi) for r, lo, hi in got[1]])
+
+
+@lru_cache(maxsize=1 << 12)
+def _rank_row(key: tuple[tuple[object, ...], tuple[int, ...]]
+              ) -> tuple[tuple[tuple[int, Fraction, float], ...],
+                         tuple[tuple[int, float, float], ...]] | None:
+    """One distinct interval row, by the general reader's :func:`jostle.io._sets._interval_row`
+    with successor ``r`` standing for the one of rank ``r`` (the same order, so the same
+    tie-breaks): (normalised nominal entries, set entries), by rank; None on any error (the
+    general reader then reports it, with the entry's location)."""
+    from jostle.io._sets import _interval_entry, _interval_row
+
+    vals, ranks = key
+    entries: dict[int, tuple[Fraction, Fraction | None, Fraction]] = {}
+    decimal = False
+    try:
+        for r, p in zip(ranks, vals, strict=True):
+            if type(p) is tuple:
+                lo, mid, hi, dec = _interval_entry(list(p), "")
+            else:
+                f = _valid_probability(p)  # a str or a float: checked by the caller
+                if f is None:
+                    return None
+                lo = hi = mid = f
+                dec = _is_decimal(p)
+            decimal = decimal or dec
+            entries[r] = (lo, mid, hi)
+        row = _interval_row(entries, decimal, "")
+    except TaskFileError:
+        return None
+    tot = sum(row.nominal.values(), Fraction(0))
+    norm = ((r, q if tot == 1 else q / tot) for r, q in sorted(row.nominal.items()))
+    return (tuple((r, q, q.numerator / q.denominator) for r, q in norm),
+            tuple((r, float(lo), float(hi)) for r, (lo, hi) in sorted(row.bounds.items())))
 
 
 def interval_rows(actions: Mapping[str, Any], sidx: dict[str, int]

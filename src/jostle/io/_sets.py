@@ -6,7 +6,6 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from fractions import Fraction
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -20,7 +19,6 @@ from jostle.io._numbers import (
     _fmt_prob,
     _frac,
     _is_decimal,
-    _plain_or_interval,
     _point_row_values,
     _total,
     _valid_probability,
@@ -47,8 +45,6 @@ class _Row:
     interval: bool = False
     #: the exact sum of ``nominal`` when the builder knows it (None: sum it)
     total: Fraction | None = None
-    #: ``(successor, float lower, float upper)`` sorted by successor, when the builder has them
-    bounds_f: list[tuple[int, float, float]] | None = None
 
 
 def _point_row(j: int) -> _Row:
@@ -156,59 +152,6 @@ def _interval_row(entries: dict[int, tuple[Fraction, Fraction | None, Fraction]]
     return _Row(nominal, {j: (e[0], e[2]) for j, e in entries.items()}, True)
 
 
-def _interval_row_fast(vals: tuple[object, ...], js: list[int]) -> _Row | None:
-    """The interval row of :func:`_outcome_rows` from a cache keyed on the raw values and the
-    successors' relative order (a large file repeats a few rows: a corridor's 10^5 rows are one),
-    or None when the row is not cacheable or not valid (the caller then reads it entry by entry,
-    with the one-line error naming the entry)."""
-    if len(set(js)) != len(js) or not _plain_or_interval(vals):  # types before the cache
-        return None
-    ranks = [0] * len(js)
-    for r, i in enumerate(sorted(range(len(js)), key=js.__getitem__)):
-        ranks[i] = r
-    try:
-        key = (tuple(tuple(p) if type(p) is list else p for p in vals), tuple(ranks))
-        row = _interval_row_by_rank(key)
-    except TypeError:  # unhashable (a nested list, a table): not a valid row anyway
-        return None
-    if row is None:
-        return None
-    by_rank = sorted(js)
-    assert row.bounds_f is not None
-    return _Row({by_rank[r]: q for r, q in row.nominal.items()},
-                {by_rank[r]: b for r, b in row.bounds.items()}, True, row.total,
-                [(by_rank[r], lo, hi) for r, lo, hi in row.bounds_f])
-
-
-@lru_cache(maxsize=1 << 12)
-def _interval_row_by_rank(key: tuple[tuple[object, ...], tuple[int, ...]]) -> _Row | None:
-    """:func:`_interval_row` of the raw values with successor ``r`` standing for the one of rank
-    ``r`` (the same order, so the same tie-breaks); None on any error."""
-    vals, ranks = key
-    entries: dict[int, tuple[Fraction, Fraction | None, Fraction]] = {}
-    decimal = False
-    try:
-        for r, p in zip(ranks, vals, strict=True):
-            if type(p) is tuple:
-                lo, mid, hi, dec = _interval_entry(list(p), "")
-            elif type(p) is str or type(p) is float:
-                f = _valid_probability(p)
-                if f is None:
-                    return None
-                lo = hi = mid = f
-                dec = _is_decimal(p)
-            else:
-                return None
-            decimal = decimal or dec
-            entries[r] = (lo, mid, hi)
-        row = _interval_row(entries, decimal, "")
-    except TaskFileError:
-        return None
-    row.total = sum(row.nominal.values(), Fraction(0))  # once per distinct row
-    row.bounds_f = [(r, float(lo), float(hi)) for r, (lo, hi) in sorted(row.bounds.items())]
-    return row
-
-
 def _outcome_rows(spec: object, where: str, sidx: dict[str, int]) -> list[_Row]:
     """Rows of one (action, state) entry: a list of distributions {next: p} (with their sets)."""
 
@@ -235,10 +178,6 @@ def _outcome_rows(spec: object, where: str, sidx: dict[str, int]) -> list[_Row]:
                     return _Row(out0, {j: (f, f) for j, f in zip(js, fr)}, total=tot_row)
                 return _Row(out0, {j: (f / tot_row, f / tot_row) for j, f in zip(js, fr)},
                             total=tot_row)
-        if any(type(p) is list for p in vals):
-            fast_row = _interval_row_fast(vals, [state_of(k) for k in d])
-            if fast_row is not None:
-                return fast_row
         entries: dict[int, tuple[Fraction, Fraction | None, Fraction]] = {}
         decimal = False
         interval = False
@@ -370,8 +309,7 @@ def _ambiguity(model: Any, rows: dict[tuple[int, int, int], _Row],
             else:
                 row = rows[(s, a, ci)]
                 if radii is None:
-                    items = row.bounds_f if row.bounds_f is not None else [
-                        (j, float(lo), float(hi)) for j, (lo, hi) in sorted(row.bounds.items())]
+                    items = [(j, float(lo), float(hi)) for j, (lo, hi) in sorted(row.bounds.items())]
                 else:
                     tot = sum(row.nominal.values(), Fraction(0))
                     items = [(j, float(row.nominal.get(j, Fraction(0)) / tot), 0.0)
