@@ -68,7 +68,16 @@ class FlatMDP:
 
 
 def flatten(ind: InducedModel) -> FlatMDP:
-    """The flat MDP of ``ind`` (no copy of the probabilities beyond one CSR stack)."""
+    """The flat MDP of ``ind`` (no copy of the probabilities beyond one CSR stack; built once
+    per induced model: the Pmax = 1 set and Pmax itself both use it)."""
+    got = ind.__dict__.get("_flat_cache")
+    if got is None:
+        got = _flatten(ind)
+        object.__setattr__(ind, "_flat_cache", got)
+    return got
+
+
+def _flatten(ind: InducedModel) -> FlatMDP:
     m = ind.model
     n, npairs, nsc = ind.n_states, m.n_pairs, len(ind.sc_state)
     W = sp.csr_array(ind.W)
