@@ -25,7 +25,7 @@ qualitative_mod = importlib.import_module("jostle.analysis.qualitative")
 
 def _fixpoint_only(ind, monkeypatch: pytest.MonkeyPatch) -> np.ndarray:  # type: ignore[no-untyped-def]
     with monkeypatch.context() as m:
-        m.setattr(qualitative_mod, "_PROB1E_BY_COMPONENTS", 10**12)
+        m.setattr(qualitative_mod, "_PROB1E_ROUNDS", 10**12)
         return qualitative_mod.qualitative(ind).almost_sure_some.copy()
 
 
@@ -57,7 +57,7 @@ def test_lazy_corridor_has_pmax_one_everywhere() -> None:
 
 
 def test_ruin_that_may_stay_is_linear() -> None:
-    # the fixpoint rounds peel one state each here: 5.4 s at 1 400 states, 32 s at 5 000
+    # the fixpoint rounds alone peel one state each here: 5.4 s at 1 400 states, 32 s at 5 000
     # (NumPy), 38 s at 20 000 (compiled); by end components 0.16 s at 20 000 (measured)
     ind = _ruin(20_000, (0.4, 0.7), True)
     t0 = time.perf_counter()
@@ -65,3 +65,17 @@ def test_ruin_that_may_stay_is_linear() -> None:
     seconds = time.perf_counter() - t0
     assert u.sum() == 1 and u[0]
     assert seconds < 10, f"Pmax = 1 on a 20 000-state ruin took {seconds:.1f} s"
+
+
+@pytest.mark.parametrize("seed", range(0, 150, 3))
+def test_rounds_from_the_components_give_the_same_set_and_a_proper_witness(
+        seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    ind = _random_ind(seed)
+    ref = _fixpoint_only(ind, monkeypatch)
+    with monkeypatch.context() as m:  # the components at once, then the verifying rounds
+        m.setattr(qualitative_mod, "_PROB1E_ROUNDS", 1)
+        q = qualitative_mod.qualitative(ind)
+        np.testing.assert_array_equal(q.almost_sure_some, ref)
+        sc, _rows = q.prob1e_witness
+    inner = ref & ~ind.goal
+    assert (sc[inner] >= 0).all()

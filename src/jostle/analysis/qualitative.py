@@ -266,9 +266,10 @@ def _attractor_layered(
     return _Attractor(inside, rank, sc_w, pair_w)
 
 
-#: from this many states the Pmax = 1 set starts from :mod:`jostle.analysis._prob1e` (below, the
-#: fixpoint rounds alone are as fast: the end-component pass costs a few milliseconds)
-_PROB1E_BY_COMPONENTS = 1000
+#: fixpoint rounds of the Pmax = 1 set before it is computed by :mod:`jostle.analysis._prob1e`
+#: (most models need one to three rounds, and there the rounds are cheaper: 0.1 s against
+#: 0.5 s for the end components of a 10^5-state corridor, measured)
+_PROB1E_ROUNDS = 4
 
 
 class Qualitative:
@@ -319,18 +320,19 @@ class Qualitative:
         ind = self._ind
         goal = ind.goal
         u = self.possible.copy()
-        if ind.n_states >= _PROB1E_BY_COMPONENTS:
-            # the set itself by end components and one attractor (near-linear where the
-            # rounds below peel one state each: a ruin whose states may stay put took 7.5 s
-            # at 1 400 states, over 300 s at 20 000); the rounds then verify it (one round
-            # leaves a fixpoint unchanged; from a superset they would shrink it to the set)
-            # and give the witness
-            from jostle.analysis._prob1e import prob1e_by_components
-
-            u &= prob1e_by_components(ind)
         wpos = ind.W.copy()
         wpos.data[:] = 1.0
+        rounds = 0
         while True:
+            rounds += 1
+            if rounds == _PROB1E_ROUNDS:
+                # still shrinking: the set itself by end components and one attractor
+                # (near-linear where the rounds peel one state each: a ruin whose states may
+                # stay put took 5.4 s at 1 400 states, 38 s at 20 000); the rounds go on from
+                # it, verify it (a round leaves the set unchanged) and give the witness
+                from jostle.analysis._prob1e import prob1e_by_components
+
+                u &= prob1e_by_components(ind)
             out = attractor(ind, ~u, row="any", pair="all", sc="any", state="all",
                             within=~goal).inside
             u &= ~out
