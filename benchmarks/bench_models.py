@@ -112,12 +112,12 @@ def _jostle_fn(query: str, adv_task: Any, act_task: Any
         return induce(adv_task, uniform(adv_task))
 
     if query == "Pmin":
-        return prepare, lambda ind: reach_probability(ind, tol=JOSTLE_TOL).values
+        return prepare, lambda ind: reach_probability(ind, tol=JOSTLE_TOL, relative=True).values
     if query == "Pmax":
         if "adversary" not in inspect.signature(reach_probability).parameters:
             return None  # the engine has no Pmax (yet)
-        return prepare, lambda ind: reach_probability(  # type: ignore[call-arg]
-            ind, adversary="best", tol=JOSTLE_TOL).values
+        return prepare, lambda ind: reach_probability(
+            ind, adversary="best", tol=JOSTLE_TOL, relative=True).values
     if query in ("Rmin", "Rmax"):
         adv = "best" if query == "Rmin" else "worst"
         return prepare, lambda ind: expected_steps(ind, adversary=adv, tol=JOSTLE_TOL).values

@@ -419,3 +419,134 @@ def test_against_storm_on_shipped_examples(example: str, goal: str, numeric: boo
     assert (int(((theirs > 0) & (theirs < 1)).sum()) > 0) == numeric
     np.testing.assert_allclose(r.values, theirs, rtol=0, atol=1e-9)
     _check_certificate(r)
+
+
+# -- the fast path: maybe sets without end components (compiled, certified as Pmin) ----------------
+def test_end_component_free_test_matches_the_decomposition() -> None:
+    free = with_ec = 0
+    for seed in range(120):
+        ind = _random_ind(seed)
+        q = qualitative(ind)
+        M = q.possible & ~q.almost_sure_some
+        used = (ind.W.T @ M[ind.sc_state].astype(np.float64)) > 0
+        k = maximal_end_components(flatten(ind), np.concatenate([M, used]))[2]
+        assert maxreach._end_component_free(ind, M) == (k == 0), seed
+        free += k == 0 and bool(M.any())
+        with_ec += k > 0
+    assert free >= 20 and with_ec >= 10, (free, with_ec)
+
+
+def test_fast_path_matches_brute_force_and_the_quotient_path(monkeypatch: pytest.MonkeyPatch
+                                                             ) -> None:
+    pytest.importorskip("numba")
+    from jostle.analysis import _topo
+
+    fast = 0
+    for seed in range(120):
+        ind = _random_ind(seed)
+        if count_policies(ind) > 3000:
+            continue
+        ref = reference(ind, exact=True)
+        with monkeypatch.context() as m:
+            m.setattr(_topo, "use_kernels", lambda ind: True)
+            r = reach_probability(ind, adversary="best")
+        with monkeypatch.context() as m:
+            m.setattr(_topo, "use_kernels", lambda ind: False)
+            slow = reach_probability(ind, adversary="best")
+        _assert_matches_reference(ind, r, ref)
+        _check_certificate(r)
+        np.testing.assert_allclose(r.values, slow.values, rtol=0, atol=2e-9)
+        if r.method.startswith("topological"):
+            fast += 1
+            assert not slow.method.startswith("topological")
+            # the greedy adversary it returns attains the value (every adversary is proper on M)
+            from jostle.analysis._reference import evaluate_adversary
+
+            va = evaluate_adversary(ind, r.policy.sc_choice, r.policy.row_choice, exact=True)
+            np.testing.assert_allclose(np.array([float(x) for x in va.reach]), r.values,
+                                       rtol=0, atol=1e-9)
+    assert fast >= 20, fast
+
+
+def test_fast_path_on_a_ruin_agrees_with_the_closed_form(monkeypatch: pytest.MonkeyPatch) -> None:
+    # coins 0.45 and 0.55, no state may stay put: the maybe set has no end component
+    pytest.importorskip("numba")
+    from jostle.analysis import _topo
+
+    ind = _ruin(60, (0.45, 0.55), False)
+    with monkeypatch.context() as m:
+        m.setattr(_topo, "use_kernels", lambda ind: True)
+        r = reach_probability(ind, adversary="best", tol=1e-9)
+    assert r.method.startswith("topological")
+    np.testing.assert_allclose(r.values, _ruin_closed_form(60, 0.55), rtol=0, atol=1e-9)
+    _check_certificate(r)
+
+
+def _stalling_chain(n: int, eps: float) -> InducedModel:
+    """Goal 0, trap 1, inner 2..n+1: choice 0 steps to the previous state (the goal from 2) or
+    the trap, 1/2 each; choice 1 waits in place and leaks to the goal w.p. ``eps``."""
+    rows = []
+    for i in range(2, n + 2):
+        rows += [(i, 0, 0, i - 1 if i > 2 else 0, 0.5), (i, 0, 0, 1, 0.5),
+                 (i, 0, 1, i, 1.0 - eps), (i, 0, 1, 0, eps)]
+    rows.append((1, 0, 0, 1, 1.0))
+    return _ind(n + 2, rows, [0])
+
+
+def test_pmin_certified_where_a_stalling_adversary_takes_very_long(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # Pmin: the worst adversary steps on (Pmin(i) = 2^-(i-1)); waiting only adds the leak.  The
+    # adversary that maximises the time waits ~1/eps = 10^9 steps, so the time bound over every
+    # choice cannot certify 1e-9 in double precision (gap ~ 1e-16 * 10^9); the bound over the
+    # near-optimal choices (waiting is worse by ~eps = 1e-9 >> 1000 d) is 1 step per state
+    pytest.importorskip("numba")
+    from jostle.analysis import _topo
+
+    ind = _stalling_chain(50, 1e-9)
+    q = qualitative(ind)
+    F = q.positive & ~q.almost_sure
+    full = _topo._full_time(ind, F, *maxreach.default_policy(ind))
+    assert full is None or float(full[F].max()) > 1e8
+    with monkeypatch.context() as m:
+        m.setattr(_topo, "use_kernels", lambda ind: True)
+        r = reach_probability(ind, tol=1e-9)
+    assert r.method.startswith("topological") and "near-optimal" in r.method, r.method
+    exact = np.zeros(52)
+    exact[0] = 1.0
+    exact[2:] = 0.5 ** np.arange(1, 51)
+    np.testing.assert_allclose(r.values, exact, rtol=1e-12, atol=0)
+    assert (r.lower <= exact).all() and (exact <= r.upper).all()
+    assert float((r.upper - r.lower).max()) <= 1e-9
+
+
+@pytest.mark.parametrize("adversary", ["worst", "best"])
+def test_relative_gap_gives_small_probabilities_their_digits(adversary: str) -> None:
+    # Pmin(i) = 2^-(i-1) down to 2^-29 = 1.9e-9 (the stalling chain; Pmax waits for the leak):
+    # an absolute gap of 1e-6 says nothing about the small ones, a relative one does
+    ind = _stalling_chain(30, 0.1)
+    r = reach_probability(ind, adversary=adversary, tol=1e-6, relative=True)
+    pos = r.upper > 0
+    assert ((r.upper - r.lower)[pos] <= 1e-6 * r.lower[pos]).all()
+    assert "relative gap" in r.method and r.tol == 1e-6
+    if adversary == "worst":
+        exact = np.zeros(32)
+        exact[0] = 1.0
+        exact[2:] = 0.5 ** np.arange(1, 31)
+        assert (r.lower <= exact).all() and (exact <= r.upper).all()
+        np.testing.assert_allclose(r.values, exact, rtol=1e-6, atol=0)
+    else:
+        np.testing.assert_allclose(r.values[2:], 1.0, rtol=1e-6)
+
+
+def test_relative_gap_below_rounding_is_refused() -> None:
+    # 2^-59 = 1.7e-18 with a relative gap of 1e-9 needs an absolute one of 4e-28, far below
+    # the double-precision residual's rounding slack: a ConvergenceError, never a wrong bracket
+    ind = _stalling_chain(60, 0.1)
+    with pytest.raises(ConvergenceError, match="relative certified gap"):
+        reach_probability(ind, tol=1e-9, relative=True)
+
+
+def test_relative_gap_is_validated_and_refused_honestly() -> None:
+    ind = _stalling_chain(5, 0.1)
+    with pytest.raises(ParameterError, match="relative"):
+        reach_probability(ind, relative="yes")  # type: ignore[arg-type]

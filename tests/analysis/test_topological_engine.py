@@ -118,3 +118,95 @@ def test_random_chains_with_cycles_agree(monkeypatch: pytest.MonkeyPatch, seed: 
         _agree(fast.values, slow.values, rel=True)
     fast, slow = _both(monkeypatch, lambda: reach_probability(ind_of(), tol=TOL))
     _agree(fast.values, slow.values, rel=False)
+
+
+def _chain_task(seed: int, n: int = 300) -> Any:
+    from jostle.model.builders import from_coo
+    from jostle.model.task import Task
+
+    rng = np.random.default_rng(seed)
+    S, A, C, T, P = [], [], [], [], []
+    for s in range(1, n):
+        for a in range(1 + int(rng.random() < 0.5)):  # two actions, mixed by uniform, often
+            for c in range(int(rng.integers(1, 3))):
+                nxt = sorted({s - 1, int(rng.integers(0, n)), min(s + 1, n - 1)})
+                w = rng.random(len(nxt)) + 0.05
+                for t, p in zip(nxt, w / w.sum()):
+                    S.append(s)
+                    A.append(a)
+                    C.append(c)
+                    T.append(t)
+                    P.append(p)
+    goal = np.zeros(n, dtype=bool)
+    goal[0] = True
+    model = from_coo(n, 2, np.array(S), np.array(A), np.array(C), np.array(T), np.array(P),
+                     state_names=[f"s{i}" for i in range(n)], action_names=["a0", "a1"],
+                     sum_duplicates=True)
+    return Task("chain", model, goal, ~goal)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_renumbered_layout_gives_identical_sweeps(monkeypatch: pytest.MonkeyPatch,
+                                                  seed: int) -> None:
+    # the cache-friendly copy (_kernels_layout) changes where the arrays live, not the order of
+    # any floating-point operation: the topological pass must give the same bits either way,
+    # including the hand-off of stiff components to policy iteration
+    from jostle.analysis import _kernels, _kernels_layout
+
+    task = _chain_task(seed)
+    F = np.ones(task.model.n_states, dtype=bool)
+    F[0] = False
+    out = np.zeros(task.model.n_states)
+    runs = []
+    for min_entries in (10**12, 0):
+        with monkeypatch.context() as m:
+            m.setattr(_kernels_layout, "MIN_ENTRIES", min_entries)
+            got = []
+            for cost, mx, budget in ((1.0, True, 10**6), (1.0, False, 10**6), (0.0, False, 10**6),
+                                     (1.0, True, 1000)):
+                ind = induce(task, uniform(task))
+                seen: list[np.ndarray] = []
+
+                def stiff(states: np.ndarray, v: np.ndarray, seen: list = seen) -> np.ndarray:
+                    seen.append(np.sort(states))
+                    v = v.copy()
+                    v[states] = 7.0  # any value: the pass must carry it on in either numbering
+                    return v
+
+                v, info = _kernels.topological_solve(ind, F, cost, out, maximize=mx, stop=1e-12,
+                                                     budget=budget, stiff=stiff)
+                got.append((v, info, seen))
+                if min_entries == 0:
+                    assert getattr(ind, "_kernel_layout", None) is not None
+            runs.append(got)
+    for (v1, i1, s1), (v2, i2, s2) in zip(*runs):
+        np.testing.assert_array_equal(v1, v2)
+        assert i1 == i2
+        assert len(s1) == len(s2) and all(np.array_equal(a, b) for a, b in zip(s1, s2))
+    assert any(i["stiff"] for _, i, _ in runs[0])  # the small budget forces a hand-off
+
+
+def test_renumbering_is_a_permutation_of_every_level() -> None:
+    from jostle.analysis import _kernels, _kernels_layout
+
+    task = _chain_task(7, n=60)
+    ind = induce(task, uniform(task))
+    arr = _kernels._cached_arrays(ind)
+    rng = np.random.default_rng(0)
+    Fm = rng.random(ind.n_states) < 0.7
+    order = rng.permutation(np.flatnonzero(Fm))
+    perm, pos, new = _kernels_layout.renumbered(arr, order, Fm)
+    assert sorted(perm) == list(range(ind.n_states)) and (pos[perm] == np.arange(len(perm))).all()
+    sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob = arr
+    n_sc, w_p, w_i, w_v, p_p, r_p, su, pr = new
+    for i, s in enumerate(perm):  # state i of the copy has state s's choices, pairs and rows
+        for c, c2 in zip(range(sc_ptr[s], sc_ptr[s + 1]), range(n_sc[i], n_sc[i + 1])):
+            for f, f2 in zip(range(w_ptr[c], w_ptr[c + 1]), range(w_p[c2], w_p[c2 + 1])):
+                assert w_val[f] == w_v[f2]
+                p, p2 = w_idx[f], w_i[f2]
+                for r, r2 in zip(range(pair_ptr[p], pair_ptr[p + 1]), range(p_p[p2], p_p[p2 + 1])):
+                    a, b = row_ptr[r], row_ptr[r + 1]
+                    a2, b2 = r_p[r2], r_p[r2 + 1]
+                    assert b - a == b2 - a2
+                    np.testing.assert_array_equal(pos[succ[a:b]], su[a2:b2])
+                    np.testing.assert_array_equal(prob[a:b], pr[a2:b2])

@@ -61,6 +61,15 @@ _EPS = float(np.finfo(np.float64).eps)
 #: status codes of :func:`topological_solve`
 DONE = 0
 STIFF = 1
+#: Gauss-Seidel budget of a component in state updates, ``max(8, budget // size)`` sweeps:
+#: past it the component goes to policy iteration on its own system (compiled, SuperLU), which
+#: measured cheaper than longer sweeping (consensus.4-2, worst case: 0.95 s with 10^6 updates,
+#: 0.13-0.17 s with 5·10^4; consensus.2-4: 19 ms against 7 ms)
+SWEEP_BUDGET = 50_000
+#: the budget of a component handed to the whole-set policy-iteration engine (``big`` in
+#: :func:`topological_solve`), whose mixing warm start and sweeps cost far more
+BIG_SWEEP_BUDGET = 1_000_000
+_BIG_MODES = {"none": 0, "half": 1, "all": 2}
 
 
 @_njit(cache=True, nogil=True)
@@ -104,7 +113,9 @@ def _value_local(s: int, v: np.ndarray, cost: float, maximize: bool, row_max: bo
     Bellman operator (for the greedy choice ``v = cost + S v + R``, i.e. ``v = (cost+R)/(1-S)``;
     every other choice satisfies the inequality the same way), so only the speed changes: a state
     that waits in place with probability ``S`` needs one update instead of ``~1/(1-S)``.  A
-    choice with ``S = 1`` is never picked (it keeps the value: no information).
+    choice whose chosen rows all stay put (``S = 1``) takes a plain Bellman step, ``cost + v``:
+    skipping it instead left a state whose stale value picked the staying row stuck there
+    (philosophers-mdp.3, best case: values 0 where 2-4 was right; the certificate refused them).
     """
     inf = np.inf
     best = -inf if maximize else inf
@@ -133,8 +144,11 @@ def _value_local(s: int, v: np.ndarray, cost: float, maximize: bool, row_max: bo
             z += w_val[e] * brest
             S += w_val[e] * bs
         if S >= 1.0 - 1e-15:
-            continue
-        val = (cost + z) / (1.0 - S)
+            # the chosen rows stay put: no self-loop to solve, so one plain Bellman step (a
+            # stale low value must still rise, or a cheaper row elsewhere is never found)
+            val = cost + z + S * v[s]
+        else:
+            val = (cost + z) / (1.0 - S)
         found = True
         if (maximize and val > best) or (not maximize and val < best):
             best = val
@@ -253,7 +267,7 @@ def _tarjan(n: int, F: np.ndarray, ptr: np.ndarray, adj: np.ndarray
 
 @_njit(cache=True, nogil=True)
 def _solve_component(states: np.ndarray, v: np.ndarray, cost: float, maximize: bool, row_max: bool,
-                     stop: float, rtol: float, max_sweeps: int, sc_ptr: np.ndarray,
+                     stop: float, rtol: float, max_sweeps: int, budget: int, sc_ptr: np.ndarray,
                      w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray,
                      pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
                      prob: np.ndarray) -> tuple[bool, int]:
@@ -264,8 +278,8 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: float, maximize: b
     """
     m = len(states)
     last = np.zeros(m)
-    # a sweep budget in state updates (about 10^6, ~5 ms): past it a sparse LU wins
-    max_sweeps = min(max_sweeps, max(8, 1_000_000 // max(m, 1)))
+    # a sweep budget in state updates (SWEEP_BUDGET): past it a sparse LU wins
+    max_sweeps = min(max_sweeps, max(8, budget // max(m, 1)))
     hist = np.empty(max_sweeps + 1)
     k0 = 0  # first sweep of the current geometric run (reset after each extrapolation)
     jumps = 0
@@ -311,8 +325,9 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: float, maximize: b
 
 @_njit(cache=True, nogil=True)
 def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: float, maximize: bool, row_max: bool,
-                 stop: float, rtol: float, max_sweeps: int, start: int, order: np.ndarray,
-                 comp_ptr: np.ndarray, loop: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray,
+                 stop: float, rtol: float, max_sweeps: int, budget: int, big_budget: int,
+                 big_mode: int, start: int, order: np.ndarray, comp_ptr: np.ndarray,
+                 loop: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray,
                  w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray,
                  row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray
                  ) -> tuple[int, int, int]:
@@ -326,8 +341,12 @@ def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: float, maximize: bo
             v[s] = cost + _value(s, v, maximize, row_max, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr,
                                  succ, prob)
             continue
+        # a component the caller hands to its whole-set policy iteration (``big``: 2 every
+        # one, 1 those of at least half the set) costs far more there than on its own LU
+        big = big_mode == 2 or (big_mode == 1 and 2 * (b - a) >= len(order))
+        bud = max(big_budget, 16 * (b - a)) if big else budget
         ok, k = _solve_component(order[a:b], v, cost, maximize, row_max, stop, rtol, max_sweeps,
-                                 sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
+                                 bud, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
         sweeps += k
         if not ok:
             return STIFF, i, sweeps
@@ -460,7 +479,9 @@ def _cached_arrays(ind: Any) -> tuple[np.ndarray, ...]:
 
 def topological_solve(ind: Any, F: np.ndarray, cost: float, outside: np.ndarray, *,
                       maximize: bool, stop: float, rtol: float = 4 * _EPS,
-                      max_sweeps: int = 20_000, stiff: Any = None, row_max: bool | None = None,
+                      max_sweeps: int = 20_000, budget: int = SWEEP_BUDGET,
+                      big_budget: int = BIG_SWEEP_BUDGET, big: str = "half", stiff: Any = None,
+                      row_max: bool | None = None,
                       arrays: tuple[np.ndarray, ...] | None = None
                       ) -> tuple[np.ndarray, dict[str, int]]:
     """Values on F, component by component in topological order (module docstring).
@@ -472,7 +493,11 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float, outside: np.ndarray,
     gives the fixed values off F (``inf`` allowed).  ``stiff(states, v)`` solves a component the
     sweeps give up on (``v`` holds every value the component depends on) and returns the new
     ``v``; without it a stiff component ends the pass and ``info["stiff"]`` is 1.  Returns
-    ``(v, info)`` with counts of components, sweeps and stiff components.
+    ``(v, info)`` with counts of components, sweeps and stiff components.  ``budget`` is the
+    sweep budget of a component in state updates; ``big`` says which components ``stiff`` hands
+    to a whole-set engine ("all", "half": those of at least half of F, "none"), which get
+    ``big_budget`` instead.  Sets with many transitions are swept in a copy renumbered in
+    component order (:mod:`jostle.analysis._kernels_layout`; same values, cache-friendly).
     """
     arr = arrays if arrays is not None else _cached_arrays(ind)
     rmax = maximize if row_max is None else row_max
@@ -482,19 +507,51 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float, outside: np.ndarray,
     v = np.where(Fm, 0.0, outside).astype(np.float64)
     info = {"components": len(comp_ptr) - 1, "sweeps": 0, "stiff": 0,
             "largest": int(np.diff(comp_ptr).max()) if len(comp_ptr) > 1 else 0}
+    # large sets: sweep a copy renumbered in component order (cache-friendly; same values)
+    lay = _layout(ind, Fm, arr, order)
+    if lay is None:
+        karr, korder, kloop, kF, kv = arr, order, loop, Fm, v
+    else:
+        perm, pos, karr = lay
+        korder, kloop, kF, kv = np.arange(len(order), dtype=np.int64), loop[perm], Fm[perm], v[perm]
     start = 0
     while True:
-        status, i, k = _topological(n, Fm, v, float(cost), bool(maximize), bool(rmax),
-                                    float(stop), float(rtol), int(max_sweeps), start, order,
-                                    comp_ptr, loop, *arr)
+        status, i, k = _topological(n, kF, kv, float(cost), bool(maximize), bool(rmax),
+                                    float(stop), float(rtol), int(max_sweeps), int(budget),
+                                    int(big_budget), _BIG_MODES[big], start, korder,
+                                    comp_ptr, kloop, *karr)
         info["sweeps"] += k
-        if status == DONE:
-            return v, info
+        if status == DONE or stiff is None:
+            if status != DONE:
+                info["stiff"] += 1
+            return (kv if lay is None else kv[pos]), info
         info["stiff"] += 1
-        if stiff is None:
-            return v, info
+        v = kv if lay is None else kv[pos]
         v = np.asarray(stiff(order[comp_ptr[i]:comp_ptr[i + 1]], v), dtype=np.float64)
+        kv = v if lay is None else v[perm]
         start = i + 1
+
+
+def _layout(ind: Any, Fm: np.ndarray, arr: tuple[np.ndarray, ...], order: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]] | None:
+    """The arrays renumbered in component order (:mod:`._kernels_layout`), or None when F's
+    transitions fit the caches; kept on the model for the last F, as its components."""
+    from jostle.analysis import _kernels_layout
+
+    n = len(arr[0]) - 1
+    if len(arr[6]) * (len(order) / max(n, 1)) < _kernels_layout.MIN_ENTRIES:
+        return None
+    key = Fm.tobytes()
+    got = getattr(ind, "_kernel_layout", None) if ind is not None else None
+    if got is not None and got[0] == key and got[1] is arr:
+        return got[2]
+    out = _kernels_layout.renumbered(arr, order, Fm)
+    if ind is not None:
+        try:
+            object.__setattr__(ind, "_kernel_layout", (key, arr, out))
+        except (AttributeError, TypeError):  # pragma: no cover - slotted models
+            pass
+    return out
 
 
 def _components(ind: Any, Fm: np.ndarray, arr: tuple[np.ndarray, ...]
@@ -573,7 +630,7 @@ def warm() -> None:
     ptr, adj, loop = _adjacency(2, F, sc_ptr, w_ptr, w_idx, pair_ptr, row_ptr, succ)
     order, comp_ptr = _tarjan(2, F, ptr, adj)
     v = np.zeros(2)
-    _topological(2, F, v, 1.0, True, True, 1e-12, 1e-15, 100, 0, order, comp_ptr, loop, sc_ptr,
+    _topological(2, F, v, 1.0, True, True, 1e-12, 1e-15, 100, 1000, 1000, 1, 0, order, comp_ptr, loop, sc_ptr,
                  w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
     from jostle.analysis._kernels_pi import _improve, _policy_system
 
@@ -584,6 +641,9 @@ def warm() -> None:
              w_val, pair_ptr, row_ptr, succ, prob)
     _greedy(2, F, v, 1.0, True, True, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob,
             sc_ptr[:-1].copy(), pair_ptr[:-1].copy())
+    from jostle.analysis._kernels_layout import warm as warm_layout
+
+    warm_layout()
     one = np.ones(2, i64)
     _attractor(2, np.array([False, True]), np.ones(2, np.bool_), np.array([0, 1, 3], i64),
                np.array([0, 0, 1], i64), np.array([0, 1], i64), np.array([0, 1, 2], i64),

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from jostle.analysis._kernels import _cached_arrays, _njit
+from jostle.analysis._kernels import _cached_arrays, _greedy, _njit
 
 __all__ = ["component_policy_iteration"]
 
@@ -122,7 +122,8 @@ def _improve(states: np.ndarray, v: np.ndarray, maximize: bool, sc_choice: np.nd
 
 def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray, cost: float, *,
                                maximize: bool, sc_choice: np.ndarray, row_choice: np.ndarray,
-                               max_iter: int = 1000, greedy_start: bool = False
+                               max_iter: int = 1000, greedy_start: bool = False,
+                               residual_below: float | None = None
                                ) -> tuple[np.ndarray, int]:
     """Policy iteration on one component (values elsewhere fixed in ``v``), in place.
 
@@ -130,7 +131,10 @@ def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray, cost
     step of iterative refinement); each improvement switches on strict gains only.  The policy
     (``sc_choice``, ``row_choice``, global indices) must start proper on the component; with
     ``greedy_start`` (only where every policy is proper) it starts greedy w.r.t. ``v``.  Stops
-    when an improvement switches nothing; returns ``(v, iterations)``.
+    when an improvement switches nothing, or (``residual_below``) as soon as the evaluated
+    value's largest Bellman residual ``cost + T v - v`` on the component (the maximising
+    operator) is below that bound, for a caller that needs only a checked super-solution (a
+    time bound); returns ``(v, iterations)``.
     """
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
@@ -151,6 +155,13 @@ def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray, cost
         y = lu.solve(rhs)
         y = y + lu.solve(rhs - A @ y)
         v[states] = y
+        if residual_below is not None:
+            mask = np.zeros(ind.n_states, dtype=np.bool_)
+            mask[states] = True
+            dp, _, _ = _greedy(ind.n_states, mask, v, float(cost), True, True, *arr,
+                               sc_choice.copy(), row_choice.copy())
+            if dp < residual_below:
+                return v, it
         if _improve(states, v, bool(maximize), sc_choice, row_choice, *arr) == 0:
             return v, it
     return v, max_iter

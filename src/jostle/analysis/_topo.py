@@ -99,13 +99,17 @@ def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bo
                   linear_solver: str = "auto", tol: float | None = None) -> Any:
     """Policy iteration on a component the sweeps gave up on, from the proper policy (sc0, row0).
 
-    A component holding at least half of F, or any component when not every adversary is proper
-    on F (``all_proper`` False: the best case, where a looping adversary has infinite cost), goes
-    to the policy-iteration engine of :mod:`jostle.analysis._policy` (allowed choices, warm start
-    by the mixing adversary, banded/triangular/PARDISO solves: the shapes it was tuned on, e.g. a
-    10^5-state corridor); otherwise to
-    :func:`jostle.analysis._kernels_pi.component_policy_iteration` on the component's own system,
-    starting greedy w.r.t. the swept values.
+    An expected-steps component holding at least half of F goes to the policy-iteration engine
+    of :mod:`jostle.analysis._policy` (allowed choices, warm start by the mixing adversary,
+    banded/triangular/PARDISO solves: the shapes it was tuned on, e.g. a 10^5-state corridor or
+    the grid family); any other to
+    :func:`jostle.analysis._kernels_pi.component_policy_iteration` on the component's own system
+    (SuperLU of that policy's matrix), starting greedy w.r.t. the swept values where every
+    adversary is proper, else (``all_proper`` False: the best case, where looping costs
+    infinitely much) from the proper policy (sc0, row0).  Probability solves (cost 0) always take
+    the component's own system: the mixing adversary's union pattern fills in far more than one
+    policy's matrix (zeroconf.20-2-false, 59 672 unknowns: 3.0·10^6 against 2.1·10^5 factor
+    entries, 2.3 s against 0.09 s per SuperLU factorisation).
     """
     from jostle.analysis import _kernels_pi
     from jostle.analysis._policy import policy_iteration
@@ -117,7 +121,7 @@ def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bo
     def solve(states: np.ndarray, v: np.ndarray) -> np.ndarray:
         # where some adversary is improper (the best case: it may loop forever) the engine's own
         # policy iteration, with its allowed choices and proper warm start, handles the component
-        if not all_proper or 2 * len(states) >= n_f:
+        if 2 * len(states) >= n_f and cost > 0:
             mask = np.zeros(ind.n_states, dtype=bool)
             mask[states] = True
             if not all_proper and cost > 0:
@@ -136,9 +140,11 @@ def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bo
                                          allowed_sc=allowed_sc, linear_solver=linear_solver,
                                          certify=certify)
             return np.asarray(out, dtype=np.float64).copy()
+        # (where some adversary is improper, from the proper policy (sc0, row0): improvement on
+        # strict gains keeps a policy proper when looping costs infinitely much)
         out, _ = _kernels_pi.component_policy_iteration(ind, states, v, cost, maximize=maximize,
                                                      sc_choice=sc, row_choice=rows,
-                                                     greedy_start=True, max_iter=100)
+                                                     greedy_start=all_proper, max_iter=100)
         return out
     return solve
 
@@ -154,7 +160,8 @@ def steps(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, maximize: bo
                           all_proper=maximize, allowed_rows=allowed_rows, allowed_sc=allowed_sc,
                           linear_solver=linear_solver, tol=tol)
     v, info = _kernels.topological_solve(ind, F, 1.0, outside, maximize=maximize,
-                                         stop=1e-3 * tol, stiff=stiff)
+                                         stop=1e-3 * tol, stiff=stiff,
+                                         big="half")
     sc, rows, dp, dm, scale = _kernels.greedy_residual(ind, F, v, 1.0, maximize=maximize)
     sl = _slack(ind, scale)
     res = (dp + sl, dm + sl, dp + sl, dm + sl)  # the greedy adversary attains T v
@@ -172,9 +179,62 @@ def steps(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, maximize: bo
 
 
 def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
-          sc0: np.ndarray, row0: np.ndarray
+          sc0: np.ndarray, row0: np.ndarray, maximize: bool = False
           ) -> tuple[np.ndarray, AdversaryPolicy, np.ndarray, np.ndarray, str] | None:
-    """Certified Pmin on F (every adversary leaves F almost surely), or None."""
+    """Certified Pmin (``maximize`` False) or Pmax on F, or None.
+
+    Every adversary must leave F almost surely (Pmin's uncertain set; for Pmax a maybe set
+    without end components).  With ``d+`` and ``d-`` the residuals of ``T v - v`` and ``g`` a
+    checked super-solution of the largest expected time in F, ``1 + P_a g <= g``, the vectors
+    ``v + d+ g`` and ``v - d- g`` are a super- and a sub-fixed point of the Bellman operator,
+    whose fixed point on F is unique; they bracket the value.
+
+    The time bound ``g`` is first taken over the near-optimal choices only
+    (:func:`_near_optimal`): a choice whose one-step value is worse than the best by more than
+    ``delta >= d (1 + max g)`` cannot break the hard side's inequality, so it need not be
+    bounded.  Where an adversary can stall for exponentially long by playing badly (a biased
+    walk held in the middle by two coins), the near-optimal choices still leave quickly.
+    Failing that, the time over every choice (the earlier method); failing both, None.
+    """
+    from jostle.analysis import _kernels
+
+    v, info = _kernels.topological_solve(
+        ind, F, 0.0, outside, maximize=maximize, stop=1e-6 * tol, big="none",
+        stiff=_stiff_solver(ind, F, 0.0, maximize=maximize, sc0=sc0, row0=row0,
+                            all_proper=True))
+    for attempt in range(2):
+        sc, rows, dp, dm, scale = _kernels.greedy_residual(ind, F, v, 0.0, maximize=maximize)
+        sl = _slack(ind, scale)
+        dp, dm = dp + sl, dm + sl
+        g = _near_optimal_time(ind, F, v, maximize=maximize, d_hard=dp if maximize else dm,
+                               sl=sl, tol=tol)
+        how = "near-optimal"
+        if g is None:
+            g = _full_time(ind, F, sc0, row0)
+            how = "every choice"
+        if g is None:
+            return None
+        lower, upper = v.copy(), v.copy()
+        lower[F] = np.maximum(0.0, v[F] - dm * g[F])
+        upper[F] = np.minimum(1.0, v[F] + dp * g[F])
+        gap = float((upper[F] - lower[F]).max())
+        if gap <= tol:
+            return (np.clip(v, lower, upper), AdversaryPolicy(sc, rows), lower, upper,
+                    _method(info) + f"+residual-certificate (time bound: {how} choices)")
+        gmax = float(g[F].max())
+        if attempt or not np.isfinite(gmax):
+            return None
+        # the values were not converged enough for this horizon: sweep on, more tightly
+        v, info = _kernels.topological_solve(
+            ind, F, 0.0, outside, maximize=maximize, stop=1e-3 * tol / max(gmax, 1.0),
+            big="none", stiff=_stiff_solver(ind, F, 0.0, maximize=maximize, sc0=sc0, row0=row0,
+                                all_proper=True))
+    return None  # pragma: no cover - the loop returns
+
+
+def _full_time(ind: InducedModel, F: np.ndarray, sc0: np.ndarray, row0: np.ndarray
+               ) -> np.ndarray | None:
+    """A checked super-solution of the largest expected time in F over every choice, or None."""
     from jostle.analysis import _kernels
 
     zero = np.zeros(ind.n_states)
@@ -185,21 +245,101 @@ def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
     hp += _slack(ind, hs)
     if not hp < 0.5:
         return None
-    h_up = h / (1.0 - hp)
-    hmax = float(h_up[F].max())
-    v, info = _kernels.topological_solve(
-        ind, F, 0.0, outside, maximize=False, stop=1e-3 * tol / max(hmax, 1.0),
-        stiff=_stiff_solver(ind, F, 0.0, maximize=False, sc0=sc0, row0=row0, all_proper=True))
-    sc, rows, dp, dm, scale = _kernels.greedy_residual(ind, F, v, 0.0, maximize=False)
-    sl = _slack(ind, scale)
-    lower, upper = v.copy(), v.copy()
-    lower[F] = np.maximum(0.0, v[F] - (dm + sl) * h_up[F])
-    upper[F] = np.minimum(1.0, v[F] + (dp + sl) * h_up[F])
-    gap = float((upper[F] - lower[F]).max())
-    if not gap <= tol:
+    return np.asarray(h / (1.0 - hp))
+
+
+def _near_optimal_time(ind: InducedModel, F: np.ndarray, v: np.ndarray, *, maximize: bool,
+                       d_hard: float, sl: float, tol: float) -> np.ndarray | None:
+    """A checked time bound over the near-optimal choices that certifies the hard side, or None.
+
+    For ``delta`` (first ``1000 d``, then ``tol / 4``) the choices within ``delta`` of the best
+    one-step value (:func:`_near_optimal`) give ``g``, the largest expected time in F using only
+    them, checked as ``1 + P_a g <= g``; it is accepted when ``d (1 + max g) <= delta``.  Why
+    that suffices, for the max operator and ``u = v + d g`` (the min case is symmetric): a
+    near-optimal choice gives ``T_a u <= v + d + d (g - 1) = u``; any other is worse than the
+    best by more than ``delta``, so ``T_a u <= v + d - delta + d max g <= v <= u``.
+    """
+    from types import SimpleNamespace
+
+    from jostle.analysis import _kernels, _kernels_pi
+
+    tried: set[float] = set()
+    for delta in (1e3 * d_hard, 0.25 * tol):
+        if delta in tried or delta < d_hard:
+            continue
+        tried.add(delta)
+        arr = _near_optimal(ind, v, maximize=maximize, delta=delta, sl=sl)
+        if arr is None:
+            return None
+        shim = SimpleNamespace(_kernel_arrays=arr, n_states=ind.n_states)
+
+        def stiff(states: np.ndarray, g: np.ndarray, arr: tuple = arr, shim: Any = shim
+                  ) -> np.ndarray:
+            try:
+                out, _ = _kernels_pi.component_policy_iteration(
+                    shim, states, g, 1.0, maximize=True, sc_choice=arr[0][:-1].copy(),
+                    row_choice=arr[4][:-1].copy(), greedy_start=True, max_iter=100,
+                    residual_below=0.25)
+            except Exception:  # singular: a near-optimal end component (the check refuses)
+                return g
+            return np.asarray(out)
+
+        zero = np.zeros(ind.n_states)
+        g, _ = _kernels.topological_solve(shim, F, 1.0, zero, maximize=True, stop=1e-3,
+                                          big="none", stiff=stiff)
+        if not np.isfinite(g[F]).all():
+            continue
+        _, _, gp, _, gs = _kernels.greedy_residual(shim, F, g, 1.0, maximize=True)
+        gp += _slack(ind, gs)
+        if not gp < 0.5:
+            continue
+        g_up = g / (1.0 - gp)
+        if d_hard * (1.0 + float(g_up[F].max())) <= delta:
+            return np.asarray(g_up)
+    return None
+
+
+def _near_optimal(ind: InducedModel, v: np.ndarray, *, maximize: bool, delta: float, sl: float
+                  ) -> tuple[np.ndarray, ...] | None:
+    """The kernel arrays keeping only the choices within ``delta`` of the best w.r.t. ``v``.
+
+    A row is dropped when its pair's best row beats it by more than ``delta`` even at the
+    smallest weight any sensor choice gives that pair; a sensor choice when the state's best
+    choice beats it by more than ``delta``.  Each pair keeps its best row and each state its
+    best choice (float rounding of the comparison is covered by ``sl``).
+    """
+    from jostle.analysis import _kernels
+
+    m = ind.model
+    sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob = _kernels._cached_arrays(ind)
+    if not np.isfinite(v).all() or not len(w_val):
         return None
-    return (np.clip(v, lower, upper), AdversaryPolicy(sc, rows), lower, upper,
-            _method(info) + "+residual-certificate")
+    red = np.maximum if maximize else np.minimum
+    q = m.rows @ v
+    best = red.reduceat(q, pair_ptr[:-1])
+    sigma = np.abs(q - best[m.row_pair])
+    WT = ind.WT
+    wmin = np.ones(m.n_pairs)
+    has = np.flatnonzero(np.diff(WT.indptr))
+    if len(has):
+        wmin[has] = np.minimum.reduceat(WT.data, WT.indptr[has])
+    keep_row = sigma * wmin[m.row_pair] <= delta + sl
+    z = ind.W @ best
+    zbest = red.reduceat(z, sc_ptr[:-1])
+    keep_sc = np.abs(z - zbest[ind.sc_state]) <= delta + sl
+    sc_ptr2 = np.concatenate([[0], np.cumsum(np.bincount(ind.sc_state[keep_sc],
+                                                         minlength=ind.n_states))])
+    wlen = np.diff(w_ptr)
+    ent = np.repeat(keep_sc, wlen)
+    w_ptr2 = np.concatenate([[0], np.cumsum(wlen[keep_sc])])
+    pair_ptr2 = np.concatenate([[0], np.cumsum(np.bincount(m.row_pair[keep_row],
+                                                           minlength=m.n_pairs))])
+    rlen = np.diff(row_ptr)
+    rent = np.repeat(keep_row, rlen)
+    row_ptr2 = np.concatenate([[0], np.cumsum(rlen[keep_row])])
+    i64 = np.int64
+    return (sc_ptr2.astype(i64), w_ptr2.astype(i64), w_idx[ent], w_val[ent],
+            pair_ptr2.astype(i64), row_ptr2.astype(i64), succ[rent], prob[rent])
 
 
 def _method(info: dict[str, int]) -> str:

@@ -41,7 +41,7 @@ The engine lives in package-internal modules: policy iteration and its certifica
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from typing import Any
 
@@ -63,7 +63,7 @@ from jostle.analysis._policy import (
     residual_extended,
 )
 from jostle.analysis.qualitative import Qualitative, attractor, qualitative
-from jostle.errors import ParameterError
+from jostle.errors import ConvergenceError, ParameterError
 from jostle.induced import InducedModel
 
 __all__ = ["AdversaryPolicy", "ExpectedSteps", "ReachProbability", "expected_steps",
@@ -288,6 +288,7 @@ def reach_probability(
     max_iter: int = 1000,
     exact: bool = False,
     qual: Qualitative | None = None,
+    relative: bool = False,
 ) -> ReachProbability:
     """Probability of eventually reaching the goal against the worst adversary (Pmin).
 
@@ -300,12 +301,18 @@ def reach_probability(
     adversary : {"worst", "best"}
         The adversary minimises ("worst", Pmin) or maximises ("best", Pmax) the probability.
     tol : float
-        Absolute certified gap required on every state.
+        Certified gap required on every state: ``upper - lower <= tol`` (absolute), or with
+        ``relative`` ``upper - lower <= tol * lower`` (Storm's relative precision: small
+        probabilities get as many significant digits as large ones).
     max_iter : int
         Policy-iteration limit.
     exact : bool
         Also compute exact rational values (no floating-point certificate is run or required).
     qual : Qualitative, optional
+    relative : bool
+        Relative gap: the model is solved to the absolute gap ``tol`` first, then again to
+        ``tol / 4`` times its smallest positive value until every state meets the relative gap
+        (at most three rounds).
 
     Raises
     ------
@@ -324,6 +331,10 @@ def reach_probability(
     check_choice("adversary", adversary, ("worst", "best"))
     check_real("tol", tol, positive=True)
     check_int("max_iter", max_iter, minimum=0)
+    if not isinstance(relative, bool):
+        raise ParameterError(f"relative={relative!r}; expected True or False")
+    if relative and not exact:
+        return _relative_reach(ind, adversary=adversary, tol=tol, max_iter=max_iter, qual=qual)
     if adversary == "best":
         if exact:
             raise ParameterError("exact=True with adversary='best': exact Pmax is not "
@@ -369,6 +380,40 @@ def reach_probability(
                              "exact=True (CLI: --exact) computes exactly")
     return ReachProbability(v, lower, upper, "worst", pol, method, it, True, tol, ind.start,
                             ind.state_names, None)
+
+
+def _relative_reach(ind: InducedModel, *, adversary: str, tol: float, max_iter: int,
+                    qual: Qualitative | None) -> ReachProbability:
+    """:func:`reach_probability` to a relative gap, by rounds of absolute gaps (its docstring)."""
+    q = qual if qual is not None else qualitative(ind)
+    abs_tol = tol
+    worst = float("inf")
+    for rnd in range(3):
+        try:
+            r = reach_probability(ind, adversary=adversary, tol=abs_tol, max_iter=max_iter,
+                                  qual=q)
+        except ConvergenceError as e:
+            if rnd == 0:
+                raise
+            abs_tol = e.gap  # the absolute gap this round could certify
+            break
+        pos = r.upper > 0
+        if not pos.any():
+            return r
+        width = r.upper[pos] - r.lower[pos]
+        low = r.lower[pos]
+        if (width <= tol * low).all():
+            return replace(r, tol=tol, method=r.method + f" (relative gap {tol:g})")
+        worst = float(np.max(np.where(low > 0, width / np.where(low > 0, low, 1.0), np.inf)))
+        smallest = float(r.values[pos & (r.values > 0)].min(initial=np.inf))
+        nxt = 0.25 * tol * smallest
+        if not (np.isfinite(nxt) and nxt >= 1e-300 and nxt < abs_tol):
+            break
+        abs_tol = nxt
+    raise ConvergenceError(
+        f"relative certified gap {worst:.3g} exceeds tol={tol:g} (absolute gap reached "
+        f"{abs_tol:.3g}); relative=False gives the absolute gap tol={tol:g}",
+        n_iter=0, gap=worst, tol=tol)
 
 
 def _certify_reach(ind: InducedModel, v: np.ndarray, F: np.ndarray, pol: AdversaryPolicy,

@@ -3,6 +3,12 @@
 ``Pmax(s)`` is the probability of eventually reaching the goal from ``s`` when the adversary
 helps (Storm's ``Pmax=? [F "goal"]`` on the benchmark's mapping).  Method:
 
+0. Fast path: when ``M`` (below) holds no end component, checked in linear time
+   (:func:`_end_component_free`; so on 14 of the benchmark's 15 models with a maybe set), and
+   the compiled kernels are in use, Pmax is the unique fixed point on ``M`` and is certified
+   exactly as Pmin (:func:`jostle.analysis._topo.reach` with ``maximize=True``: components in
+   topological order, a checked bound on the largest expected time in ``M``, residual
+   bracket).  When that certificate misses ``tol`` the method below runs.
 1. Qualitative sets: ``Z`` (Pmax = 0, ``~Qualitative.possible``), ``S1`` (Pmax = 1,
    ``Qualitative.almost_sure_some``, goal included), the maybe set ``M`` of the rest.
 2. The flat MDP (:mod:`jostle.analysis._mec`: a node per state and per pair) and its maximal end
@@ -47,6 +53,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from jostle._validate import check_int, check_real
+from jostle.analysis import _topo
 from jostle.analysis._linalg import chain_matrix, factorize, segment_argbest
 from jostle.analysis._mec import FlatMDP, flatten, maximal_end_components
 from jostle.analysis._policy import AdversaryPolicy, default_policy, gap_error
@@ -275,7 +282,8 @@ def max_reach_probability(ind: InducedModel, *, tol: float = 1e-9, max_iter: int
 
     Notes
     -----
-    The algorithm and its certificate are in the module docstring: maximal end components of
+    The algorithm and its certificate are in the module docstring: a fast path where the
+    maybe set has no end component; otherwise maximal end components of
     the maybe set on the flat MDP, policy iteration on their quotient, a lower bound from the
     exact evaluation of a concrete adversary and an upper bound ``u`` with ``T u <= u``
     checked by one Bellman pass (:func:`upper_violation`).
@@ -300,6 +308,15 @@ def max_reach_probability(ind: InducedModel, *, tol: float = 1e-9, max_iter: int
     if not M.any():
         return ReachProbability(base, base.copy(), base.copy(), "best", AdversaryPolicy(sc, rows),
                                 "qualitative", 0, True, tol, ind.start, ind.state_names, None)
+    if max_iter > 0 and _topo.use_kernels(ind) and _end_component_free(ind, M):
+        got = _topo.reach(ind, M, base, tol=tol, sc0=sc, row0=rows, maximize=True)
+        if got is not None:
+            v, gpol, lower, upper, method = got
+            on_m = M[ind.model.pair_state]
+            pol = AdversaryPolicy(np.where(M, gpol.sc_choice, sc),
+                                  np.where(on_m, gpol.row_choice, rows))
+            return ReachProbability(v, lower, upper, "best", pol, method, 0, True, tol,
+                                    ind.start, ind.state_names, None)
     v, lower, upper, pol, it, _ = _solve(ind, M, one, zero, sc, rows, tol=tol,
                                          max_iter=max_iter)
     gap = float((upper[M] - lower[M]).max())
@@ -310,6 +327,21 @@ def max_reach_probability(ind: InducedModel, *, tol: float = 1e-9, max_iter: int
     v = np.clip(v, lower, upper)
     return ReachProbability(v, lower, upper, "best", pol, method, it, True, tol, ind.start,
                             ind.state_names, None)
+
+
+def _end_component_free(ind: InducedModel, M: np.ndarray) -> bool:
+    """Whether every adversary leaves ``M`` almost surely (``M`` holds no end component).
+
+    The states that cannot avoid leaving ``M`` with positive probability at each step form an
+    attractor of the complement (rows "any", pairs "all", sensor choices "any", states "all");
+    ``M`` is end-component free exactly when that attractor covers it (a state outside it has a
+    choice whose every executed pair can stay, and those states form a closed sub-model, which
+    holds an end component).  Linear time.
+    """
+    from jostle.analysis.qualitative import attractor
+
+    att = attractor(ind, ~M, row="any", pair="all", sc="any", state="all", within=M)
+    return bool(att.inside[M].all())
 
 
 def _solve(ind: InducedModel, M: np.ndarray, one: np.ndarray, zero: np.ndarray,

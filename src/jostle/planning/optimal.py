@@ -291,7 +291,8 @@ def _greedy_start(task: Task, W: np.ndarray, safe: np.ndarray, use: np.ndarray, 
     outside = np.where(W, 0.0, np.inf)
     # a stiff component keeps the value its sweeps reached: a rough warm start is still one
     v, _ = _kernels.topological_solve(None, F, 1.0, outside, maximize=False, row_max=True,
-                                      stop=1e-3 * tol, arrays=arrays, stiff=lambda st, vv: vv)
+                                      stop=1e-3 * tol, arrays=arrays, stiff=lambda st, vv: vv,
+                                      big="none")
     sc, _, _, _, _ = _kernels.greedy_residual(None, F, v, 1.0, maximize=False, row_max=True,
                                               arrays=arrays)
     chosen = np.zeros(m.n_pairs, dtype=bool)
