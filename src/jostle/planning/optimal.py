@@ -198,11 +198,9 @@ def plan_min_expected(task: Task, *, tol: float = 1e-9, max_iter: int = 200) -> 
         switch = fin_b & (gain > tol * np.maximum(1.0, np.where(fin_b, v[bstate], 1.0))) & W[bstate]
         if not switch.any():
             break
-        rows_t = sp.csr_array(strat.table).tolil()
-        for s, p in zip(bstate[switch], best_pair[switch]):  # only the switched states
-            rows_t.rows[int(s)] = [int(act[p])]
-            rows_t.data[int(s)] = [1.0]
-        strat = StationaryStrategy("optimal", "state", sp.csr_array(rows_t.tocsr()))
+        strat = StationaryStrategy("optimal", "state",
+                                   _switch_rows(sp.csr_array(strat.table), bstate[switch],
+                                                act[best_pair[switch]]))
         v = expected_steps(induce(task, strat), tol=tol).values
     else:
         raise ConvergenceError(f"strategy improvement did not stop in {max_iter} steps",
@@ -217,6 +215,23 @@ def plan_min_expected(task: Task, *, tol: float = 1e-9, max_iter: int = 200) -> 
     sensor = task.sensor
     relax = sensor is None or sensor.kind != "perfect"
     return MinExpected(v, strat, it, res, relax)
+
+
+def _switch_rows(table: Any, states: np.ndarray, actions: np.ndarray) -> Any:
+    """``table`` (CSR, a row per state) with each of ``states`` now choosing its one action.
+
+    Vectorised (one COO rebuild): the LIL round trip it replaces cost 35 ms per improvement on
+    wlan.1-0's 8 625 states, most of the planner's time there.
+    """
+    n = table.shape[0]
+    keep = np.ones(n, dtype=bool)
+    keep[states] = False
+    lens = np.diff(table.indptr)
+    ent = np.repeat(keep, lens)
+    rows = np.concatenate([np.repeat(np.arange(n), lens)[ent], np.asarray(states, np.int64)])
+    cols = np.concatenate([table.indices[ent], np.asarray(actions, np.int64)])
+    data = np.concatenate([table.data[ent], np.ones(len(states))])
+    return sp.csr_array((data, (rows, cols)), shape=table.shape)
 
 
 def _compiled_attractor(task: Task) -> Any:
