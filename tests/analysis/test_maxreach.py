@@ -511,12 +511,18 @@ def test_pmin_certified_where_a_stalling_adversary_takes_very_long(
         m.setattr(_topo, "use_kernels", lambda ind: True)
         r = reach_probability(ind, tol=1e-9)
     assert r.method.startswith("topological") and "near-optimal" in r.method, r.method
+    # the NumPy engine takes the same near-optimal bound (policy iteration over those choices)
+    with monkeypatch.context() as m:
+        m.setattr(_topo, "use_kernels", lambda ind: False)
+        slow = reach_probability(ind, tol=1e-9)
+    assert slow.method.startswith("policy-iteration")
     exact = np.zeros(52)
     exact[0] = 1.0
     exact[2:] = 0.5 ** np.arange(1, 51)
-    np.testing.assert_allclose(r.values, exact, rtol=1e-12, atol=0)
-    assert (r.lower <= exact).all() and (exact <= r.upper).all()
-    assert float((r.upper - r.lower).max()) <= 1e-9
+    for res in (r, slow):
+        np.testing.assert_allclose(res.values, exact, rtol=1e-12, atol=0)
+        assert (res.lower <= exact).all() and (exact <= res.upper).all()
+        assert float((res.upper - res.lower).max()) <= 1e-9
 
 
 @pytest.mark.parametrize("adversary", ["worst", "best"])
@@ -550,3 +556,31 @@ def test_relative_gap_is_validated_and_refused_honestly() -> None:
     ind = _stalling_chain(5, 0.1)
     with pytest.raises(ParameterError, match="relative"):
         reach_probability(ind, relative="yes")  # type: ignore[arg-type]
+
+
+def test_exact_pmax_without_end_components_equals_the_brute_force() -> None:
+    # exact policy iteration in rationals, no float certificate.  The reference reads the float
+    # model's probabilities as exact binary fractions, the exact engine the task's own (2/3,
+    # not its float64 rounding), so the two agree to the float model's rounding, not as fractions
+    done = 0
+    for seed in range(120):
+        ind = _random_ind(seed)
+        q = qualitative(ind)
+        M = q.possible & ~q.almost_sure_some
+        if not M.any() or count_policies(ind) > 3000:
+            continue
+        if not maxreach._end_component_free(ind, M):
+            with pytest.raises(ParameterError, match="end components"):
+                reach_probability(ind, adversary="best", exact=True)
+            continue
+        ref = reference(ind, exact=True)
+        r = reach_probability(ind, adversary="best", exact=True)
+        assert r.exact is not None and all(isinstance(x, Fraction) for x in r.exact)
+        assert max(abs(x - y) for x, y in zip(r.exact, ref.p_max)) < Fraction(1, 10**12), seed
+        # and the certified float engine's bracket holds the exact value
+        f = reach_probability(ind, adversary="best")
+        assert all(Fraction(lo) <= x + Fraction(1, 10**13) and x <= Fraction(up) + Fraction(1, 10**13)
+                   for lo, x, up in zip(f.lower, r.exact, f.upper))
+        assert r.method == "exact policy iteration"
+        done += 1
+    assert done >= 15, done

@@ -91,3 +91,25 @@ def test_make_plan_optimal_and_feedback() -> None:
     assert f.figures.expected_steps_worst == pytest.approx(2.0, abs=1e-9)
     assert f.table == (DistributionRow("reading", "not-goal", {"A1": 0.5, "A2": 0.5}),)
     assert f.to_dict()["table"] == [{"reading": "not-goal", "actions": {"A1": 0.5, "A2": 0.5}}]
+
+
+def test_switched_rows_rebuild_the_table_exactly() -> None:
+    # the vectorised rewrite of switched states equals the row-by-row rewrite it replaced
+    import scipy.sparse as sp
+
+    from jostle.planning.optimal import _switch_rows
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        n, k = int(rng.integers(1, 30)), int(rng.integers(1, 5))
+        dense = (rng.random((n, k)) < 0.5) * rng.random((n, k))
+        dense[np.arange(n), rng.integers(0, k, n)] += 0.1  # every state has an action
+        table = sp.csr_array(dense)
+        states = rng.choice(n, size=int(rng.integers(0, n + 1)), replace=False)
+        actions = rng.integers(0, k, len(states))
+        want = dense.copy()
+        want[states] = 0.0
+        want[states, actions] = 1.0
+        got = _switch_rows(table, states, actions)
+        np.testing.assert_array_equal(got.toarray(), want)
+        assert got.has_canonical_format

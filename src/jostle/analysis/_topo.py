@@ -299,24 +299,22 @@ def _near_optimal_time(ind: InducedModel, F: np.ndarray, v: np.ndarray, *, maxim
     return None
 
 
-def _near_optimal(ind: InducedModel, v: np.ndarray, *, maximize: bool, delta: float, sl: float
-                  ) -> tuple[np.ndarray, ...] | None:
-    """The kernel arrays keeping only the choices within ``delta`` of the best w.r.t. ``v``.
+def near_optimal_masks(ind: InducedModel, v: np.ndarray, *, maximize: bool, delta: float,
+                       sl: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """(rows kept, sensor choices kept): the choices within ``delta`` of the best w.r.t. ``v``.
 
     A row is dropped when its pair's best row beats it by more than ``delta`` even at the
     smallest weight any sensor choice gives that pair; a sensor choice when the state's best
     choice beats it by more than ``delta``.  Each pair keeps its best row and each state its
-    best choice (float rounding of the comparison is covered by ``sl``).
+    best choice (float rounding of the comparison is covered by ``sl``).  None when ``v`` is
+    not finite.
     """
-    from jostle.analysis import _kernels
-
     m = ind.model
-    sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob = _kernels._cached_arrays(ind)
-    if not np.isfinite(v).all() or not len(w_val):
+    if not np.isfinite(v).all() or not ind.W.nnz:
         return None
     red = np.maximum if maximize else np.minimum
     q = m.rows @ v
-    best = red.reduceat(q, pair_ptr[:-1])
+    best = red.reduceat(q, m.pair_ptr[:-1])
     sigma = np.abs(q - best[m.row_pair])
     WT = ind.WT
     wmin = np.ones(m.n_pairs)
@@ -325,8 +323,22 @@ def _near_optimal(ind: InducedModel, v: np.ndarray, *, maximize: bool, delta: fl
         wmin[has] = np.minimum.reduceat(WT.data, WT.indptr[has])
     keep_row = sigma * wmin[m.row_pair] <= delta + sl
     z = ind.W @ best
-    zbest = red.reduceat(z, sc_ptr[:-1])
+    zbest = red.reduceat(z, ind.sc_ptr[:-1])
     keep_sc = np.abs(z - zbest[ind.sc_state]) <= delta + sl
+    return keep_row, keep_sc
+
+
+def _near_optimal(ind: InducedModel, v: np.ndarray, *, maximize: bool, delta: float, sl: float
+                  ) -> tuple[np.ndarray, ...] | None:
+    """The kernel arrays keeping only the choices of :func:`near_optimal_masks`."""
+    from jostle.analysis import _kernels
+
+    masks = near_optimal_masks(ind, v, maximize=maximize, delta=delta, sl=sl)
+    if masks is None:
+        return None
+    keep_row, keep_sc = masks
+    m = ind.model
+    sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob = _kernels._cached_arrays(ind)
     sc_ptr2 = np.concatenate([[0], np.cumsum(np.bincount(ind.sc_state[keep_sc],
                                                          minlength=ind.n_states))])
     wlen = np.diff(w_ptr)

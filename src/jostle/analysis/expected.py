@@ -308,6 +308,7 @@ def reach_probability(
         Policy-iteration limit.
     exact : bool
         Also compute exact rational values (no floating-point certificate is run or required).
+        For Pmax only where the maybe set has no end component (else ParameterError).
     qual : Qualitative, optional
     relative : bool
         Relative gap: the model is solved to the absolute gap ``tol`` first, then again to
@@ -337,8 +338,7 @@ def reach_probability(
         return _relative_reach(ind, adversary=adversary, tol=tol, max_iter=max_iter, qual=qual)
     if adversary == "best":
         if exact:
-            raise ParameterError("exact=True with adversary='best': exact Pmax is not "
-                                 "implemented; expected exact=False")
+            return _exact_max_reach(ind, tol=tol, qual=qual)
         from jostle.analysis.maxreach import max_reach_probability
 
         return max_reach_probability(ind, tol=tol, max_iter=max_iter, qual=qual)
@@ -380,6 +380,35 @@ def reach_probability(
                              "exact=True (CLI: --exact) computes exactly")
     return ReachProbability(v, lower, upper, "worst", pol, method, it, True, tol, ind.start,
                             ind.state_names, None)
+
+
+def _exact_max_reach(ind: InducedModel, *, tol: float, qual: Qualitative | None
+                     ) -> ReachProbability:
+    """Exact Pmax by exact policy iteration where the maybe set has no end component.
+
+    There every adversary leaves the maybe set almost surely, so every policy's system is
+    nonsingular and exact policy iteration (from the proper adversary that reaches the Pmax = 1
+    set) ends at the unique fixed point; no floating-point certificate runs.  With end
+    components in the maybe set exact Pmax is not implemented (ParameterError).
+    """
+    from jostle.analysis.maxreach import _end_component_free, _policy_on_targets
+
+    q = qual if qual is not None else qualitative(ind)
+    one = np.asarray(q.almost_sure_some, dtype=bool)
+    M = ~one & np.asarray(q.possible, dtype=bool)
+    if not _end_component_free(ind, M):
+        raise ParameterError("exact=True with adversary='best': the maybe set has end "
+                             "components, where exact Pmax is not implemented; expected "
+                             "exact=False (the certified float engine handles them)")
+    sc, rows = _policy_on_targets(ind, q)
+    pol = AdversaryPolicy(sc, rows)
+    outside_x: list[Fraction | None] = [Fraction(1) if o else Fraction(0) for o in one]
+    xs = list(outside_x)
+    if M.any():
+        xs, pol = exact_policy_iteration(ind, M, Fraction(0), outside_x, pol, maximize=True)
+    v = np.array([float(x) if x is not None else np.inf for x in xs])
+    return ReachProbability(v, v, v, "best", pol, "exact policy iteration", 0, True, tol,
+                            ind.start, ind.state_names, tuple(xs))
 
 
 def _relative_reach(ind: InducedModel, *, adversary: str, tol: float, max_iter: int,
@@ -427,12 +456,6 @@ def _certify_reach(ind: InducedModel, v: np.ndarray, F: np.ndarray, pol: Adversa
     the value is refined and its residual recomputed in extended precision.  The value is clipped
     to its bracket.  Returns ``(value, lower, upper, gap, extended)``.
     """
-    sc0, row0 = default_policy(ind)
-    h, _, _ = policy_iteration(ind, F, 1.0, np.zeros(ind.n_states), maximize=True, sc0=sc0,
-                                row0=row0, max_iter=max_iter)
-    hp = residual(ind, h, F, 1.0, maximize=True)[0]
-    h_up = h / (1.0 - hp) if hp < 1 else np.full_like(h, np.inf)
-
     def bracket(val: np.ndarray, dplus: float, dminus: float
                 ) -> tuple[np.ndarray, np.ndarray, float]:
         lo, up = val.copy(), val.copy()
@@ -441,6 +464,17 @@ def _certify_reach(ind: InducedModel, v: np.ndarray, F: np.ndarray, pol: Adversa
         return lo, up, float((up[F] - lo[F]).max())
 
     dplus, dminus, _, _ = residual(ind, v, F, 0.0, maximize=False)
+    near = _near_optimal_time(ind, F, v, pol, d_hard=dminus, tol=tol, max_iter=max_iter)
+    if near is not None:  # the time bound over the near-optimal choices (_topo.reach)
+        h_up = near
+        lower, upper, gap = bracket(v, dplus, dminus)
+        if gap <= tol:
+            return np.clip(v, lower, upper), lower, upper, gap, False
+    sc0, row0 = default_policy(ind)
+    h, _, _ = policy_iteration(ind, F, 1.0, np.zeros(ind.n_states), maximize=True, sc0=sc0,
+                                row0=row0, max_iter=max_iter)
+    hp = residual(ind, h, F, 1.0, maximize=True)[0]
+    h_up = h / (1.0 - hp) if hp < 1 else np.full_like(h, np.inf)
     lower, upper, gap = bracket(v, dplus, dminus)
     extended = False
     if gap > tol and np.isfinite(gap):
@@ -456,6 +490,42 @@ def _certify_reach(ind: InducedModel, v: np.ndarray, F: np.ndarray, pol: Adversa
         if gap2 < gap:
             v, lower, upper, gap, extended = xv, lo2, up2, gap2, True
     return np.clip(v, lower, upper), lower, upper, gap, extended
+
+
+def _near_optimal_time(ind: InducedModel, F: np.ndarray, v: np.ndarray, pol: AdversaryPolicy,
+                       *, d_hard: float, tol: float, max_iter: int) -> np.ndarray | None:
+    """Pmin's time bound over the near-optimal choices, by policy iteration (the NumPy engine's
+    counterpart of :func:`jostle.analysis._topo._near_optimal_time`, whose docstring has the
+    argument), or None when it does not certify the lower side."""
+    from jostle.analysis._policy import sweep
+
+    scale = float(np.abs(v[F]).max()) + 1.0
+    sl = 16.0 * float(np.finfo(np.float64).eps) * scale
+    for delta in sorted({1e3 * d_hard, 0.25 * tol}):
+        if delta < d_hard:
+            continue
+        masks = _topo.near_optimal_masks(ind, v, maximize=False, delta=delta, sl=sl)
+        if masks is None:
+            return None
+        keep_row, keep_sc = masks
+        try:
+            g, _, _ = policy_iteration(ind, F, 1.0, np.zeros(ind.n_states), maximize=True,
+                                       sc0=pol.sc_choice, row0=pol.row_choice,
+                                       max_iter=max_iter, allowed_rows=keep_row,
+                                       allowed_sc=keep_sc)
+        except (ConvergenceError, RuntimeError, ValueError):  # a near-optimal end component
+            continue
+        if not np.isfinite(g[F]).all():
+            continue
+        gs = float(np.abs(g[F]).max()) + 1.0
+        tg = 1.0 + sweep(ind, g, maximize=True, allowed_rows=keep_row, allowed_sc=keep_sc)
+        gp = float((tg[F] - g[F]).max()) + 16.0 * float(np.finfo(np.float64).eps) * gs
+        if not gp < 0.5:
+            continue
+        g_up = g / (1.0 - gp)
+        if d_hard * (1.0 + float(g_up[F].max())) <= delta:
+            return np.asarray(g_up)
+    return None
 
 
 def worst_adversary(ind: InducedModel, *, qual: Qualitative | None = None) -> AdversaryPolicy:
