@@ -525,19 +525,35 @@ def test_pmin_certified_where_a_stalling_adversary_takes_very_long(
         assert float((res.upper - res.lower).max()) <= 1e-9
 
 
+@pytest.mark.parametrize("kernels", [False, True])
 @pytest.mark.parametrize("adversary", ["worst", "best"])
-def test_relative_gap_gives_small_probabilities_their_digits(adversary: str) -> None:
+def test_relative_gap_gives_small_probabilities_their_digits(
+        monkeypatch: pytest.MonkeyPatch, adversary: str, kernels: bool) -> None:
     # Pmin(i) = 2^-(i-1) down to 2^-29 = 1.9e-9 (the stalling chain; Pmax waits for the leak):
-    # an absolute gap of 1e-6 says nothing about the small ones, a relative one does
-    ind = _stalling_chain(30, 0.1)
-    r = reach_probability(ind, adversary=adversary, tol=1e-6, relative=True)
+    # an absolute gap of 1e-6 says nothing about the small ones, a relative one does.  The
+    # compiled engine certifies relative gaps in one pass while the smallest value is well above
+    # its absolute rounding slack (~2e-15 times the time bound; 2^-14 here); below that, and
+    # without the kernels, rounds of absolute gaps with the extended-precision certificate
+    if kernels:
+        pytest.importorskip("numba")
+    from jostle.analysis import _topo
+
+    n = 15 if kernels else 30
+    ind = _stalling_chain(n, 0.1)
+    with monkeypatch.context() as m:
+        m.setattr(_topo, "use_kernels", lambda ind: kernels)
+        r = reach_probability(ind, adversary=adversary, tol=1e-6, relative=True)
+    if adversary == "worst":
+        assert r.method.startswith("topological") == kernels, r.method
+    else:  # waiting leaks to the goal almost surely: Pmax = 1, by the qualitative sets alone
+        assert r.method.startswith("qualitative"), r.method
     pos = r.upper > 0
     assert ((r.upper - r.lower)[pos] <= 1e-6 * r.lower[pos]).all()
     assert "relative gap" in r.method and r.tol == 1e-6
     if adversary == "worst":
-        exact = np.zeros(32)
+        exact = np.zeros(n + 2)
         exact[0] = 1.0
-        exact[2:] = 0.5 ** np.arange(1, 31)
+        exact[2:] = 0.5 ** np.arange(1, n + 1)
         assert (r.lower <= exact).all() and (exact <= r.upper).all()
         np.testing.assert_allclose(r.values, exact, rtol=1e-6, atol=0)
     else:
@@ -584,3 +600,18 @@ def test_exact_pmax_without_end_components_equals_the_brute_force() -> None:
         assert r.method == "exact policy iteration"
         done += 1
     assert done >= 15, done
+
+
+def test_relative_gap_for_pmax_by_the_compiled_engine(monkeypatch: pytest.MonkeyPatch) -> None:
+    pytest.importorskip("numba")
+    from jostle.analysis import _topo
+
+    ind = _ruin(60, (0.45, 0.55), False)
+    with monkeypatch.context() as m:
+        m.setattr(_topo, "use_kernels", lambda ind: True)
+        r = reach_probability(ind, adversary="best", tol=1e-9, relative=True)
+    assert r.method.startswith("topological") and "relative gap" in r.method, r.method
+    pos = r.upper > 0
+    assert ((r.upper - r.lower)[pos] <= 1e-9 * r.lower[pos]).all()
+    exact = _ruin_closed_form(60, 0.55)
+    np.testing.assert_allclose(r.values[pos], exact[pos], rtol=1e-9, atol=0)

@@ -179,7 +179,7 @@ def steps(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, maximize: bo
 
 
 def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
-          sc0: np.ndarray, row0: np.ndarray, maximize: bool = False
+          sc0: np.ndarray, row0: np.ndarray, maximize: bool = False, relative: bool = False
           ) -> tuple[np.ndarray, AdversaryPolicy, np.ndarray, np.ndarray, str] | None:
     """Certified Pmin (``maximize`` False) or Pmax on F, or None.
 
@@ -195,19 +195,29 @@ def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
     bounded.  Where an adversary can stall for exponentially long by playing badly (a biased
     walk held in the middle by two coins), the near-optimal choices still leave quickly.
     Failing that, the time over every choice (the earlier method); failing both, None.
+
+    With ``relative`` the gap asked for is ``upper - lower <= tol * lower`` at every state
+    (the sweeps then stop on relative changes).
     """
     from jostle.analysis import _kernels
 
-    v, info = _kernels.topological_solve(
-        ind, F, 0.0, outside, maximize=maximize, stop=1e-6 * tol, big="none",
-        stiff=_stiff_solver(ind, F, 0.0, maximize=maximize, sc0=sc0, row0=row0,
-                            all_proper=True))
+    def solve(scale: float) -> tuple[np.ndarray, dict[str, int]]:
+        # absolute changes below scale * tol, or (relative) changes below scale * tol * |v|
+        kw = {"stop": 0.0, "rtol": scale * tol} if relative else {"stop": scale * tol}
+        return _kernels.topological_solve(
+            ind, F, 0.0, outside, maximize=maximize, big="none", **kw,  # type: ignore[arg-type]
+            stiff=_stiff_solver(ind, F, 0.0, maximize=maximize, sc0=sc0, row0=row0,
+                                all_proper=True))
+
+    v, info = solve(1e-6)
     for attempt in range(2):
         sc, rows, dp, dm, scale = _kernels.greedy_residual(ind, F, v, 0.0, maximize=maximize)
         sl = _slack(ind, scale)
         dp, dm = dp + sl, dm + sl
+        # the absolute gap the near-optimal bound may spend (relative: at the smallest value)
+        tol_abs = tol * float(v[F].min()) if relative else tol
         g = _near_optimal_time(ind, F, v, maximize=maximize, d_hard=dp if maximize else dm,
-                               sl=sl, tol=tol)
+                               sl=sl, tol=tol_abs)
         how = "near-optimal"
         if g is None:
             g = _full_time(ind, F, sc0, row0)
@@ -217,18 +227,16 @@ def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
         lower, upper = v.copy(), v.copy()
         lower[F] = np.maximum(0.0, v[F] - dm * g[F])
         upper[F] = np.minimum(1.0, v[F] + dp * g[F])
-        gap = float((upper[F] - lower[F]).max())
-        if gap <= tol:
+        width = upper[F] - lower[F]
+        ok = bool((width <= tol * lower[F]).all()) if relative else float(width.max()) <= tol
+        if ok:
             return (np.clip(v, lower, upper), AdversaryPolicy(sc, rows), lower, upper,
                     _method(info) + f"+residual-certificate (time bound: {how} choices)")
         gmax = float(g[F].max())
         if attempt or not np.isfinite(gmax):
             return None
         # the values were not converged enough for this horizon: sweep on, more tightly
-        v, info = _kernels.topological_solve(
-            ind, F, 0.0, outside, maximize=maximize, stop=1e-3 * tol / max(gmax, 1.0),
-            big="none", stiff=_stiff_solver(ind, F, 0.0, maximize=maximize, sc0=sc0, row0=row0,
-                                all_proper=True))
+        v, info = solve(1e-3 / max(gmax, 1.0))
     return None  # pragma: no cover - the loop returns
 
 
@@ -338,7 +346,7 @@ def _near_optimal(ind: InducedModel, v: np.ndarray, *, maximize: bool, delta: fl
         return None
     keep_row, keep_sc = masks
     m = ind.model
-    sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob = _kernels._cached_arrays(ind)
+    _, w_ptr, w_idx, w_val, _, row_ptr, succ, prob = _kernels._cached_arrays(ind)
     sc_ptr2 = np.concatenate([[0], np.cumsum(np.bincount(ind.sc_state[keep_sc],
                                                          minlength=ind.n_states))])
     wlen = np.diff(w_ptr)

@@ -382,6 +382,29 @@ def reach_probability(
                             ind.state_names, None)
 
 
+def _kernel_reach(ind: InducedModel, q: Qualitative, *, adversary: str, tol: float
+                  ) -> ReachProbability | None:
+    """Pmin or Pmax to the relative gap ``tol`` by the compiled engine alone, or None."""
+    if adversary == "best":
+        from jostle.analysis.maxreach import fast_max_reach
+
+        if not np.asarray(q.possible & ~q.almost_sure_some).any():
+            return None
+        return fast_max_reach(ind, q, tol=tol, relative=True)
+    one = q.almost_sure
+    F = q.positive & ~one
+    if not F.any():
+        return None
+    sc0, row0 = default_policy(ind)
+    got = _topo.reach(ind, F, np.where(one, 1.0, 0.0), tol=tol, sc0=sc0, row0=row0,
+                      relative=True)
+    if got is None:
+        return None
+    v, pol, lower, upper, method = got
+    return ReachProbability(v, lower, upper, "worst", pol, method, 0, True, tol, ind.start,
+                            ind.state_names, None)
+
+
 def _exact_max_reach(ind: InducedModel, *, tol: float, qual: Qualitative | None
                      ) -> ReachProbability:
     """Exact Pmax by exact policy iteration where the maybe set has no end component.
@@ -415,6 +438,10 @@ def _relative_reach(ind: InducedModel, *, adversary: str, tol: float, max_iter: 
                     qual: Qualitative | None) -> ReachProbability:
     """:func:`reach_probability` to a relative gap, by rounds of absolute gaps (its docstring)."""
     q = qual if qual is not None else qualitative(ind)
+    if max_iter > 0 and _topo.use_kernels(ind):  # the compiled engine certifies it directly
+        fast = _kernel_reach(ind, q, adversary=adversary, tol=tol)
+        if fast is not None:
+            return replace(fast, method=fast.method + f" (relative gap {tol:g})")
     abs_tol = tol
     worst = float("inf")
     for rnd in range(3):

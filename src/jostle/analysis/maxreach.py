@@ -62,7 +62,7 @@ from jostle.analysis.qualitative import Qualitative, qualitative
 from jostle.errors import ConvergenceError
 from jostle.induced import InducedModel
 
-__all__ = ["max_reach_probability", "upper_violation"]
+__all__ = ["fast_max_reach", "max_reach_probability", "upper_violation"]
 
 _EPS = float(np.finfo(np.float64).eps)
 #: value-iteration sweeps before the first policy of the quotient is chosen: 30 on small
@@ -308,15 +308,10 @@ def max_reach_probability(ind: InducedModel, *, tol: float = 1e-9, max_iter: int
     if not M.any():
         return ReachProbability(base, base.copy(), base.copy(), "best", AdversaryPolicy(sc, rows),
                                 "qualitative", 0, True, tol, ind.start, ind.state_names, None)
-    if max_iter > 0 and _topo.use_kernels(ind) and _end_component_free(ind, M):
-        got = _topo.reach(ind, M, base, tol=tol, sc0=sc, row0=rows, maximize=True)
-        if got is not None:
-            v, gpol, lower, upper, method = got
-            on_m = M[ind.model.pair_state]
-            pol = AdversaryPolicy(np.where(M, gpol.sc_choice, sc),
-                                  np.where(on_m, gpol.row_choice, rows))
-            return ReachProbability(v, lower, upper, "best", pol, method, 0, True, tol,
-                                    ind.start, ind.state_names, None)
+    if max_iter > 0:
+        fast = fast_max_reach(ind, q, tol=tol)
+        if fast is not None:
+            return fast
     v, lower, upper, pol, it, _ = _solve(ind, M, one, zero, sc, rows, tol=tol,
                                          max_iter=max_iter)
     gap = float((upper[M] - lower[M]).max())
@@ -326,6 +321,30 @@ def max_reach_probability(ind: InducedModel, *, tol: float = 1e-9, max_iter: int
                         "adversary, upper bound from a checked super-fixed point")
     v = np.clip(v, lower, upper)
     return ReachProbability(v, lower, upper, "best", pol, method, it, True, tol, ind.start,
+                            ind.state_names, None)
+
+
+def fast_max_reach(ind: InducedModel, q: Qualitative, *, tol: float, relative: bool = False
+                   ) -> ReachProbability | None:
+    """Pmax by the compiled topological engine where the maybe set has no end component.
+
+    Certified as Pmin (:func:`jostle.analysis._topo.reach`, ``maximize=True``); None without
+    the kernels, with end components in the maybe set, or when the certificate misses ``tol``
+    (absolute, or with ``relative`` relative to the lower bound).
+    """
+    one = np.asarray(q.almost_sure_some, dtype=bool)
+    M = ~one & np.asarray(q.possible, dtype=bool)
+    if not M.any() or not _topo.use_kernels(ind) or not _end_component_free(ind, M):
+        return None
+    sc, rows = _policy_on_targets(ind, q)
+    got = _topo.reach(ind, M, one.astype(np.float64), tol=tol, sc0=sc, row0=rows,
+                      maximize=True, relative=relative)
+    if got is None:
+        return None
+    v, gpol, lower, upper, method = got
+    on_m = M[ind.model.pair_state]
+    pol = AdversaryPolicy(np.where(M, gpol.sc_choice, sc), np.where(on_m, gpol.row_choice, rows))
+    return ReachProbability(v, lower, upper, "best", pol, method, 0, True, tol, ind.start,
                             ind.state_names, None)
 
 
