@@ -235,6 +235,9 @@ def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
         gmax = float(g[F].max())
         if attempt or not np.isfinite(gmax):
             return None
+        floor = 2.0 * sl * g[F]  # the rounding slack alone: no tighter sweep gets below it
+        if (floor > tol * lower[F]).any() if relative else float(floor.max()) > tol:
+            return None
         # the values were not converged enough for this horizon: sweep on, more tightly
         v, info = solve(1e-3 / max(gmax, 1.0))
     return None  # pragma: no cover - the loop returns

@@ -304,10 +304,13 @@ def _greedy_start(task: Task, W: np.ndarray, safe: np.ndarray, use: np.ndarray, 
               np.asarray(m.row_ptr, np.int64), np.asarray(m.succ, np.int64),
               np.asarray(m.prob, np.float64))
     outside = np.where(W, 0.0, np.inf)
-    # a stiff component keeps the value its sweeps reached: a rough warm start is still one
+    # a stiff component keeps the value its sweeps reached: a rough warm start is still one.
+    # Sweep budget 5e5 state updates per component (measured: with the analysis engine's 5e4
+    # the rough values cost elevators.a-11-9 20 strategy improvements, 0.95 s; with 5e5 one,
+    # 0.15 s; consensus.4-2 0.15 s against 0.44 s with 1e6)
     v, _ = _kernels.topological_solve(None, F, 1.0, outside, maximize=False, row_max=True,
                                       stop=1e-3 * tol, arrays=arrays, stiff=lambda st, vv: vv,
-                                      big="none")
+                                      big="none", budget=500_000)
     sc, _, _, _, _ = _kernels.greedy_residual(None, F, v, 1.0, maximize=False, row_max=True,
                                               arrays=arrays)
     chosen = np.zeros(m.n_pairs, dtype=bool)
