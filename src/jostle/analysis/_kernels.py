@@ -535,11 +535,13 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float, outside: np.ndarray,
 def _layout(ind: Any, Fm: np.ndarray, arr: tuple[np.ndarray, ...], order: np.ndarray
             ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]] | None:
     """The arrays renumbered in component order (:mod:`._kernels_layout`), or None when F's
-    transitions fit the caches; kept on the model for the last F, as its components."""
+    transitions fit the caches (or are too many to copy); kept on the model for the last F, as
+    its components."""
     from jostle.analysis import _kernels_layout
 
     n = len(arr[0]) - 1
-    if len(arr[6]) * (len(order) / max(n, 1)) < _kernels_layout.MIN_ENTRIES:
+    entries = len(arr[6]) * (len(order) / max(n, 1))
+    if not _kernels_layout.MIN_ENTRIES <= entries <= _kernels_layout.MAX_ENTRIES:
         return None
     key = Fm.tobytes()
     got = getattr(ind, "_kernel_layout", None) if ind is not None else None

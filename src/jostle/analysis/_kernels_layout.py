@@ -20,11 +20,16 @@ import numpy as np
 
 from jostle.analysis._kernels import _njit
 
-__all__ = ["MIN_ENTRIES", "renumbered"]
+__all__ = ["MAX_ENTRIES", "MIN_ENTRIES", "renumbered"]
 
 #: renumber only when the set's transitions exceed what the caches hold (the copy costs about
 #: one sweep; below this the original numbering is as fast)
 MIN_ENTRIES = 50_000
+#: and not above this many: the copy doubles the arrays' memory, which a model of millions of
+#: transitions may not have to spare (the 10^6-state grid under a 1.5 GB address-space limit
+#: then failed in its solver's allocations, measured); such models are mostly generated in an
+#: order with locality already (the grid: neighbours at +-1 and +-N)
+MAX_ENTRIES = 2_000_000
 
 
 @_njit(cache=True, nogil=True)
