@@ -543,14 +543,20 @@ def _layout(ind: Any, Fm: np.ndarray, arr: tuple[np.ndarray, ...], order: np.nda
     entries = len(arr[6]) * (len(order) / max(n, 1))
     if not _kernels_layout.MIN_ENTRIES <= entries <= _kernels_layout.MAX_ENTRIES:
         return None
+    return _kept(ind, "_kernel_layout", Fm, arr,
+                 lambda: _kernels_layout.renumbered(arr, order, Fm))
+
+
+def _kept(ind: Any, attr: str, Fm: np.ndarray, arr: tuple[np.ndarray, ...], make: Any) -> Any:
+    """``make()``, kept on the model under ``attr`` for the last (F, arrays) it was made for."""
     key = Fm.tobytes()
-    got = getattr(ind, "_kernel_layout", None) if ind is not None else None
+    got = getattr(ind, attr, None) if ind is not None else None
     if got is not None and got[0] == key and got[1] is arr:
         return got[2]
-    out = _kernels_layout.renumbered(arr, order, Fm)
+    out = make()
     if ind is not None:
         try:
-            object.__setattr__(ind, "_kernel_layout", (key, arr, out))
+            object.__setattr__(ind, attr, (key, arr, out))
         except (AttributeError, TypeError):  # pragma: no cover - slotted models
             pass
     return out
@@ -563,20 +569,13 @@ def _components(ind: Any, Fm: np.ndarray, arr: tuple[np.ndarray, ...]
     Kept on the model for the last F (Pmin solves its time bound and its value on the same F:
     the graph and its components are built once, not twice).
     """
-    key = Fm.tobytes()
-    got = getattr(ind, "_kernel_components", None) if ind is not None else None
-    if got is not None and got[0] == key and got[1] is arr:
-        return got[2]
-    n = len(arr[0]) - 1
-    ptr, adj, loop = _adjacency(n, Fm, arr[0], arr[1], arr[2], arr[4], arr[5], arr[6])
-    order, comp_ptr = _tarjan(n, Fm, ptr, adj)
-    out = (loop, order, comp_ptr)
-    if ind is not None:
-        try:
-            object.__setattr__(ind, "_kernel_components", (key, arr, out))
-        except (AttributeError, TypeError):  # pragma: no cover - slotted models
-            pass
-    return out
+    def make() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        n = len(arr[0]) - 1
+        ptr, adj, loop = _adjacency(n, Fm, arr[0], arr[1], arr[2], arr[4], arr[5], arr[6])
+        order, comp_ptr = _tarjan(n, Fm, ptr, adj)
+        return loop, order, comp_ptr
+
+    return _kept(ind, "_kernel_components", Fm, arr, make)
 
 
 def greedy_residual(ind: Any, F: np.ndarray, v: np.ndarray, cost: float, *, maximize: bool,

@@ -301,12 +301,24 @@ def _near_optimal_time(ind: InducedModel, F: np.ndarray, v: np.ndarray, *, maxim
         if not np.isfinite(g[F]).all():
             continue
         _, _, gp, _, gs = _kernels.greedy_residual(shim, F, g, 1.0, maximize=True)
-        gp += _slack(ind, gs)
-        if not gp < 0.5:
-            continue
-        g_up = g / (1.0 - gp)
-        if d_hard * (1.0 + float(g_up[F].max())) <= delta:
-            return np.asarray(g_up)
+        g_up = accept_time_bound(g, gp + _slack(ind, gs), F, d_hard=d_hard, delta=delta)
+        if g_up is not None:
+            return g_up
+    return None
+
+
+def accept_time_bound(g: np.ndarray, gp: float, F: np.ndarray, *, d_hard: float, delta: float
+                      ) -> np.ndarray | None:
+    """``g / (1 - gp)`` when it certifies the hard side (``d (1 + max) <= delta``), else None.
+
+    ``gp`` is the largest residual ``1 + P_a g - g`` over the near-optimal choices (slack
+    included); below 1/2, ``g / (1 - gp)`` is a super-solution of their largest expected time.
+    """
+    if not gp < 0.5:
+        return None
+    g_up = g / (1.0 - gp)
+    if d_hard * (1.0 + float(g_up[F].max())) <= delta:
+        return np.asarray(g_up)
     return None
 
 

@@ -547,11 +547,9 @@ def _near_optimal_time(ind: InducedModel, F: np.ndarray, v: np.ndarray, pol: Adv
         gs = float(np.abs(g[F]).max()) + 1.0
         tg = 1.0 + sweep(ind, g, maximize=True, allowed_rows=keep_row, allowed_sc=keep_sc)
         gp = float((tg[F] - g[F]).max()) + 16.0 * float(np.finfo(np.float64).eps) * gs
-        if not gp < 0.5:
-            continue
-        g_up = g / (1.0 - gp)
-        if d_hard * (1.0 + float(g_up[F].max())) <= delta:
-            return np.asarray(g_up)
+        g_up = _topo.accept_time_bound(g, gp, F, d_hard=d_hard, delta=delta)
+        if g_up is not None:
+            return g_up
     return None
 
 
