@@ -210,3 +210,30 @@ def test_renumbering_is_a_permutation_of_every_level() -> None:
                     assert b - a == b2 - a2
                     np.testing.assert_array_equal(pos[succ[a:b]], su[a2:b2])
                     np.testing.assert_array_equal(prob[a:b], pr[a2:b2])
+
+
+def test_warm_up_compiles_every_signature_a_solve_uses(monkeypatch: pytest.MonkeyPatch) -> None:
+    # numba compiles one specialisation per argument type, read-only arrays included: a solve
+    # that calls a kernel with a signature warm() did not compile pays the compilation inside
+    # the timed solve (about a second each on a fresh machine; CI's corridor budget failed)
+    from jostle.analysis import _kernels, _kernels_layout, _kernels_pi
+
+    def signatures() -> set[tuple[str, str]]:
+        return {(f"{mod.__name__}.{k}", str(sig)) for mod in (_kernels, _kernels_pi, _kernels_layout)
+                for k, f in vars(mod).items() if hasattr(f, "signatures")
+                for sig in f.signatures}
+
+    _kernels.warm()
+    before = signatures()
+    task = _chain_task(1, n=400)
+    with monkeypatch.context() as m:
+        m.setattr(_topo, "use_kernels", lambda ind: True)
+        m.setattr(_topo, "use_kernels_for", lambda n: True)
+        m.setattr(_kernels_layout, "MIN_ENTRIES", 0)  # the renumbered copy too
+        for adv in ("worst", "best"):
+            ind = induce(task, uniform(task))
+            expected_steps(ind, adversary=adv, tol=TOL)
+            reach_probability(ind, adversary=adv, tol=TOL)
+            reach_probability(ind, adversary=adv, tol=1e-6, relative=True)
+        plan_min_expected(task, tol=TOL)
+    assert signatures() - before == set()

@@ -457,13 +457,31 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
 
 
 # ---------------------------------------------------------------------------------------------
+def ro(a: Any, dtype: Any = None) -> np.ndarray:
+    """A read-only C-contiguous view of ``a`` (copied only to change the dtype or layout).
+
+    Every model array a kernel reads goes through here, so each kernel sees one signature: numba
+    compiles a separate specialisation for read-only and for writable arrays, and the model's
+    own arrays are read-only while warm-up's and computed ones are not.  Mixed, the first real
+    call compiled new specialisations inside the timed solve (about a second each on a fresh
+    machine: the 10^5-state corridor's 1 s CPU budget failed in CI).
+    """
+    v = np.ascontiguousarray(a, dtype=dtype).view()
+    v.flags.writeable = False
+    return v
+
+
+def _w(a: Any, dtype: Any) -> np.ndarray:
+    """A writable C-contiguous copy of a small per-call input (a state mask, a value vector)."""
+    return np.array(a, dtype=dtype, order="C")
+
+
 def _arrays(ind: Any) -> tuple[np.ndarray, ...]:
     m = ind.model
     W = ind.W
-    return (np.asarray(ind.sc_ptr, dtype=np.int64), np.asarray(W.indptr, dtype=np.int64),
-            np.asarray(W.indices, dtype=np.int64), np.asarray(W.data, dtype=np.float64),
-            np.asarray(m.pair_ptr, dtype=np.int64), np.asarray(m.row_ptr, dtype=np.int64),
-            np.asarray(m.succ, dtype=np.int64), np.asarray(m.prob, dtype=np.float64))
+    return (ro(ind.sc_ptr, np.int64), ro(W.indptr, np.int64), ro(W.indices, np.int64),
+            ro(W.data, np.float64), ro(m.pair_ptr, np.int64), ro(m.row_ptr, np.int64),
+            ro(m.succ, np.int64), ro(m.prob, np.float64))
 
 
 def _cached_arrays(ind: Any) -> tuple[np.ndarray, ...]:
@@ -502,7 +520,7 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float, outside: np.ndarray,
     arr = arrays if arrays is not None else _cached_arrays(ind)
     rmax = maximize if row_max is None else row_max
     n = len(arr[0]) - 1
-    Fm = np.ascontiguousarray(F, dtype=np.bool_)
+    Fm = _w(F, np.bool_)
     loop, order, comp_ptr = _components(ind, Fm, arr)
     v = np.where(Fm, 0.0, outside).astype(np.float64)
     info = {"components": len(comp_ptr) - 1, "sweeps": 0, "stiff": 0,
@@ -586,8 +604,7 @@ def greedy_residual(ind: Any, F: np.ndarray, v: np.ndarray, cost: float, *, maxi
     rmax = maximize if row_max is None else row_max
     sc = arr[0][:-1].copy()
     rows = arr[4][:-1].copy()
-    dp, dm, scale = _greedy(len(arr[0]) - 1, np.ascontiguousarray(F, dtype=np.bool_),
-                            np.ascontiguousarray(v, dtype=np.float64), float(cost),
+    dp, dm, scale = _greedy(len(arr[0]) - 1, _w(F, np.bool_), _w(v, np.float64), float(cost),
                             bool(maximize), bool(rmax), *arr, sc, rows)
     return sc, rows, float(dp), float(dm), float(scale)
 
@@ -601,17 +618,15 @@ def attractor(ind: Any, target: np.ndarray, ok: np.ndarray, row_need: np.ndarray
         m = ind.model
         rT = ind.rowsT
         wT = ind.WT
-        got = (np.asarray(rT.indptr, dtype=np.int64), np.asarray(rT.indices, dtype=np.int64),
-               np.asarray(m.row_pair, dtype=np.int64), np.asarray(wT.indptr, dtype=np.int64),
-               np.asarray(wT.indices, dtype=np.int64), np.asarray(ind.sc_state, dtype=np.int64))
+        got = (ro(rT.indptr, np.int64), ro(rT.indices, np.int64), ro(m.row_pair, np.int64),
+               ro(wT.indptr, np.int64), ro(wT.indices, np.int64), ro(ind.sc_state, np.int64))
         try:
             object.__setattr__(ind, "_kernel_reverse", got)
         except (AttributeError, TypeError):  # pragma: no cover - slotted models
             pass
-    return _attractor(ind.n_states, np.array(target, dtype=np.bool_),
-                      np.ascontiguousarray(ok, dtype=np.bool_), *got,
-                      np.asarray(row_need, dtype=np.int64), np.asarray(pair_need, dtype=np.int64),
-                      np.asarray(sc_need, dtype=np.int64), np.asarray(st_need, dtype=np.int64))
+    return _attractor(ind.n_states, _w(target, np.bool_), _w(ok, np.bool_), *got,
+                      _w(row_need, np.int64), _w(pair_need, np.int64), _w(sc_need, np.int64),
+                      _w(st_need, np.int64))
 
 
 def warm() -> None:
@@ -619,20 +634,21 @@ def warm() -> None:
     if not _HAVE:
         return
     i64 = np.int64
-    sc_ptr = np.array([0, 1, 2], i64)
-    w_ptr = np.array([0, 1, 2], i64)
-    w_idx = np.array([0, 1], i64)
-    w_val = np.array([1.0, 1.0])
-    pair_ptr = np.array([0, 1, 2], i64)
-    row_ptr = np.array([0, 2, 3], i64)
-    succ = np.array([0, 1, 1], i64)
-    prob = np.array([0.5, 0.5, 1.0])
+    # the model's arrays read-only, as _arrays gives them (one signature per kernel: ro)
+    sc_ptr = ro([0, 1, 2], i64)
+    w_ptr = ro([0, 1, 2], i64)
+    w_idx = ro([0, 1], i64)
+    w_val = ro([1.0, 1.0], np.float64)
+    pair_ptr = ro([0, 1, 2], i64)
+    row_ptr = ro([0, 2, 3], i64)
+    succ = ro([0, 1, 1], i64)
+    prob = ro([0.5, 0.5, 1.0], np.float64)
     F = np.array([True, False])
     ptr, adj, loop = _adjacency(2, F, sc_ptr, w_ptr, w_idx, pair_ptr, row_ptr, succ)
     order, comp_ptr = _tarjan(2, F, ptr, adj)
     v = np.zeros(2)
-    _topological(2, F, v, 1.0, True, True, 1e-12, 1e-15, 100, 1000, 1000, 1, 0, order, comp_ptr, loop, sc_ptr,
-                 w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
+    _topological(2, F, v, 1.0, True, True, 1e-12, 1e-15, 100, 1000, 1000, 1, 0, order,
+                 comp_ptr, loop, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
     from jostle.analysis._kernels_pi import _improve, _policy_system
 
     first = np.array([0], i64)
@@ -646,6 +662,6 @@ def warm() -> None:
 
     warm_layout()
     one = np.ones(2, i64)
-    _attractor(2, np.array([False, True]), np.ones(2, np.bool_), np.array([0, 1, 3], i64),
-               np.array([0, 0, 1], i64), np.array([0, 1], i64), np.array([0, 1, 2], i64),
-               np.array([0, 1], i64), np.array([0, 1], i64), one, one, one, one)
+    _attractor(2, np.array([False, True]), np.ones(2, np.bool_), ro([0, 1, 3], i64),
+               ro([0, 0, 1], i64), ro([0, 1], i64), ro([0, 1, 2], i64), ro([0, 1], i64),
+               ro([0, 1], i64), one, one, one, one)

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from jostle.analysis._kernels import _njit
+from jostle.analysis._kernels import _njit, ro
 
 __all__ = ["MAX_ENTRIES", "MIN_ENTRIES", "renumbered"]
 
@@ -100,12 +100,12 @@ def renumbered(arr: tuple[np.ndarray, ...], order: np.ndarray, Fm: np.ndarray
     rest = np.flatnonzero(~Fm).astype(np.int64)
     perm = np.concatenate([np.asarray(order, dtype=np.int64), rest])
     out = _renumber(perm, *arr)
-    return perm, out[0], tuple(out[1:])
+    return perm, out[0], tuple(ro(a) for a in out[1:])
 
 
 def warm() -> None:
     """Compile (or load from numba's cache) the renumbering kernel on a two-state model."""
     i64 = np.int64
-    two = np.array([0, 1, 2], i64)
-    _renumber(np.array([1, 0], i64), two, two, np.array([0, 1], i64), np.array([1.0, 1.0]),
-              two, np.array([0, 2, 3], i64), np.array([0, 1, 1], i64), np.array([0.5, 0.5, 1.0]))
+    two = ro([0, 1, 2], i64)
+    _renumber(np.array([1, 0], i64), two, two, ro([0, 1], i64), ro([1.0, 1.0], np.float64),
+              two, ro([0, 2, 3], i64), ro([0, 1, 1], i64), ro([0.5, 0.5, 1.0], np.float64))

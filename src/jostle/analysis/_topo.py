@@ -373,8 +373,9 @@ def _near_optimal(ind: InducedModel, v: np.ndarray, *, maximize: bool, delta: fl
     rent = np.repeat(keep_row, rlen)
     row_ptr2 = np.concatenate([[0], np.cumsum(rlen[keep_row])])
     i64 = np.int64
-    return (sc_ptr2.astype(i64), w_ptr2.astype(i64), w_idx[ent], w_val[ent],
-            pair_ptr2.astype(i64), row_ptr2.astype(i64), succ[rent], prob[rent])
+    ro = _kernels.ro
+    return (ro(sc_ptr2, i64), ro(w_ptr2, i64), ro(w_idx[ent], i64), ro(w_val[ent], np.float64),
+            ro(pair_ptr2, i64), ro(row_ptr2, i64), ro(succ[rent], i64), ro(prob[rent], np.float64))
 
 
 def _method(info: dict[str, int]) -> str:

@@ -250,11 +250,13 @@ def _compiled_attractor(task: Task) -> Any:
     from jostle.analysis import _kernels
 
     i64 = np.int64
+    ro = _kernels.ro  # the structure read-only, the counters writable (kernels.attractor's)
     rT = sp.csr_array(m.rows.T)
-    rt_ptr, rt_idx = np.asarray(rT.indptr, i64), np.asarray(rT.indices, i64)
-    row_pair = np.asarray(m.row_pair, i64)
+    rt_ptr, rt_idx = ro(rT.indptr, i64), ro(rT.indices, i64)
+    row_pair = ro(m.row_pair, i64)
     ident = np.arange(m.n_pairs + 1, dtype=i64)
-    pair_state = np.asarray(m.pair_state, i64)
+    wt_ptr, wt_idx = ro(ident, i64), ro(ident[:-1], i64)
+    pair_state = ro(m.pair_state, i64)
     ones_rows = np.ones(m.n_rows, i64)
     pair_need = np.diff(np.asarray(m.pair_ptr, i64))
     st_need = np.ones(m.n_states, i64)
@@ -262,8 +264,9 @@ def _compiled_attractor(task: Task) -> Any:
 
     def run(goal: np.ndarray, W: np.ndarray, safe: np.ndarray) -> np.ndarray:
         sc_need = np.where(safe, 1, big).astype(i64)
-        inside, _, _, _ = _kernels._attractor(m.n_states, goal.copy(), W, rt_ptr, rt_idx,
-                                              row_pair, ident, ident[:-1], pair_state,
+        inside, _, _, _ = _kernels._attractor(m.n_states, np.array(goal, dtype=np.bool_),
+                                              np.array(W, dtype=np.bool_), rt_ptr, rt_idx,
+                                              row_pair, wt_ptr, wt_idx, pair_state,
                                               ones_rows, pair_need, sc_need, st_need)
         return inside
     return run
@@ -298,11 +301,11 @@ def _greedy_start(task: Task, W: np.ndarray, safe: np.ndarray, use: np.ndarray, 
     cnt = np.bincount(ps[pairs], minlength=m.n_states)
     if (cnt[F] == 0).any():
         return None
-    arrays = (np.concatenate([[0], np.cumsum(cnt)]).astype(np.int64),
-              np.arange(len(pairs) + 1, dtype=np.int64), pairs.astype(np.int64),
-              np.ones(len(pairs)), np.asarray(m.pair_ptr, np.int64),
-              np.asarray(m.row_ptr, np.int64), np.asarray(m.succ, np.int64),
-              np.asarray(m.prob, np.float64))
+    ro = _kernels.ro  # read-only, as the analysis engine's arrays (one kernel signature)
+    arrays = (ro(np.concatenate([[0], np.cumsum(cnt)]), np.int64),
+              ro(np.arange(len(pairs) + 1), np.int64), ro(pairs, np.int64),
+              ro(np.ones(len(pairs)), np.float64), ro(m.pair_ptr, np.int64),
+              ro(m.row_ptr, np.int64), ro(m.succ, np.int64), ro(m.prob, np.float64))
     outside = np.where(W, 0.0, np.inf)
     # a stiff component keeps the value its sweeps reached: a rough warm start is still one.
     # Sweep budget 5e5 state updates per component (measured: with the analysis engine's 5e4
