@@ -119,8 +119,8 @@ def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bo
     n_f = int(F.sum())
 
     def solve(states: np.ndarray, v: np.ndarray) -> np.ndarray:
-        # where some adversary is improper (the best case: it may loop forever) the engine's own
-        # policy iteration, with its allowed choices and proper warm start, handles the component
+        # a large expected-steps component: the whole-set engine, with its allowed choices,
+        # proper warm start and the solvers tuned on such shapes
         if 2 * len(states) >= n_f and cost > 0:
             mask = np.zeros(ind.n_states, dtype=bool)
             mask[states] = True

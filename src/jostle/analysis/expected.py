@@ -311,9 +311,10 @@ def reach_probability(
         For Pmax only where the maybe set has no end component (else ParameterError).
     qual : Qualitative, optional
     relative : bool
-        Relative gap: the model is solved to the absolute gap ``tol`` first, then again to
-        ``tol / 4`` times its smallest positive value until every state meets the relative gap
-        (at most three rounds).
+        Relative gap: certified in one pass by the compiled engine where it runs and the
+        smallest values are well above its rounding slack; otherwise the model is solved to the
+        absolute gap ``tol`` first, then again to ``tol / 4`` times its smallest positive value
+        until every state meets the relative gap (at most three rounds).
 
     Raises
     ------
@@ -353,12 +354,10 @@ def reach_probability(
     lower = v.copy()
     upper = v.copy()
     method = "qualitative"
-    if not exact and max_iter > 0 and F.any() and _topo.use_kernels(ind):
-        got = _topo.reach(ind, F, outside, tol=tol, sc0=sc0, row0=row0)
-        if got is not None:
-            v, pol, lower, upper, method = got
-            return ReachProbability(v, lower, upper, "worst", pol, method, 0, True, tol,
-                                    ind.start, ind.state_names, None)
+    if not exact and max_iter > 0:
+        fast = _kernel_reach(ind, q, adversary="worst", tol=tol, relative=False)
+        if fast is not None:
+            return fast
     if F.any():
         v, pol, it = policy_iteration(ind, F, 0.0, outside, maximize=False, sc0=sc0, row0=row0,
                                        max_iter=max_iter)
@@ -382,22 +381,21 @@ def reach_probability(
                             ind.state_names, None)
 
 
-def _kernel_reach(ind: InducedModel, q: Qualitative, *, adversary: str, tol: float
-                  ) -> ReachProbability | None:
-    """Pmin or Pmax to the relative gap ``tol`` by the compiled engine alone, or None."""
+def _kernel_reach(ind: InducedModel, q: Qualitative, *, adversary: str, tol: float,
+                  relative: bool) -> ReachProbability | None:
+    """Pmin or Pmax by the compiled engine alone (:func:`jostle.analysis._topo.reach`), or None
+    without the kernels, with nothing to solve, or when its certificate misses ``tol``."""
     if adversary == "best":
         from jostle.analysis.maxreach import fast_max_reach
 
-        if not np.asarray(q.possible & ~q.almost_sure_some).any():
-            return None
-        return fast_max_reach(ind, q, tol=tol, relative=True)
+        return fast_max_reach(ind, q, tol=tol, relative=relative)
     one = q.almost_sure
     F = q.positive & ~one
-    if not F.any():
+    if not F.any() or not _topo.use_kernels(ind):
         return None
     sc0, row0 = default_policy(ind)
     got = _topo.reach(ind, F, np.where(one, 1.0, 0.0), tol=tol, sc0=sc0, row0=row0,
-                      relative=True)
+                      relative=relative)
     if got is None:
         return None
     v, pol, lower, upper, method = got
@@ -438,8 +436,8 @@ def _relative_reach(ind: InducedModel, *, adversary: str, tol: float, max_iter: 
                     qual: Qualitative | None) -> ReachProbability:
     """:func:`reach_probability` to a relative gap, by rounds of absolute gaps (its docstring)."""
     q = qual if qual is not None else qualitative(ind)
-    if max_iter > 0 and _topo.use_kernels(ind):  # the compiled engine certifies it directly
-        fast = _kernel_reach(ind, q, adversary=adversary, tol=tol)
+    if max_iter > 0:  # the compiled engine certifies it directly, where it runs
+        fast = _kernel_reach(ind, q, adversary=adversary, tol=tol, relative=True)
         if fast is not None:
             return replace(fast, method=fast.method + f" (relative gap {tol:g})")
     abs_tol = tol
