@@ -560,12 +560,65 @@ def test_relative_gap_gives_small_probabilities_their_digits(
         np.testing.assert_allclose(r.values[2:], 1.0, rtol=1e-6)
 
 
-def test_relative_gap_below_rounding_is_refused() -> None:
+def test_relative_gap_below_rounding_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
     # 2^-59 = 1.7e-18 with a relative gap of 1e-9 needs an absolute one of 4e-28, far below
-    # the double-precision residual's rounding slack: a ConvergenceError, never a wrong bracket
+    # the scalar certificate's rounding slack (the NumPy engine's): a ConvergenceError, never a
+    # wrong bracket
+    from jostle.analysis import _topo
+
     ind = _stalling_chain(60, 0.1)
+    monkeypatch.setattr(_topo, "use_kernels", lambda ind: False)
     with pytest.raises(ConvergenceError, match="relative certified gap"):
         reach_probability(ind, tol=1e-9, relative=True)
+
+
+def test_relative_gap_at_tiny_values_by_per_state_residuals(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # the compiled engine's per-state certificate (_topo._per_state_bracket): each state's
+    # residual and rounding at its own scale, accumulated along the paths, so 2^-59 is certified
+    # to 1e-9 relative; the exact values (2^-(i-1)) lie in every bracket.  A relative gap of
+    # 1e-14, below the per-state rounding (about 60 states times K eps), is still refused
+    pytest.importorskip("numba")
+    from jostle.analysis import _topo
+
+    ind = _stalling_chain(60, 0.1)
+    monkeypatch.setattr(_topo, "use_kernels", lambda ind: True)
+    r = reach_probability(ind, tol=1e-9, relative=True)
+    assert "per-state" in r.method, r.method
+    exact = np.array([float(x) for x in reach_probability(ind, exact=True).exact])
+    inner = np.arange(2, 62)
+    np.testing.assert_array_equal(exact[inner], 2.0 ** -(inner - 1.0))
+    assert ((r.lower <= exact) & (exact <= r.upper)).all()
+    assert ((r.upper - r.lower)[inner] <= 1e-9 * r.lower[inner]).all()
+    with pytest.raises(ConvergenceError, match="relative certified gap"):
+        reach_probability(ind, tol=1e-14, relative=True)
+
+
+def test_per_state_relative_bracket_holds_the_brute_force_on_random_models(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # the per-state certificate on 120 random models (end components, self-loops, mixed
+    # pairs), both adversaries: every bracket holds the exact value of the brute force over
+    # every deterministic adversary, and is within the relative gap asked for
+    pytest.importorskip("numba")
+    from jostle.analysis import _topo
+
+    monkeypatch.setattr(_topo, "use_kernels", lambda ind: True)
+    per_state = 0
+    for seed in range(120):
+        ind = _random_ind(seed)
+        if count_policies(ind) > 3000:
+            continue
+        ref = reference(ind, exact=True)
+        for adversary, exact in (("worst", ref.p_min), ("best", ref.p_max)):
+            r = reach_probability(ind, adversary=adversary, tol=1e-8, relative=True)
+            per_state += "per-state" in r.method
+            pos = r.upper > 0
+            assert ((r.upper - r.lower)[pos] <= 1e-8 * r.lower[pos]).all(), (seed, adversary)
+            slack = Fraction(1, 10**12)  # the float model's rounding of the task's fractions
+            for s in range(ind.n_states):
+                assert Fraction(r.lower[s]) <= exact[s] * (1 + slack), (seed, adversary, s)
+                assert Fraction(r.upper[s]) >= exact[s] * (1 - slack), (seed, adversary, s)
+    assert per_state >= 40, per_state
 
 
 def test_relative_gap_is_validated_and_refused_honestly() -> None:

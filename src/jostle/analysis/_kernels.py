@@ -31,7 +31,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["attractor", "available", "greedy_residual", "topological_solve", "warm"]
+__all__ = ["attractor", "available", "greedy_residual", "greedy_residuals", "topological_solve",
+           "warm"]
 
 def _plain(*args: Any, **kwargs: Any) -> Any:
     """Stand-in for ``numba.njit`` without numba: the kernels run as (slow) Python."""
@@ -72,7 +73,7 @@ BIG_SWEEP_BUDGET = 1_000_000
 _BIG_MODES = {"none": 0, "half": 1, "all": 2}
 
 
-@_njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True, inline="always")
 def _value(s: int, v: np.ndarray, maximize: bool, row_max: bool, sc_ptr: np.ndarray, w_ptr: np.ndarray,
            w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray, row_ptr: np.ndarray,
            succ: np.ndarray, prob: np.ndarray) -> float:
@@ -102,8 +103,8 @@ def _value(s: int, v: np.ndarray, maximize: bool, row_max: bool, sc_ptr: np.ndar
     return best
 
 
-@_njit(cache=True, nogil=True)
-def _value_local(s: int, v: np.ndarray, cost: float, maximize: bool, row_max: bool, sc_ptr: np.ndarray,
+@_njit(cache=True, nogil=True, inline="always")
+def _value_local(s: int, v: np.ndarray, cost: np.ndarray, maximize: bool, row_max: bool, sc_ptr: np.ndarray,
                  w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray,
                  row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray) -> float:
     """Gauss-Seidel update with the self-loop solved: ``best_c (cost + R_c) / (1 - S_c)``.
@@ -146,9 +147,9 @@ def _value_local(s: int, v: np.ndarray, cost: float, maximize: bool, row_max: bo
         if S >= 1.0 - 1e-15:
             # the chosen rows stay put: no self-loop to solve, so one plain Bellman step (a
             # stale low value must still rise, or a cheaper row elsewhere is never found)
-            val = cost + z + S * v[s]
+            val = cost[s] + z + S * v[s]
         else:
-            val = (cost + z) / (1.0 - S)
+            val = (cost[s] + z) / (1.0 - S)
         found = True
         if (maximize and val > best) or (not maximize and val < best):
             best = val
@@ -266,7 +267,7 @@ def _tarjan(n: int, F: np.ndarray, ptr: np.ndarray, adj: np.ndarray
 
 
 @_njit(cache=True, nogil=True)
-def _solve_component(states: np.ndarray, v: np.ndarray, cost: float, maximize: bool, row_max: bool,
+def _solve_component(states: np.ndarray, v: np.ndarray, cost: np.ndarray, maximize: bool, row_max: bool,
                      stop: float, rtol: float, max_sweeps: int, budget: int, sc_ptr: np.ndarray,
                      w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray,
                      pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
@@ -324,7 +325,7 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: float, maximize: b
 
 
 @_njit(cache=True, nogil=True)
-def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: float, maximize: bool, row_max: bool,
+def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: np.ndarray, maximize: bool, row_max: bool,
                  stop: float, rtol: float, max_sweeps: int, budget: int, big_budget: int,
                  big_mode: int, start: int, order: np.ndarray, comp_ptr: np.ndarray,
                  loop: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray,
@@ -338,7 +339,7 @@ def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: float, maximize: bo
         a, b = comp_ptr[i], comp_ptr[i + 1]
         if b - a == 1 and not loop[order[a]]:
             s = order[a]
-            v[s] = cost + _value(s, v, maximize, row_max, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr,
+            v[s] = cost[s] + _value(s, v, maximize, row_max, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr,
                                  succ, prob)
             continue
         # a component the caller hands to its whole-set policy iteration (``big``: 2 every
@@ -354,13 +355,18 @@ def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: float, maximize: bo
 
 
 @_njit(cache=True, nogil=True)
-def _greedy(n: int, F: np.ndarray, v: np.ndarray, cost: float, maximize: bool, row_max: bool,
+def _greedy(n: int, F: np.ndarray, v: np.ndarray, cost: np.ndarray, maximize: bool, row_max: bool,
             sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray,
             pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray,
-            sc_choice: np.ndarray, row_choice: np.ndarray) -> tuple[float, float, float]:
+            sc_choice: np.ndarray, row_choice: np.ndarray, res: np.ndarray, loc: np.ndarray
+            ) -> tuple[float, float, float]:
     """Greedy adversary w.r.t. ``v`` on F (first best wins) and residuals of ``T v - v``.
 
-    Returns ``(d+, d-, max |v| on F)``; ``sc_choice`` and ``row_choice`` are written in place.
+    Returns ``(d+, d-, max |v| on F)``; ``sc_choice`` and ``row_choice`` are written in place,
+    and so are, per state of F, the residual ``res[s] = cost[s] + (T v)(s) - v[s]`` and
+    ``loc[s]``, the scale of its rounding error: ``max(|(T v)(s)|, |v[s]|)`` when no successor
+    value is negative (each product then errs relative to itself, so the best of them does
+    too), else the largest ``|v|`` at ``s`` and its successors.
     """
     inf = np.inf
     dp = 0.0
@@ -371,6 +377,8 @@ def _greedy(n: int, F: np.ndarray, v: np.ndarray, cost: float, maximize: bool, r
             continue
         best = -inf if maximize else inf
         bc = sc_ptr[s]
+        big = abs(v[s])
+        neg = False
         for c in range(sc_ptr[s], sc_ptr[s + 1]):
             z = 0.0
             for e in range(w_ptr[c], w_ptr[c + 1]):
@@ -380,7 +388,12 @@ def _greedy(n: int, F: np.ndarray, v: np.ndarray, cost: float, maximize: bool, r
                 for r in range(pair_ptr[p], pair_ptr[p + 1]):
                     q = 0.0
                     for k in range(row_ptr[r], row_ptr[r + 1]):
-                        q += prob[k] * v[succ[k]]
+                        x = v[succ[k]]
+                        q += prob[k] * x
+                        if abs(x) > big:
+                            big = abs(x)
+                        if x < 0.0:
+                            neg = True
                     if (row_max and q > bq) or (not row_max and q < bq):
                         bq = q
                         br = r
@@ -390,7 +403,9 @@ def _greedy(n: int, F: np.ndarray, v: np.ndarray, cost: float, maximize: bool, r
                 best = z
                 bc = c
         sc_choice[s] = bc
-        d = cost + best - v[s]
+        d = cost[s] + best - v[s]
+        res[s] = d
+        loc[s] = big if neg else max(abs(best), abs(v[s]))
         if d > dp:
             dp = d
         if -d > dm:
@@ -476,6 +491,17 @@ def _w(a: Any, dtype: Any) -> np.ndarray:
     return np.array(a, dtype=dtype, order="C")
 
 
+def _cost(cost: float | np.ndarray, n: int) -> np.ndarray:
+    """The cost per state as the kernels take it: a writable float64 vector of length ``n``
+    (a scalar is the same cost at every state)."""
+    if np.ndim(cost) == 0:
+        return np.full(n, float(cost))
+    c = _w(cost, np.float64)
+    if c.shape != (n,):
+        raise ValueError(f"cost vector of shape {c.shape}, expected ({n},)")
+    return c
+
+
 def _arrays(ind: Any) -> tuple[np.ndarray, ...]:
     m = ind.model
     W = ind.W
@@ -495,7 +521,7 @@ def _cached_arrays(ind: Any) -> tuple[np.ndarray, ...]:
     return got
 
 
-def topological_solve(ind: Any, F: np.ndarray, cost: float, outside: np.ndarray, *,
+def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside: np.ndarray, *,
                       maximize: bool, stop: float, rtol: float = 4 * _EPS,
                       max_sweeps: int = 20_000, budget: int = SWEEP_BUDGET,
                       big_budget: int = BIG_SWEEP_BUDGET, big: str = "half", stiff: Any = None,
@@ -508,7 +534,8 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float, outside: np.ndarray,
     same) that of the row level: a robot minimising over actions against an adversary
     maximising over rows is ``maximize=False, row_max=True`` over ``arrays`` whose sensor
     choices are the actions (:func:`jostle.planning.optimal.plan_min_expected`).  ``outside``
-    gives the fixed values off F (``inf`` allowed).  ``stiff(states, v)`` solves a component the
+    gives the fixed values off F (``inf`` allowed); ``cost`` is one cost per step or a vector
+    of one per state.  ``stiff(states, v)`` solves a component the
     sweeps give up on (``v`` holds every value the component depends on) and returns the new
     ``v``; without it a stiff component ends the pass and ``info["stiff"]`` is 1.  Returns
     ``(v, info)`` with counts of components, sweeps and stiff components.  ``budget`` is the
@@ -523,18 +550,20 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float, outside: np.ndarray,
     Fm = _w(F, np.bool_)
     loop, order, comp_ptr = _components(ind, Fm, arr)
     v = np.where(Fm, 0.0, outside).astype(np.float64)
+    cv = _cost(cost, n)
     info = {"components": len(comp_ptr) - 1, "sweeps": 0, "stiff": 0,
             "largest": int(np.diff(comp_ptr).max()) if len(comp_ptr) > 1 else 0}
     # large sets: sweep a copy renumbered in component order (cache-friendly; same values)
     lay = _layout(ind, Fm, arr, order)
     if lay is None:
-        karr, korder, kloop, kF, kv = arr, order, loop, Fm, v
+        karr, korder, kloop, kF, kv, kc = arr, order, loop, Fm, v, cv
     else:
         perm, pos, karr = lay
         korder, kloop, kF, kv = np.arange(len(order), dtype=np.int64), loop[perm], Fm[perm], v[perm]
+        kc = cv[perm]
     start = 0
     while True:
-        status, i, k = _topological(n, kF, kv, float(cost), bool(maximize), bool(rmax),
+        status, i, k = _topological(n, kF, kv, kc, bool(maximize), bool(rmax),
                                     float(stop), float(rtol), int(max_sweeps), int(budget),
                                     int(big_budget), _BIG_MODES[big], start, korder,
                                     comp_ptr, kloop, *karr)
@@ -596,17 +625,33 @@ def _components(ind: Any, Fm: np.ndarray, arr: tuple[np.ndarray, ...]
     return _kept(ind, "_kernel_components", Fm, arr, make)
 
 
-def greedy_residual(ind: Any, F: np.ndarray, v: np.ndarray, cost: float, *, maximize: bool,
-                    row_max: bool | None = None, arrays: tuple[np.ndarray, ...] | None = None
+def greedy_residual(ind: Any, F: np.ndarray, v: np.ndarray, cost: float | np.ndarray, *,
+                    maximize: bool, row_max: bool | None = None,
+                    arrays: tuple[np.ndarray, ...] | None = None
                     ) -> tuple[np.ndarray, np.ndarray, float, float, float]:
     """(sensor choice per state, row per pair, d+, d-, max |v| on F) of the greedy choices."""
+    sc, rows, dp, dm, scale, _, _ = greedy_residuals(ind, F, v, cost, maximize=maximize,
+                                                     row_max=row_max, arrays=arrays)
+    return sc, rows, dp, dm, scale
+
+
+def greedy_residuals(ind: Any, F: np.ndarray, v: np.ndarray, cost: float | np.ndarray, *,
+                     maximize: bool, row_max: bool | None = None,
+                     arrays: tuple[np.ndarray, ...] | None = None
+                     ) -> tuple[np.ndarray, np.ndarray, float, float, float, np.ndarray,
+                                np.ndarray]:
+    """:func:`greedy_residual` and, per state of F, the residual ``cost + T v - v`` and the
+    largest ``|v|`` at the state and its successors (0 off F)."""
     arr = arrays if arrays is not None else _cached_arrays(ind)
     rmax = maximize if row_max is None else row_max
+    n = len(arr[0]) - 1
     sc = arr[0][:-1].copy()
     rows = arr[4][:-1].copy()
-    dp, dm, scale = _greedy(len(arr[0]) - 1, _w(F, np.bool_), _w(v, np.float64), float(cost),
-                            bool(maximize), bool(rmax), *arr, sc, rows)
-    return sc, rows, float(dp), float(dm), float(scale)
+    res = np.zeros(n)
+    loc = np.zeros(n)
+    dp, dm, scale = _greedy(n, _w(F, np.bool_), _w(v, np.float64), _cost(cost, n),
+                            bool(maximize), bool(rmax), *arr, sc, rows, res, loc)
+    return sc, rows, float(dp), float(dm), float(scale), res, loc
 
 
 def attractor(ind: Any, target: np.ndarray, ok: np.ndarray, row_need: np.ndarray,
@@ -647,17 +692,18 @@ def warm() -> None:
     ptr, adj, loop = _adjacency(2, F, sc_ptr, w_ptr, w_idx, pair_ptr, row_ptr, succ)
     order, comp_ptr = _tarjan(2, F, ptr, adj)
     v = np.zeros(2)
-    _topological(2, F, v, 1.0, True, True, 1e-12, 1e-15, 100, 1000, 1000, 1, 0, order,
+    one_c = np.ones(2)
+    _topological(2, F, v, one_c, True, True, 1e-12, 1e-15, 100, 1000, 1000, 1, 0, order,
                  comp_ptr, loop, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
     from jostle.analysis._kernels_pi import _improve, _policy_system
 
     first = np.array([0], i64)
-    _policy_system(first, np.array([0, -1], i64), v, 1.0, sc_ptr[:-1].copy(),
+    _policy_system(first, np.array([0, -1], i64), v, one_c, sc_ptr[:-1].copy(),
                    pair_ptr[:-1].copy(), w_ptr, w_idx, w_val, row_ptr, succ, prob)
     _improve(first, v, True, sc_ptr[:-1].copy(), pair_ptr[:-1].copy(), sc_ptr, w_ptr, w_idx,
              w_val, pair_ptr, row_ptr, succ, prob)
-    _greedy(2, F, v, 1.0, True, True, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob,
-            sc_ptr[:-1].copy(), pair_ptr[:-1].copy())
+    _greedy(2, F, v, one_c, True, True, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ,
+            prob, sc_ptr[:-1].copy(), pair_ptr[:-1].copy(), np.zeros(2), np.zeros(2))
     from jostle.analysis._kernels_layout import warm as warm_layout
 
     warm_layout()

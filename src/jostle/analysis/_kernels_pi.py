@@ -12,13 +12,13 @@ from typing import Any
 
 import numpy as np
 
-from jostle.analysis._kernels import _cached_arrays, _greedy, _njit
+from jostle.analysis._kernels import _cached_arrays, _cost, _greedy, _njit
 
 __all__ = ["component_policy_iteration"]
 
 
 @_njit(cache=True, nogil=True)
-def _policy_system(states: np.ndarray, local: np.ndarray, v: np.ndarray, cost: float,
+def _policy_system(states: np.ndarray, local: np.ndarray, v: np.ndarray, cost: np.ndarray,
                    sc_choice: np.ndarray, row_choice: np.ndarray, w_ptr: np.ndarray,
                    w_idx: np.ndarray, w_val: np.ndarray, row_ptr: np.ndarray,
                    succ: np.ndarray, prob: np.ndarray
@@ -38,7 +38,9 @@ def _policy_system(states: np.ndarray, local: np.ndarray, v: np.ndarray, cost: f
     ii = np.empty(nnz, dtype=np.int64)
     jj = np.empty(nnz, dtype=np.int64)
     xx = np.empty(nnz, dtype=np.float64)
-    rhs = np.full(m, cost)
+    rhs = np.empty(m)
+    for j in range(m):
+        rhs[j] = cost[states[j]]
     z = 0
     for j in range(m):
         c = sc_choice[states[j]]
@@ -120,7 +122,8 @@ def _improve(states: np.ndarray, v: np.ndarray, maximize: bool, sc_choice: np.nd
     return switched
 
 
-def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray, cost: float, *,
+def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray,
+                               cost: float | np.ndarray, *,
                                maximize: bool, sc_choice: np.ndarray, row_choice: np.ndarray,
                                max_iter: int = 1000, greedy_start: bool = False,
                                residual_below: float | None = None
@@ -146,8 +149,9 @@ def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray, cost
     local[states] = np.arange(k)
     if greedy_start:  # greedy w.r.t. the values the sweeps reached (every policy proper here)
         _improve(states, v, bool(maximize), sc_choice, row_choice, *arr)
+    cv = _cost(cost, ind.n_states)
     for it in range(1, max_iter + 1):
-        ii, jj, xx, rhs = _policy_system(states, local, v, float(cost), sc_choice, row_choice,
+        ii, jj, xx, rhs = _policy_system(states, local, v, cv, sc_choice, row_choice,
                                          arr[1], arr[2], arr[3], arr[5], arr[6], arr[7])
         A = sp.csc_array(sp.eye_array(k, format="csc")
                          - sp.csc_array((xx, (ii, jj)), shape=(k, k)))
@@ -158,8 +162,9 @@ def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray, cost
         if residual_below is not None:
             mask = np.zeros(ind.n_states, dtype=np.bool_)
             mask[states] = True
-            dp, _, _ = _greedy(ind.n_states, mask, v, float(cost), True, True, *arr,
-                               sc_choice.copy(), row_choice.copy())
+            dp, _, _ = _greedy(ind.n_states, mask, v, cv, True, True, *arr,
+                               sc_choice.copy(), row_choice.copy(), np.zeros(ind.n_states),
+                               np.zeros(ind.n_states))
             if dp < residual_below:
                 return v, it
         if _improve(states, v, bool(maximize), sc_choice, row_choice, *arr) == 0:

@@ -210,6 +210,16 @@ def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
                                 all_proper=True))
 
     v, info = solve(1e-6)
+    if relative:  # per-state residuals: the relative gap at tiny values (below)
+        for attempt in range(2):
+            got = _per_state_bracket(ind, F, v, maximize=maximize, tol=tol)
+            if got is not None:
+                lower, upper, sc, rows = got
+                if bool((upper[F] - lower[F] <= tol * lower[F]).all()):
+                    return (np.clip(v, lower, upper), AdversaryPolicy(sc, rows), lower, upper,
+                            _method(info) + "+per-state residual certificate")
+            if attempt == 0:
+                v, info = solve(1e-4)
     for attempt in range(2):
         sc, rows, dp, dm, scale = _kernels.greedy_residual(ind, F, v, 0.0, maximize=maximize)
         sl = _slack(ind, scale)
@@ -241,6 +251,81 @@ def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
         # the values were not converged enough for this horizon: sweep on, more tightly
         v, info = solve(1e-3 / max(gmax, 1.0))
     return None  # pragma: no cover - the loop returns
+
+
+def _row_terms(ind: InducedModel) -> int:
+    """``K + 4`` of the module docstring: the most products in one Bellman value, plus four."""
+    m = ind.model
+    return int(np.diff(m.row_ptr).max(initial=1)) + int(np.diff(ind.W.indptr).max(initial=1)) + 4
+
+
+def _per_state_bracket(ind: InducedModel, F: np.ndarray, v: np.ndarray, *, maximize: bool,
+                       tol: float
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """``(lower, upper, sensor choices, rows)`` of Pmin/Pmax on F from per-state residuals.
+
+    The scalar bracket ``v ± d g`` spends the largest residual ``d`` at every state, so it can
+    never certify a relative gap at a state whose value is far below ``d`` (zeroconf: values of
+    5e-9 next to values near 1).  Here ``c(s) = |T v - v|(s) + rounding(s)`` per state, the
+    rounding taken at the scale of the state and its successors (module docstring), and ``g``
+    is a checked super-solution of the largest expected *accumulated* ``c`` in F over the
+    near-optimal choices: ``c + P_a g <= g``.  Then ``v - g`` and ``v + g`` are a sub- and a
+    super-fixed point of the Bellman operator, by the argument of :func:`_near_optimal_time`
+    with the cost ``c``: a near-optimal choice gives ``T_a (v + g) <= v + c + P_a g <= v + g``,
+    and a choice worse than the best by more than ``delta`` gives
+    ``T_a (v + g) <= v + c - delta + max g <= v + g`` once ``max g <= delta`` (as ``g >= c``);
+    the lower side is symmetric.  So ``v* - v`` is bounded by ``g`` state by state: at a state
+    that reaches the large values only with a tiny probability, ``g`` is tiny too.  None when
+    no ``delta`` passes or a value is not finite.
+    """
+    from types import SimpleNamespace
+
+    from jostle.analysis import _kernels, _kernels_pi
+
+    if not np.isfinite(v).all():
+        return None
+    K = _row_terms(ind)
+    tiny = K * float(np.finfo(np.float64).tiny)  # underflow (gradual: well below this)
+    sc, rows, _, _, _, res, loc = _kernels.greedy_residuals(ind, F, v, 0.0, maximize=maximize)
+    c = np.where(F, np.abs(res) + K * _EPS * loc + tiny, 0.0)
+    sl = float(c[F].max())
+    tried: set[float] = set()
+    for delta in (1e3 * sl, 0.25 * tol * float(np.abs(v[F]).max())):
+        if delta in tried or not delta >= sl:
+            continue
+        tried.add(delta)
+        arr = _near_optimal(ind, v, maximize=maximize, delta=delta, sl=sl)
+        if arr is None:
+            return None
+        shim = SimpleNamespace(_kernel_arrays=arr, n_states=ind.n_states)
+
+        def stiff(states: np.ndarray, g: np.ndarray, arr: tuple = arr, shim: Any = shim
+                  ) -> np.ndarray:
+            try:
+                out, _ = _kernels_pi.component_policy_iteration(
+                    shim, states, g, c, maximize=True, sc_choice=arr[0][:-1].copy(),
+                    row_choice=arr[4][:-1].copy(), greedy_start=True, max_iter=100)
+            except Exception:  # singular: a near-optimal end component (the check refuses)
+                return g
+            return np.asarray(out)
+
+        g, _ = _kernels.topological_solve(shim, F, c, np.zeros(ind.n_states), maximize=True,
+                                          stop=0.0, rtol=1e-6, big="none", stiff=stiff)
+        if not (np.isfinite(g[F]).all() and (g[F] >= 0).all()):
+            continue
+        _, _, _, _, _, rg, lg = _kernels.greedy_residuals(shim, F, g, c, maximize=True)
+        # c + P_a g - g <= hp c per state (rounding of the check included): g / (1 - hp) passes
+        hp = float(((rg[F] + K * _EPS * (lg[F] + c[F]) + tiny) / c[F]).max())
+        if not hp < 0.5:
+            continue
+        g_up = g * ((1.0 + 4 * _EPS) / (1.0 - hp))
+        if float(g_up[F].max()) > delta:
+            continue
+        lower, upper = v.copy(), v.copy()
+        lower[F] = np.maximum(0.0, np.nextafter(v[F] - g_up[F], -np.inf))
+        upper[F] = np.minimum(1.0, np.nextafter(v[F] + g_up[F], np.inf))
+        return lower, upper, sc, rows
+    return None
 
 
 def _full_time(ind: InducedModel, F: np.ndarray, sc0: np.ndarray, row0: np.ndarray
