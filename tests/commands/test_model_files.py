@@ -34,6 +34,21 @@ def test_analyze_json(name: str, capsys: pytest.CaptureFixture[str]) -> None:
     assert d["start"]["expected_steps_worst"] == "inf"
 
 
+def test_analyze_relative_gap(capsys: pytest.CaptureFixture[str]) -> None:
+    # --relative: P(reach) certified to upper - lower <= tol * lower, said in the JSON and text
+    assert _run(["analyze", str(DATA / "small.drn"), "--goal", "goal", "--relative",
+                 "--tol", "1e-8", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert set(d) == {"task", "strategy", "states", "start", "seconds", "certified"}
+    assert d["certified"]["p_reach_gap"] == "relative" and d["certified"]["tol"] == 1e-8
+    assert 0 <= d["certified"]["p_reach_worst_max_gap"] <= 1e-8
+    assert d["start"]["p_reach_worst"] == pytest.approx(0.2, rel=1e-8)
+    assert _run(["analyze", str(DATA / "small.drn"), "--goal", "goal", "--relative"]) == 0
+    assert "P(reach) relative gap <= " in capsys.readouterr().out
+    assert _run(["analyze", str(DATA / "small.drn"), "--goal", "goal"]) == 0
+    assert "P(reach) absolute gap <= " in capsys.readouterr().out
+
+
 def test_analyze_text_and_actions(capsys: pytest.CaptureFixture[str]) -> None:
     assert _run(["analyze", str(DATA / "chain.drn"), "--goal", "goal"]) == 0
     out = capsys.readouterr().out

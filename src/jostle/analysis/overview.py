@@ -101,7 +101,8 @@ class Analysis:
 
 
 def analyze(ind: InducedModel, *, exact: bool = False, tol: float = 1e-9, max_iter: int = 1000,
-            qual: Qualitative | None = None, linear_solver: str = "auto") -> Analysis:
+            qual: Qualitative | None = None, linear_solver: str = "auto",
+            relative: bool = False) -> Analysis:
     """Qualitative sets, worst/best expected steps, Pmin and the worst adversary, each once.
 
     Parameters
@@ -110,13 +111,18 @@ def analyze(ind: InducedModel, *, exact: bool = False, tol: float = 1e-9, max_it
     exact : bool
         Exact rational values as well (exact policy iteration; small models).
     tol : float
-        Certified tolerance: relative for expected steps, absolute for probabilities.
+        Certified tolerance: relative for expected steps, absolute for probabilities (relative
+        too with ``relative``).
     max_iter : int
         Policy-iteration limit per solve.
     qual : Qualitative, optional
         Precomputed qualitative sets.
     linear_solver : {"auto", "superlu", "pardiso"}
         As in :func:`~jostle.analysis.expected_steps`.
+    relative : bool
+        Certify Pmin to ``upper - lower <= tol * lower`` at every state, as
+        :func:`~jostle.analysis.reach_probability` with ``relative=True`` (small probabilities
+        keep their digits; an absolute gap of 1e-9 says nothing about a value of 1e-12).
 
     Returns
     -------
@@ -144,7 +150,8 @@ def analyze(ind: InducedModel, *, exact: bool = False, tol: float = 1e-9, max_it
                            qual=q, linear_solver=linear_solver)
     best = expected_steps(ind, adversary="best", exact=exact, tol=tol, max_iter=max_iter, qual=q,
                           linear_solver=linear_solver)
-    reach = reach_probability(ind, exact=exact, tol=tol, max_iter=max_iter, qual=q)
+    reach = reach_probability(ind, exact=exact, tol=tol, max_iter=max_iter, qual=q,
+                              relative=relative)
     adv = _combine_worst(ind, q, worst.policy, reach.policy)
     _ = q.category  # every qualitative set, inside the timing
     return Analysis(ind, q, worst, best, reach, adv, time.perf_counter() - t0)

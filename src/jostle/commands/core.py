@@ -30,7 +30,12 @@ def register(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="machine-readable output on stdout")
     p.add_argument("--horizon", type=int, default=None,
                    help="time-to-success horizon in steps (default: until the tail is < 1e-9)")
-    p.add_argument("--tol", type=float, default=1e-9, help="certified relative tolerance")
+    p.add_argument("--tol", type=float, default=1e-9,
+                   help="certified tolerance: relative for expected steps, absolute for "
+                   "probabilities (relative with --relative)")
+    p.add_argument("--relative", action="store_true",
+                   help="certify P(reach) to a relative gap: upper - lower <= tol * lower at "
+                   "every state (small probabilities keep their digits)")
     p.set_defaults(func=_analyze)
 
     e = sub.add_parser("export", help="export a task under a strategy (PRISM, DRN, DOT)",
@@ -58,18 +63,31 @@ def register(sub: Any) -> None:
     r.set_defaults(func=_reproduce)
 
 
+def _max_gap(reach: Any, relative: bool) -> float:
+    """The largest certified gap of P(reach) over the states: ``upper - lower``, or relative
+    to ``lower`` (where the value is positive)."""
+    w = np.asarray(reach.upper, dtype=float) - np.asarray(reach.lower, dtype=float)
+    if not relative:
+        return float(w.max(initial=0.0))
+    lo = np.asarray(reach.lower, dtype=float)
+    pos = np.asarray(reach.upper, dtype=float) > 0
+    return float((w[pos] / np.where(lo[pos] > 0, lo[pos], np.inf)).max(initial=0.0)) \
+        if not (pos & (lo <= 0)).any() else float("inf")
+
+
 def _fmt_exact(x: Fraction | None) -> str:
     return "inf" if x is None else str(x)
 
 
 def analyze_report(task: Any, strategy: Any, *, exact: bool = False, tol: float = 1e-9,
-                   horizon: int | None = None) -> dict[str, Any]:
+                   horizon: int | None = None, relative: bool = False) -> dict[str, Any]:
     """Everything ``jostle analyze`` prints, as a dictionary (also used by the report)."""
     from jostle.analysis import analyze
     from jostle.induced import induce
 
     ind = induce(task, strategy)
-    a = analyze(ind, exact=exact, tol=tol)  # each figure solved once; the worst policy reused
+    # each figure solved once; the worst policy reused
+    a = analyze(ind, exact=exact, tol=tol, relative=relative)
     worst = a.worst
     dist = None
     if np.isfinite(worst.start) or horizon is not None:
@@ -94,7 +112,8 @@ def _analyze(args: argparse.Namespace) -> int:
         task, sets = load_task_with_sets(args.task)
     strategy = load_strategy(task, args.strategy)
     t0 = time.perf_counter()
-    rep = analyze_report(task, strategy, exact=args.exact, tol=args.tol, horizon=args.horizon)
+    rep = analyze_report(task, strategy, exact=args.exact, tol=args.tol, horizon=args.horizon,
+                         relative=args.relative)
     irep = None
     if sets is not None:
         from jostle.commands._intervals import interval_report
@@ -114,6 +133,10 @@ def _analyze(args: argparse.Namespace) -> int:
                 for i, s in enumerate(names)},
             "start": {"p_reach_worst": reach.start, "expected_steps_worst": worst.start,
                       "expected_steps_best": rep["best_start"]},
+            # with --relative only (the foundation's schema is unchanged without it)
+            **({"certified": {"tol": args.tol, "p_reach_gap": "relative",
+                              "p_reach_worst_max_gap": _max_gap(reach, True)}}
+               if args.relative else {}),
             **({"seconds": {"load": t_load, "solve": t_solve}} if model_file else {}),
             **({"intervals": irep.to_dict()} if irep is not None else {}),
         })
@@ -146,7 +169,9 @@ def _analyze(args: argparse.Namespace) -> int:
         fin = np.isfinite(worst.values)
         gap = float((worst.upper[fin] - worst.lower[fin]).max()) if fin.any() else 0.0
         print(f"certified: worst-case bracket width <= {gap:.3g} "
-              f"(policy iteration, {worst.n_iter} steps, residual certificate, tol {args.tol:g})")
+              f"(policy iteration, {worst.n_iter} steps, residual certificate, tol {args.tol:g}); "
+              f"P(reach) {'relative' if args.relative else 'absolute'} gap <= "
+              f"{_max_gap(reach, args.relative):.3g}")
     d = rep["dist"]
     if d is not None:
         print(f"time to success from {d.start_state} under the worst adversary: mean "
