@@ -286,20 +286,30 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: np.ndarray, maximi
     jumps = 0
     for sweep in range(max_sweeps):
         delta = 0.0
+        raw = 0.0
+        vmax = 0.0
         for j in range(m):
             s = states[j]
             nv = _value_local(s, v, cost, maximize, row_max, sc_ptr, w_ptr, w_idx, w_val, pair_ptr,
                               row_ptr, succ, prob)
             last[j] = nv - v[s]
-            d = abs(nv - v[s]) - rtol * abs(nv)
+            ch = abs(nv - v[s])
+            d = ch - rtol * abs(nv)
             if d > delta:
                 delta = d
+            if ch > raw:
+                raw = ch
+            if abs(nv) > vmax:
+                vmax = abs(nv)
             v[s] = nv
         if not np.isfinite(delta):
             return False, sweep + 1
         if delta <= stop:
             return True, sweep + 1
-        hist[sweep] = max(delta, 1e-300)
+        # the changes' geometric decay, and the change the stop test needs (a relative stop,
+        # stop = 0, taken at the largest value: an estimate, the test itself is per state)
+        hist[sweep] = max(raw, 1e-300)
+        target = max(stop + rtol * vmax, 1e-300)
         if sweep - k0 >= 16:
             # contraction per sweep over the last 8 sweeps (one noisy ratio decides nothing)
             rho = (hist[sweep] / hist[sweep - 8]) ** 0.125
@@ -318,7 +328,7 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: np.ndarray, maximi
                 if sweep - k0 >= 64:
                     return False, sweep + 1
             else:
-                need = np.log(stop / delta) / np.log(rho)
+                need = np.log(target / hist[sweep]) / np.log(rho)
                 if sweep + need > max_sweeps:
                     return False, sweep + 1
     return False, max_sweeps
@@ -695,10 +705,10 @@ def warm() -> None:
     one_c = np.ones(2)
     _topological(2, F, v, one_c, True, True, 1e-12, 1e-15, 100, 1000, 1000, 1, 0, order,
                  comp_ptr, loop, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
-    from jostle.analysis._kernels_pi import _improve, _policy_system
+    from jostle.analysis._kernels_pi import _improve, _policy_matrix
 
     first = np.array([0], i64)
-    _policy_system(first, np.array([0, -1], i64), v, one_c, sc_ptr[:-1].copy(),
+    _policy_matrix(first, np.array([0, -1], i64), v, one_c, sc_ptr[:-1].copy(),
                    pair_ptr[:-1].copy(), w_ptr, w_idx, w_val, row_ptr, succ, prob)
     _improve(first, v, True, sc_ptr[:-1].copy(), pair_ptr[:-1].copy(), sc_ptr, w_ptr, w_idx,
              w_val, pair_ptr, row_ptr, succ, prob)

@@ -1,7 +1,7 @@
 """Policy iteration on one strongly connected component, compiled (issue 11).
 
 Split from :mod:`jostle.analysis._kernels` (whose conventions, flat arrays and numba stand-in it
-shares): the component's policy system and the strict-gain improvement as kernels, and
+shares): the component's policy matrix and the strict-gain improvement as kernels, and
 :func:`component_policy_iteration`, which :mod:`jostle.analysis._topo` calls for a stiff
 component the Gauss-Seidel sweeps give up on.
 """
@@ -18,45 +18,58 @@ __all__ = ["component_policy_iteration"]
 
 
 @_njit(cache=True, nogil=True)
-def _policy_system(states: np.ndarray, local: np.ndarray, v: np.ndarray, cost: np.ndarray,
+def _policy_matrix(states: np.ndarray, local: np.ndarray, v: np.ndarray, cost: np.ndarray,
                    sc_choice: np.ndarray, row_choice: np.ndarray, w_ptr: np.ndarray,
                    w_idx: np.ndarray, w_val: np.ndarray, row_ptr: np.ndarray,
                    succ: np.ndarray, prob: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """COO triplets of ``P`` restricted to a component under a policy, and the right-hand side.
+    """``I - P`` of a component under a policy in CSR (duplicates summed, diagonal first), and
+    the right-hand side.
 
     ``local[t]`` is the position of state ``t`` in ``states`` (-1 outside the component); mass
-    to outside states goes into ``rhs = cost + P_out v``.
+    to outside states goes into ``rhs = cost + P_out v``.  Built here rather than by SciPy
+    (identity minus a COO matrix, then CSC): that took 0.19 ms of a 0.33 ms evaluation on a
+    118-state component, the factorisation 0.07 ms.
     """
     m = len(states)
-    nnz = 0
+    nnz = m
     for j in range(m):
         c = sc_choice[states[j]]
         for e in range(w_ptr[c], w_ptr[c + 1]):
             r = row_choice[w_idx[e]]
             nnz += row_ptr[r + 1] - row_ptr[r]
-    ii = np.empty(nnz, dtype=np.int64)
-    jj = np.empty(nnz, dtype=np.int64)
-    xx = np.empty(nnz, dtype=np.float64)
+    indptr = np.zeros(m + 1, dtype=np.int64)
+    indices = np.empty(nnz, dtype=np.int64)
+    data = np.empty(nnz, dtype=np.float64)
     rhs = np.empty(m)
-    for j in range(m):
-        rhs[j] = cost[states[j]]
+    slot = np.full(m, -1, dtype=np.int64)  # position of a column in the current row
     z = 0
     for j in range(m):
+        rhs[j] = cost[states[j]]
+        row_start = z
+        indices[z] = j
+        data[z] = 1.0
+        slot[j] = z
+        z += 1
         c = sc_choice[states[j]]
         for e in range(w_ptr[c], w_ptr[c + 1]):
             r = row_choice[w_idx[e]]
             w = w_val[e]
             for k in range(row_ptr[r], row_ptr[r + 1]):
                 t = succ[k]
-                if local[t] >= 0:
-                    ii[z] = j
-                    jj[z] = local[t]
-                    xx[z] = w * prob[k]
-                    z += 1
+                lt = local[t]
+                if lt >= 0:
+                    if slot[lt] >= row_start:
+                        data[slot[lt]] -= w * prob[k]
+                    else:
+                        indices[z] = lt
+                        data[z] = -w * prob[k]
+                        slot[lt] = z
+                        z += 1
                 else:
                     rhs[j] += w * prob[k] * v[t]
-    return ii[:z], jj[:z], xx[:z], rhs
+        indptr[j + 1] = z
+    return indptr, indices[:z].copy(), data[:z].copy(), rhs
 
 
 @_njit(cache=True, nogil=True)
@@ -151,13 +164,14 @@ def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray,
         _improve(states, v, bool(maximize), sc_choice, row_choice, *arr)
     cv = _cost(cost, ind.n_states)
     for it in range(1, max_iter + 1):
-        ii, jj, xx, rhs = _policy_system(states, local, v, cv, sc_choice, row_choice,
-                                         arr[1], arr[2], arr[3], arr[5], arr[6], arr[7])
-        A = sp.csc_array(sp.eye_array(k, format="csc")
-                         - sp.csc_array((xx, (ii, jj)), shape=(k, k)))
-        lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A")
-        y = lu.solve(rhs)
-        y = y + lu.solve(rhs - A @ y)
+        indptr, indices, data, rhs = _policy_matrix(states, local, v, cv, sc_choice, row_choice,
+                                                    arr[1], arr[2], arr[3], arr[5], arr[6],
+                                                    arr[7])
+        # the CSR arrays of I - P read as CSC are its transpose: factor that, solve with trans
+        At = sp.csc_array((data, indices, indptr), shape=(k, k))
+        lu = spla.splu(At, permc_spec="MMD_AT_PLUS_A")
+        y = lu.solve(rhs, trans="T")
+        y = y + lu.solve(rhs - At.T @ y, trans="T")
         v[states] = y
         if residual_below is not None:
             mask = np.zeros(ind.n_states, dtype=np.bool_)

@@ -164,7 +164,7 @@ def plan_min_expected(task: Task, *, tol: float = 1e-9, max_iter: int = 200) -> 
     cnt = np.bincount(ps[use], minlength=n)
     w = np.where(use, 1.0 / np.maximum(cnt[ps], 1), 0.0)
     v = None
-    greedy = _greedy_start(task, W, safe, use, tol=tol)
+    greedy = _greedy_start(task, W, safe, use)
     if greedy is not None:  # the game solved directly: start improvement from its greedy strategy
         use_g = use & (~W[ps] | greedy)  # one action per state of W; elsewhere as before
         w_g = np.where(use_g, 1.0 / np.maximum(np.bincount(ps[use_g], minlength=n)[ps], 1), 0.0)
@@ -272,7 +272,7 @@ def _compiled_attractor(task: Task) -> Any:
     return run
 
 
-def _greedy_start(task: Task, W: np.ndarray, safe: np.ndarray, use: np.ndarray, *, tol: float
+def _greedy_start(task: Task, W: np.ndarray, safe: np.ndarray, use: np.ndarray
                   ) -> np.ndarray | None:
     """Pairs of the robot's greedy strategy from a direct solve of the game, or None.
 
@@ -310,10 +310,12 @@ def _greedy_start(task: Task, W: np.ndarray, safe: np.ndarray, use: np.ndarray, 
     # a stiff component keeps the value its sweeps reached: a rough warm start is still one.
     # Sweep budget 5e5 state updates per component (measured: with the analysis engine's 5e4
     # the rough values cost elevators.a-11-9 20 strategy improvements, 0.95 s; with 5e5 one,
-    # 0.15 s; consensus.4-2 0.15 s against 0.44 s with 1e6)
+    # 0.15 s; consensus.4-2 0.15 s against 0.44 s with 1e6).  Sweeps stop on changes below
+    # 1e-6 relative (only the greedy actions matter; the evaluation certifies): consensus.2-2's
+    # plan 10.9 -> 3.9 ms against an absolute 1e-3 tol, with the same single improvement
     v, _ = _kernels.topological_solve(None, F, 1.0, outside, maximize=False, row_max=True,
-                                      stop=1e-3 * tol, arrays=arrays, stiff=lambda st, vv: vv,
-                                      big="none", budget=500_000)
+                                      stop=0.0, rtol=1e-6, arrays=arrays,
+                                      stiff=lambda st, vv: vv, big="none", budget=500_000)
     sc, _, _, _, _ = _kernels.greedy_residual(None, F, v, 1.0, maximize=False, row_max=True,
                                               arrays=arrays)
     chosen = np.zeros(m.n_pairs, dtype=bool)
