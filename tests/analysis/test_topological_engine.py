@@ -237,3 +237,40 @@ def test_warm_up_compiles_every_signature_a_solve_uses(monkeypatch: pytest.Monke
             reach_probability(ind, adversary=adv, tol=1e-6, relative=True)
         plan_min_expected(task, tol=TOL)
     assert signatures() - before == set()
+
+
+def test_transpose_kernel_matches_scipy_and_level_attractor_matches_counts() -> None:
+    # the attractor's reverse arrays by the counting-sort kernel equal SciPy's transposes, and
+    # the attractor with its counts made inside the kernel equals the one given NumPy's counts
+    pytest.importorskip("numba")
+    import itertools
+
+    import scipy.sparse as sp
+
+    from jostle.analysis import _kernels
+    from jostle.analysis.qualitative import _needs
+
+    rng = np.random.default_rng(1)
+    for _ in range(20):  # random patterns, empty rows and columns included
+        n_rows, n_cols = (int(x) for x in rng.integers(1, 30, 2))
+        A = sp.random_array((n_rows, n_cols), density=0.2, rng=rng, format="csr")
+        ptr, idx = _kernels._transpose(n_cols, A.indptr.astype(np.int64),
+                                       A.indices.astype(np.int64))
+        T = sp.csr_array(A.T)
+        np.testing.assert_array_equal(ptr, T.indptr)
+        np.testing.assert_array_equal(idx, T.indices)
+    for k in range(6):
+        task = _chain_task(k, n=30)
+        ind = induce(task, uniform(task))
+        goal = np.asarray(ind.goal, dtype=bool)
+        ok = rng.random(ind.n_states) < 0.9
+        for levels in itertools.product(("any", "all"), repeat=4):
+            row, pair, sc, state = levels
+            needs = _needs(ind, row=row, pair=pair, sc=sc, state=state, allowed_rows=None,
+                           allowed_sc=None)
+            a = _kernels.attractor(ind, goal, ok, *needs)
+            b = _kernels.attractor_levels(ind, goal, ok, row_all=row == "all",
+                                          pair_all=pair == "all", sc_all=sc == "all",
+                                          st_all=state == "all")
+            for x, y in zip(a, b):
+                np.testing.assert_array_equal(x, y)

@@ -128,11 +128,16 @@ def _attractor_compiled(ind: InducedModel, target: np.ndarray, *, row: str, pair
     """The attractor by the compiled work-list kernel (linear time; breadth-first ranks)."""
     from jostle.analysis import _kernels
 
-    needs = _needs(ind, row=row, pair=pair, sc=sc, state=state, allowed_rows=allowed_rows,
-                   allowed_sc=allowed_sc)
     ok = np.ones(ind.n_states, dtype=bool) if within is None else np.asarray(within, dtype=bool)
-    inside, rank, sc_w, pair_w = _kernels.attractor(ind, np.asarray(target, dtype=bool), ok,
-                                                    *needs)
+    tgt = np.asarray(target, dtype=bool)
+    if allowed_rows is None and allowed_sc is None:  # the counts made inside the kernel
+        inside, rank, sc_w, pair_w = _kernels.attractor_levels(
+            ind, tgt, ok, row_all=row == "all", pair_all=pair == "all", sc_all=sc == "all",
+            st_all=state == "all")
+    else:
+        needs = _needs(ind, row=row, pair=pair, sc=sc, state=state, allowed_rows=allowed_rows,
+                       allowed_sc=allowed_sc)
+        inside, rank, sc_w, pair_w = _kernels.attractor(ind, tgt, ok, *needs)
     return _Attractor(inside, rank, sc_w, pair_w)
 
 
