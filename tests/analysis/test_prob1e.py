@@ -79,3 +79,24 @@ def test_rounds_from_the_components_give_the_same_set_and_a_proper_witness(
         sc, _rows = q.prob1e_witness
     inner = ref & ~ind.goal
     assert (sc[inner] >= 0).all()
+
+
+@pytest.mark.parametrize("rounds", [4, 1, 10**12])
+def test_compiled_rounds_equal_numpy_rounds_set_and_witness(
+        rounds: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    # the compiled Prob1E (jostle.analysis._kernels_qual.prob1e: rounds and witness in one
+    # call) against the NumPy rounds it replaces, on 150 random models and the hand shapes;
+    # rounds = 1 takes the end components first, 10**12 the rounds alone
+    pytest.importorskip("numba")
+    models = [_random_ind(seed) for seed in range(150)]
+    models += [_ruin(40, (0.4, 0.7), True), induce(corridor(50), uniform(corridor(50)))]
+    monkeypatch.setattr(qualitative_mod, "_PROB1E_ROUNDS", rounds)
+    for i, ind in enumerate(models):
+        got = {}
+        for kernels in (True, False):
+            with monkeypatch.context() as m:
+                m.setattr(qualitative_mod, "_use_kernels", lambda ind, k=kernels: k)
+                q = qualitative_mod.qualitative(ind)
+                got[kernels] = (q.almost_sure_some.copy(), *q.prob1e_witness)
+        for a, b in zip(got[True], got[False]):
+            np.testing.assert_array_equal(a, b, err_msg=str(i))

@@ -216,10 +216,11 @@ def test_warm_up_compiles_every_signature_a_solve_uses(monkeypatch: pytest.Monke
     # numba compiles one specialisation per argument type, read-only arrays included: a solve
     # that calls a kernel with a signature warm() did not compile pays the compilation inside
     # the timed solve (about a second each on a fresh machine; CI's corridor budget failed)
-    from jostle.analysis import _kernels, _kernels_layout, _kernels_pi
+    from jostle.analysis import _kernels, _kernels_layout, _kernels_pi, _kernels_qual
 
     def signatures() -> set[tuple[str, str]]:
-        return {(f"{mod.__name__}.{k}", str(sig)) for mod in (_kernels, _kernels_pi, _kernels_layout)
+        return {(f"{mod.__name__}.{k}", str(sig))
+                for mod in (_kernels, _kernels_pi, _kernels_layout, _kernels_qual)
                 for k, f in vars(mod).items() if hasattr(f, "signatures")
                 for sig in f.signatures}
 
@@ -247,7 +248,7 @@ def test_transpose_kernel_matches_scipy_and_level_attractor_matches_counts() -> 
 
     import scipy.sparse as sp
 
-    from jostle.analysis import _kernels
+    from jostle.analysis import _kernels_qual as _kernels
     from jostle.analysis.qualitative import _needs
 
     rng = np.random.default_rng(1)

@@ -1,10 +1,9 @@
 """Compiled kernels of the analysis engine (numba; extra ``jit``), issue 11.
 
-Three kernels over an induced model's flat arrays (sensor choices ``sc_ptr`` -> weighted pairs
-``W`` -> rows ``pair_ptr`` -> entries ``row_ptr``/``succ``/``prob``):
+Kernels over an induced model's flat arrays (sensor choices ``sc_ptr`` -> weighted pairs
+``W`` -> rows ``pair_ptr`` -> entries ``row_ptr``/``succ``/``prob``); the attractors and the
+Pmax = 1 set are in :mod:`jostle.analysis._kernels_qual`:
 
-* :func:`attractor`: the least fixpoint of :func:`jostle.analysis.qualitative.attractor` by one
-  work-list pass with counters per level (each edge of the model touched once: linear time);
 * :func:`topological_solve`: values of a stochastic shortest path / reachability problem on a
   state set ``F``, strongly connected component by component in topological order (Tarjan's
   algorithm emits the components sinks first, so each is solved once, after everything it can
@@ -31,8 +30,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["attractor", "available", "greedy_residual", "greedy_residuals", "topological_solve",
-           "warm"]
+__all__ = ["available", "greedy_residual", "greedy_residuals", "topological_solve", "warm"]
 
 def _plain(*args: Any, **kwargs: Any) -> Any:
     """Stand-in for ``numba.njit`` without numba: the kernels run as (slow) Python."""
@@ -426,112 +424,6 @@ def _greedy(n: int, F: np.ndarray, v: np.ndarray, cost: np.ndarray, maximize: bo
     return dp, dm, scale
 
 
-@_njit(cache=True, nogil=True)
-def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
-               rt_idx: np.ndarray, row_pair: np.ndarray, wt_ptr: np.ndarray, wt_idx: np.ndarray,
-               sc_state: np.ndarray, row_need: np.ndarray, pair_need: np.ndarray,
-               sc_need: np.ndarray, st_need: np.ndarray
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Work-list attractor (FIFO, so ranks are breadth-first layers) with witnesses."""
-    n_rows = len(row_need)
-    n_pairs = len(pair_need)
-    n_sc = len(sc_need)
-    row_cnt = np.zeros(n_rows, dtype=np.int64)
-    pair_cnt = np.zeros(n_pairs, dtype=np.int64)
-    sc_cnt = np.zeros(n_sc, dtype=np.int64)
-    st_cnt = np.zeros(n, dtype=np.int64)
-    rank = np.full(n, -1, dtype=np.int64)
-    pair_w = np.full(n_pairs, -1, dtype=np.int64)
-    sc_w = np.full(n, -1, dtype=np.int64)
-    queue = np.empty(n, dtype=np.int64)
-    head = 0
-    tail = 0
-    for s in range(n):
-        if inside[s]:
-            rank[s] = 0
-            queue[tail] = s
-            tail += 1
-    while head < tail:
-        x = queue[head]
-        head += 1
-        for e in range(rt_ptr[x], rt_ptr[x + 1]):
-            r = rt_idx[e]
-            row_cnt[r] += 1
-            if row_cnt[r] != row_need[r]:
-                continue
-            p = row_pair[r]
-            if pair_w[p] < 0:
-                pair_w[p] = r
-            pair_cnt[p] += 1
-            if pair_cnt[p] != pair_need[p]:
-                continue
-            for f in range(wt_ptr[p], wt_ptr[p + 1]):
-                c = wt_idx[f]
-                sc_cnt[c] += 1
-                if sc_cnt[c] != sc_need[c]:
-                    continue
-                s = sc_state[c]
-                st_cnt[s] += 1
-                if st_cnt[s] == st_need[s] and ok[s] and not inside[s]:
-                    inside[s] = True
-                    rank[s] = rank[x] + 1
-                    sc_w[s] = c
-                    queue[tail] = s
-                    tail += 1
-    return inside, rank, sc_w, pair_w
-
-
-@_njit(cache=True, nogil=True)
-def _transpose(n_out: int, ptr: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The CSR pattern of a CSR pattern's transpose (counting sort: columns become rows, each
-    new row's entries in increasing old-row order), as SciPy's ``.T`` gives it."""
-    cnt = np.zeros(n_out + 1, dtype=np.int64)
-    for e in range(len(idx)):
-        cnt[idx[e] + 1] += 1
-    for i in range(n_out):
-        cnt[i + 1] += cnt[i]
-    out = np.empty(len(idx), dtype=np.int64)
-    fill = cnt[:-1].copy()
-    for r in range(len(ptr) - 1):
-        for e in range(ptr[r], ptr[r + 1]):
-            c = idx[e]
-            out[fill[c]] = r
-            fill[c] += 1
-    return cnt, out
-
-
-@_njit(cache=True, nogil=True)
-def _attractor_levels(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
-                      rt_idx: np.ndarray, row_pair: np.ndarray, wt_ptr: np.ndarray,
-                      wt_idx: np.ndarray, sc_state: np.ndarray, row_ptr: np.ndarray,
-                      pair_ptr: np.ndarray, w_ptr: np.ndarray, sc_ptr: np.ndarray,
-                      row_all: bool, pair_all: bool, sc_all: bool, st_all: bool
-                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`_attractor` with each level's count ("all": its size, "any": 1) made here from the
-    structure (no allowed-choice masks): one call instead of NumPy's four count arrays."""
-    n_rows = len(row_ptr) - 1
-    n_pairs = len(pair_ptr) - 1
-    n_sc = len(w_ptr) - 1
-    row_need = np.ones(n_rows, dtype=np.int64)
-    if row_all:
-        for r in range(n_rows):
-            row_need[r] = row_ptr[r + 1] - row_ptr[r]
-    pair_need = np.ones(n_pairs, dtype=np.int64)
-    if pair_all:
-        for p in range(n_pairs):
-            pair_need[p] = pair_ptr[p + 1] - pair_ptr[p]
-    sc_need = np.ones(n_sc, dtype=np.int64)
-    if sc_all:
-        for c in range(n_sc):
-            sc_need[c] = w_ptr[c + 1] - w_ptr[c]
-    st_need = np.ones(n, dtype=np.int64)
-    if st_all:
-        for s in range(n):
-            st_need[s] = sc_ptr[s + 1] - sc_ptr[s]
-    return _attractor(n, inside, ok, rt_ptr, rt_idx, row_pair, wt_ptr, wt_idx, sc_state,
-                      row_need, pair_need, sc_need, st_need)
-
-
 # ---------------------------------------------------------------------------------------------
 def ro(a: Any, dtype: Any = None) -> np.ndarray:
     """A read-only C-contiguous view of ``a`` (copied only to change the dtype or layout).
@@ -715,44 +607,6 @@ def greedy_residuals(ind: Any, F: np.ndarray, v: np.ndarray, cost: float | np.nd
     return sc, rows, float(dp), float(dm), float(scale), res, loc
 
 
-def _reverse(ind: Any) -> tuple[np.ndarray, ...]:
-    """The attractor's reverse arrays (states -> rows having them as successor, row -> pair,
-    pairs -> sensor choices executing them, sensor choice -> state), kept on the model: the
-    transposes by :func:`_transpose` (about 10 us against SciPy's 100 us each on 10^3 states)."""
-    got = getattr(ind, "_kernel_reverse", None)
-    if got is None:
-        m = ind.model
-        arr = _cached_arrays(ind)
-        rt_ptr, rt_idx = _transpose(ind.n_states, arr[5], arr[6])
-        wt_ptr, wt_idx = _transpose(m.n_pairs, arr[1], arr[2])
-        got = (ro(rt_ptr), ro(rt_idx), ro(m.row_pair, np.int64), ro(wt_ptr), ro(wt_idx),
-               ro(ind.sc_state, np.int64))
-        try:
-            object.__setattr__(ind, "_kernel_reverse", got)
-        except (AttributeError, TypeError):  # pragma: no cover - slotted models
-            pass
-    return got
-
-
-def attractor(ind: Any, target: np.ndarray, ok: np.ndarray, row_need: np.ndarray,
-              pair_need: np.ndarray, sc_need: np.ndarray, st_need: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(inside, rank, sensor-choice witness per state, row witness per pair) of the attractor."""
-    return _attractor(ind.n_states, _w(target, np.bool_), _w(ok, np.bool_), *_reverse(ind),
-                      _w(row_need, np.int64), _w(pair_need, np.int64), _w(sc_need, np.int64),
-                      _w(st_need, np.int64))
-
-
-def attractor_levels(ind: Any, target: np.ndarray, ok: np.ndarray, *, row_all: bool,
-                     pair_all: bool, sc_all: bool, st_all: bool
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`attractor` with the levels' counts given as "all" (True) or "any" (False)."""
-    arr = _cached_arrays(ind)
-    return _attractor_levels(ind.n_states, _w(target, np.bool_), _w(ok, np.bool_),
-                             *_reverse(ind), arr[5], arr[4], arr[1], arr[0], bool(row_all),
-                             bool(pair_all), bool(sc_all), bool(st_all))
-
-
 def warm() -> None:
     """Compile (or load from numba's cache) every kernel on a two-state model."""
     if not _HAVE:
@@ -786,11 +640,6 @@ def warm() -> None:
     from jostle.analysis._kernels_layout import warm as warm_layout
 
     warm_layout()
-    one = np.ones(2, i64)
-    _attractor(2, np.array([False, True]), np.ones(2, np.bool_), ro([0, 1, 3], i64),
-               ro([0, 0, 1], i64), ro([0, 1], i64), ro([0, 1, 2], i64), ro([0, 1], i64),
-               ro([0, 1], i64), one, one, one, one)
-    rt_ptr, rt_idx = _transpose(2, row_ptr, succ)
-    _attractor_levels(2, np.array([False, True]), np.ones(2, np.bool_), ro(rt_ptr), ro(rt_idx),
-                      ro([0, 1], i64), ro([0, 1, 2], i64), ro([0, 1], i64), ro([0, 1], i64),
-                      row_ptr, pair_ptr, w_ptr, sc_ptr, True, False, True, False)
+    from jostle.analysis._kernels_qual import warm as warm_qual
+
+    warm_qual(sc_ptr, w_ptr, w_idx, pair_ptr, row_ptr, succ)

@@ -126,18 +126,18 @@ def _attractor_compiled(ind: InducedModel, target: np.ndarray, *, row: str, pair
                         state: str, within: np.ndarray | None, allowed_rows: np.ndarray | None,
                         allowed_sc: np.ndarray | None) -> _Attractor:
     """The attractor by the compiled work-list kernel (linear time; breadth-first ranks)."""
-    from jostle.analysis import _kernels
+    from jostle.analysis import _kernels_qual
 
     ok = np.ones(ind.n_states, dtype=bool) if within is None else np.asarray(within, dtype=bool)
     tgt = np.asarray(target, dtype=bool)
     if allowed_rows is None and allowed_sc is None:  # the counts made inside the kernel
-        inside, rank, sc_w, pair_w = _kernels.attractor_levels(
+        inside, rank, sc_w, pair_w = _kernels_qual.attractor_levels(
             ind, tgt, ok, row_all=row == "all", pair_all=pair == "all", sc_all=sc == "all",
             st_all=state == "all")
     else:
         needs = _needs(ind, row=row, pair=pair, sc=sc, state=state, allowed_rows=allowed_rows,
                        allowed_sc=allowed_sc)
-        inside, rank, sc_w, pair_w = _kernels.attractor(ind, tgt, ok, *needs)
+        inside, rank, sc_w, pair_w = _kernels_qual.attractor(ind, tgt, ok, *needs)
     return _Attractor(inside, rank, sc_w, pair_w)
 
 
@@ -323,6 +323,18 @@ class Qualitative:
         # 1.3/5/20/80 s for 175/350/700/1400 states before).  Both attractors take the
         # guess-and-verify fast path; the witness comes from the final ranks.
         ind = self._ind
+        if _use_kernels(ind):  # the same rounds and witness in one compiled call
+            from jostle.analysis import _kernels_qual
+
+            stable, u, wit = _kernels_qual.prob1e(ind, self.possible,
+                                                  max_rounds=_PROB1E_ROUNDS - 1)
+            if not stable:
+                from jostle.analysis._prob1e import prob1e_by_components
+
+                stable, u, wit = _kernels_qual.prob1e(ind, u & prob1e_by_components(ind),
+                                                      max_rounds=-1)
+            assert wit is not None
+            return u, wit
         goal = ind.goal
         u = self.possible.copy()
         wpos = ind.W.copy()

@@ -239,7 +239,7 @@ def _compiled_attractor(task: Task) -> Any:
 
     A state of W joins when one of its safe actions has every row reaching the set with positive
     probability (rows "any", actions "all", states "any" in
-    :func:`jostle.analysis._kernels.attractor`'s levels, each action its own choice).  None
+    :func:`jostle.analysis._kernels_qual.attractor`'s levels, each action its own choice).  None
     without the compiled kernels.
     """
     from jostle.analysis._topo import use_kernels_for
@@ -247,12 +247,12 @@ def _compiled_attractor(task: Task) -> Any:
     m = task.model
     if not use_kernels_for(len(m.succ)):
         return None
-    from jostle.analysis import _kernels
+    from jostle.analysis import _kernels, _kernels_qual
 
     i64 = np.int64
     ro = _kernels.ro  # the structure read-only, the counters writable (kernels.attractor's)
-    rT = sp.csr_array(m.rows.T)
-    rt_ptr, rt_idx = ro(rT.indptr, i64), ro(rT.indices, i64)
+    rt_ptr, rt_idx = _kernels_qual._transpose(m.n_states, ro(m.row_ptr, i64), ro(m.succ, i64))
+    rt_ptr, rt_idx = ro(rt_ptr), ro(rt_idx)
     row_pair = ro(m.row_pair, i64)
     ident = np.arange(m.n_pairs + 1, dtype=i64)
     wt_ptr, wt_idx = ro(ident, i64), ro(ident[:-1], i64)
@@ -264,10 +264,10 @@ def _compiled_attractor(task: Task) -> Any:
 
     def run(goal: np.ndarray, W: np.ndarray, safe: np.ndarray) -> np.ndarray:
         sc_need = np.where(safe, 1, big).astype(i64)
-        inside, _, _, _ = _kernels._attractor(m.n_states, np.array(goal, dtype=np.bool_),
-                                              np.array(W, dtype=np.bool_), rt_ptr, rt_idx,
-                                              row_pair, wt_ptr, wt_idx, pair_state,
-                                              ones_rows, pair_need, sc_need, st_need)
+        inside, _, _, _ = _kernels_qual._attractor(m.n_states, np.array(goal, dtype=np.bool_),
+                                                   np.array(W, dtype=np.bool_), rt_ptr, rt_idx,
+                                                   row_pair, wt_ptr, wt_idx, pair_state,
+                                                   ones_rows, pair_need, sc_need, st_need)
         return inside
     return run
 

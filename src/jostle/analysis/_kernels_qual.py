@@ -1,0 +1,340 @@
+"""Compiled attractors and the Pmax = 1 set (numba; extra ``jit``), issue 11.
+
+Split from :mod:`jostle.analysis._kernels` (whose flat arrays, ``ro``/``_w`` conventions and
+numba stand-in they share):
+
+* :func:`attractor` / :func:`attractor_levels`: the least fixpoint of
+  :func:`jostle.analysis.qualitative.attractor` by one work-list pass with counters per level
+  (each edge touched once: linear time), the counts given or made from "any"/"all" flags;
+* :func:`prob1e`: the rounds of :attr:`jostle.analysis.qualitative.Qualitative.almost_sure_some`
+  (Prob1E with the cascade) and their witness in one call.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from jostle.analysis._kernels import _cached_arrays, _njit, _w, ro
+
+__all__ = ["attractor", "attractor_levels", "prob1e", "warm"]
+
+
+@_njit(cache=True, nogil=True)
+def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
+               rt_idx: np.ndarray, row_pair: np.ndarray, wt_ptr: np.ndarray, wt_idx: np.ndarray,
+               sc_state: np.ndarray, row_need: np.ndarray, pair_need: np.ndarray,
+               sc_need: np.ndarray, st_need: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Work-list attractor (FIFO, so ranks are breadth-first layers) with witnesses."""
+    n_rows = len(row_need)
+    n_pairs = len(pair_need)
+    n_sc = len(sc_need)
+    row_cnt = np.zeros(n_rows, dtype=np.int64)
+    pair_cnt = np.zeros(n_pairs, dtype=np.int64)
+    sc_cnt = np.zeros(n_sc, dtype=np.int64)
+    st_cnt = np.zeros(n, dtype=np.int64)
+    rank = np.full(n, -1, dtype=np.int64)
+    pair_w = np.full(n_pairs, -1, dtype=np.int64)
+    sc_w = np.full(n, -1, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int64)
+    head = 0
+    tail = 0
+    for s in range(n):
+        if inside[s]:
+            rank[s] = 0
+            queue[tail] = s
+            tail += 1
+    while head < tail:
+        x = queue[head]
+        head += 1
+        for e in range(rt_ptr[x], rt_ptr[x + 1]):
+            r = rt_idx[e]
+            row_cnt[r] += 1
+            if row_cnt[r] != row_need[r]:
+                continue
+            p = row_pair[r]
+            if pair_w[p] < 0:
+                pair_w[p] = r
+            pair_cnt[p] += 1
+            if pair_cnt[p] != pair_need[p]:
+                continue
+            for f in range(wt_ptr[p], wt_ptr[p + 1]):
+                c = wt_idx[f]
+                sc_cnt[c] += 1
+                if sc_cnt[c] != sc_need[c]:
+                    continue
+                s = sc_state[c]
+                st_cnt[s] += 1
+                if st_cnt[s] == st_need[s] and ok[s] and not inside[s]:
+                    inside[s] = True
+                    rank[s] = rank[x] + 1
+                    sc_w[s] = c
+                    queue[tail] = s
+                    tail += 1
+    return inside, rank, sc_w, pair_w
+
+
+@_njit(cache=True, nogil=True)
+def _transpose(n_out: int, ptr: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The CSR pattern of a CSR pattern's transpose (counting sort: columns become rows, each
+    new row's entries in increasing old-row order), as SciPy's ``.T`` gives it."""
+    cnt = np.zeros(n_out + 1, dtype=np.int64)
+    for e in range(len(idx)):
+        cnt[idx[e] + 1] += 1
+    for i in range(n_out):
+        cnt[i + 1] += cnt[i]
+    out = np.empty(len(idx), dtype=np.int64)
+    fill = cnt[:-1].copy()
+    for r in range(len(ptr) - 1):
+        for e in range(ptr[r], ptr[r + 1]):
+            c = idx[e]
+            out[fill[c]] = r
+            fill[c] += 1
+    return cnt, out
+
+
+@_njit(cache=True, nogil=True)
+def _attractor_levels(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
+                      rt_idx: np.ndarray, row_pair: np.ndarray, wt_ptr: np.ndarray,
+                      wt_idx: np.ndarray, sc_state: np.ndarray, row_ptr: np.ndarray,
+                      pair_ptr: np.ndarray, w_ptr: np.ndarray, sc_ptr: np.ndarray,
+                      row_all: bool, pair_all: bool, sc_all: bool, st_all: bool
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_attractor` with each level's count ("all": its size, "any": 1) made here from the
+    structure (no allowed-choice masks): one call instead of NumPy's four count arrays."""
+    n_rows = len(row_ptr) - 1
+    n_pairs = len(pair_ptr) - 1
+    n_sc = len(w_ptr) - 1
+    row_need = np.ones(n_rows, dtype=np.int64)
+    if row_all:
+        for r in range(n_rows):
+            row_need[r] = row_ptr[r + 1] - row_ptr[r]
+    pair_need = np.ones(n_pairs, dtype=np.int64)
+    if pair_all:
+        for p in range(n_pairs):
+            pair_need[p] = pair_ptr[p + 1] - pair_ptr[p]
+    sc_need = np.ones(n_sc, dtype=np.int64)
+    if sc_all:
+        for c in range(n_sc):
+            sc_need[c] = w_ptr[c + 1] - w_ptr[c]
+    st_need = np.ones(n, dtype=np.int64)
+    if st_all:
+        for s in range(n):
+            st_need[s] = sc_ptr[s + 1] - sc_ptr[s]
+    return _attractor(n, inside, ok, rt_ptr, rt_idx, row_pair, wt_ptr, wt_idx, sc_state,
+                      row_need, pair_need, sc_need, st_need)
+
+
+
+def _reverse(ind: Any) -> tuple[np.ndarray, ...]:
+    """The attractor's reverse arrays (states -> rows having them as successor, row -> pair,
+    pairs -> sensor choices executing them, sensor choice -> state), kept on the model: the
+    transposes by :func:`_transpose` (about 10 us against SciPy's 100 us each on 10^3 states)."""
+    got = getattr(ind, "_kernel_reverse", None)
+    if got is None:
+        m = ind.model
+        arr = _cached_arrays(ind)
+        rt_ptr, rt_idx = _transpose(ind.n_states, arr[5], arr[6])
+        wt_ptr, wt_idx = _transpose(m.n_pairs, arr[1], arr[2])
+        got = (ro(rt_ptr), ro(rt_idx), ro(m.row_pair, np.int64), ro(wt_ptr), ro(wt_idx),
+               ro(ind.sc_state, np.int64))
+        try:
+            object.__setattr__(ind, "_kernel_reverse", got)
+        except (AttributeError, TypeError):  # pragma: no cover - slotted models
+            pass
+    return got
+
+
+def attractor(ind: Any, target: np.ndarray, ok: np.ndarray, row_need: np.ndarray,
+              pair_need: np.ndarray, sc_need: np.ndarray, st_need: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(inside, rank, sensor-choice witness per state, row witness per pair) of the attractor."""
+    return _attractor(ind.n_states, _w(target, np.bool_), _w(ok, np.bool_), *_reverse(ind),
+                      _w(row_need, np.int64), _w(pair_need, np.int64), _w(sc_need, np.int64),
+                      _w(st_need, np.int64))
+
+
+def attractor_levels(ind: Any, target: np.ndarray, ok: np.ndarray, *, row_all: bool,
+                     pair_all: bool, sc_all: bool, st_all: bool
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`attractor` with the levels' counts given as "all" (True) or "any" (False)."""
+    arr = _cached_arrays(ind)
+    return _attractor_levels(ind.n_states, _w(target, np.bool_), _w(ok, np.bool_),
+                             *_reverse(ind), arr[5], arr[4], arr[1], arr[0], bool(row_all),
+                             bool(pair_all), bool(sc_all), bool(st_all))
+
+
+
+
+_BIG = np.iinfo(np.int64).max
+
+
+@_njit(cache=True, nogil=True)
+def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np.ndarray,
+            rt_idx: np.ndarray, row_pair: np.ndarray, wt_ptr: np.ndarray, wt_idx: np.ndarray,
+            sc_state: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray, pair_ptr: np.ndarray,
+            w_ptr: np.ndarray, w_idx: np.ndarray, sc_ptr: np.ndarray, pair_state: np.ndarray
+            ) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Rounds of Prob1E from ``u`` (at most ``max_rounds``; -1: until the set is stable).
+
+    Each round, as :attr:`jostle.analysis.qualitative.Qualitative._prob1e` in NumPy: the states
+    that cannot avoid leaving ``u`` with positive probability leave it (an attractor of the
+    complement: rows "any", pairs "all", sensor choices "any", states "all", outside the goal);
+    then the rows that stay in ``u`` are safe, a pair is safe with a safe row, a sensor choice
+    with every pair it executes safe, and ``u`` becomes the attractor of the goal within ``u``
+    through safe choices (every level "any").  Returns ``(stable, u, rank, safe rows, safe
+    sensor choices)`` with the last attractor's ranks.
+    """
+    n_rows = len(row_ptr) - 1
+    n_pairs = len(pair_ptr) - 1
+    n_sc = len(w_ptr) - 1
+    ones_rows = np.ones(n_rows, dtype=np.int64)
+    ones_pairs = np.ones(n_pairs, dtype=np.int64)
+    ones_sc = np.ones(n_sc, dtype=np.int64)
+    ones_st = np.ones(n, dtype=np.int64)
+    pair_all = np.empty(n_pairs, dtype=np.int64)
+    for p in range(n_pairs):
+        pair_all[p] = pair_ptr[p + 1] - pair_ptr[p]
+    st_all = np.empty(n, dtype=np.int64)
+    for s in range(n):
+        st_all[s] = sc_ptr[s + 1] - sc_ptr[s]
+    not_goal = ~goal
+    safe_row = np.zeros(n_rows, dtype=np.bool_)
+    sc_safe = np.zeros(n_sc, dtype=np.bool_)
+    rank = np.full(n, -1, dtype=np.int64)
+    rounds = 0
+    while max_rounds < 0 or rounds < max_rounds:
+        rounds += 1
+        out, _, _, _ = _attractor(n, ~u, not_goal, rt_ptr, rt_idx, row_pair, wt_ptr, wt_idx,
+                                  sc_state, ones_rows, pair_all, ones_sc, st_all)
+        for s in range(n):
+            if out[s]:
+                u[s] = False
+        for r in range(n_rows):
+            ok = True
+            for k in range(row_ptr[r], row_ptr[r + 1]):
+                if not u[succ[k]]:
+                    ok = False
+                    break
+            safe_row[r] = ok
+        row_need = np.where(safe_row, 1, _BIG)
+        pair_safe = np.zeros(n_pairs, dtype=np.bool_)
+        for p in range(n_pairs):
+            for r in range(pair_ptr[p], pair_ptr[p + 1]):
+                if safe_row[r]:
+                    pair_safe[p] = True
+                    break
+        for c in range(n_sc):
+            ok = True
+            for e in range(w_ptr[c], w_ptr[c + 1]):
+                if not pair_safe[w_idx[e]]:
+                    ok = False
+                    break
+            sc_safe[c] = ok
+        sc_need = np.where(sc_safe, 1, _BIG)
+        inside, rank, _, _ = _attractor(n, goal.copy(), u.copy(), rt_ptr, rt_idx, row_pair,
+                                        wt_ptr, wt_idx, sc_state, row_need, ones_pairs,
+                                        sc_need, ones_st)
+        same = True
+        for s in range(n):
+            if inside[s] != u[s]:
+                same = False
+                break
+        if same:
+            return True, u, rank, safe_row, sc_safe
+        u = inside
+    return False, u, rank, safe_row, sc_safe
+
+
+@_njit(cache=True, nogil=True)
+def _witness(n: int, rank: np.ndarray, safe_row: np.ndarray, sc_safe: np.ndarray,
+             row_ptr: np.ndarray, succ: np.ndarray, row_pair: np.ndarray,
+             pair_state: np.ndarray, pair_ptr: np.ndarray, w_ptr: np.ndarray,
+             w_idx: np.ndarray, sc_ptr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`jostle.analysis.qualitative._witness` compiled: per pair the first safe row with
+    a successor of lower rank than its state, per ranked state the first safe sensor choice
+    executing such a pair (-1 where none)."""
+    n_pairs = len(pair_ptr) - 1
+    pair_w = np.full(n_pairs, -1, dtype=np.int64)
+    for p in range(n_pairs):
+        s = pair_state[p]
+        if rank[s] <= 0:
+            continue
+        for r in range(pair_ptr[p], pair_ptr[p + 1]):
+            if not safe_row[r]:
+                continue
+            hit = False
+            for k in range(row_ptr[r], row_ptr[r + 1]):
+                t = succ[k]
+                if rank[t] >= 0 and rank[t] < rank[s]:
+                    hit = True
+                    break
+            if hit:
+                pair_w[p] = r
+                break
+    sc_w = np.full(n, -1, dtype=np.int64)
+    for s in range(n):
+        if rank[s] <= 0:
+            continue
+        for c in range(sc_ptr[s], sc_ptr[s + 1]):
+            if not sc_safe[c]:
+                continue
+            hit = False
+            for e in range(w_ptr[c], w_ptr[c + 1]):
+                if pair_w[w_idx[e]] >= 0:
+                    hit = True
+                    break
+            if hit:
+                sc_w[s] = c
+                break
+    return sc_w, pair_w
+
+
+def prob1e(ind: Any, u: np.ndarray, *, max_rounds: int
+           ) -> tuple[bool, np.ndarray, tuple[np.ndarray, np.ndarray] | None]:
+    """``(stable, u, witness)``: rounds of Prob1E from ``u`` (the caller's possible set, or
+    the set it narrowed), the witness (sensor choice per state, row per pair) once stable."""
+    arr = _cached_arrays(ind)
+    rev = _reverse(ind)
+    ps = _pair_state(ind)
+    stable, u2, rank, safe_row, sc_safe = _prob1e(
+        ind.n_states, _w(ind.goal, np.bool_), _w(u, np.bool_), int(max_rounds), *rev,
+        arr[5], arr[6], arr[4], arr[1], arr[2], arr[0], ps)
+    if not stable:
+        return False, u2, None
+    wit = _witness(ind.n_states, rank, safe_row, sc_safe, arr[5], arr[6], rev[2], ps, arr[4],
+                   arr[1], arr[2], arr[0])
+    return True, u2, wit
+
+
+def _pair_state(ind: Any) -> np.ndarray:
+    got = getattr(ind, "_kernel_pair_state", None)
+    if got is None:
+        got = ro(ind.model.pair_state, np.int64)
+        try:
+            object.__setattr__(ind, "_kernel_pair_state", got)
+        except (AttributeError, TypeError):  # pragma: no cover - slotted models
+            pass
+    return got
+
+
+def warm(sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, pair_ptr: np.ndarray,
+         row_ptr: np.ndarray, succ: np.ndarray) -> None:
+    """Compile (or load) this module's kernels on the two-state model of
+    :func:`jostle.analysis._kernels.warm` (its read-only arrays)."""
+    i64 = np.int64
+    one = np.ones(2, i64)
+    rt_ptr, rt_idx = _transpose(2, row_ptr, succ)
+    wt_ptr, wt_idx = _transpose(2, w_ptr, w_idx)
+    rev = (ro(rt_ptr), ro(rt_idx), ro([0, 1], i64), ro(wt_ptr), ro(wt_idx), ro([0, 1], i64))
+    goal = np.array([False, True])
+    _attractor(2, goal.copy(), np.ones(2, np.bool_), *rev, one, one, one, one)
+    _attractor_levels(2, goal.copy(), np.ones(2, np.bool_), *rev, row_ptr, pair_ptr, w_ptr,
+                      sc_ptr, True, False, True, False)
+    ps = ro([0, 1], i64)
+    _, _, rank, safe_row, sc_safe = _prob1e(2, goal.copy(), np.ones(2, np.bool_), -1, *rev,
+                                            row_ptr, succ, pair_ptr, w_ptr, w_idx, sc_ptr, ps)
+    _witness(2, rank, safe_row, sc_safe, row_ptr, succ, rev[2], ps, pair_ptr, w_ptr, w_idx,
+             sc_ptr)
