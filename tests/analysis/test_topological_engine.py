@@ -275,3 +275,4 @@ def test_transpose_kernel_matches_scipy_and_level_attractor_matches_counts() -> 
                                           st_all=state == "all")
             for x, y in zip(a, b):
                 np.testing.assert_array_equal(x, y)
+

@@ -60,15 +60,28 @@ _EPS = float(np.finfo(np.float64).eps)
 #: status codes of :func:`topological_solve`
 DONE = 0
 STIFF = 1
-#: Gauss-Seidel budget of a component in state updates, ``max(8, budget // size)`` sweeps:
-#: past it the component goes to policy iteration on its own system (compiled, SuperLU), which
-#: measured cheaper than longer sweeping (consensus.4-2, worst case: 0.95 s with 10^6 updates,
-#: 0.13-0.17 s with 5·10^4; consensus.2-4: 19 ms against 7 ms)
-SWEEP_BUDGET = 50_000
+#: Gauss-Seidel budget of a component in state updates, ``SWEEP_BUDGET + SWEEP_PER_STATE *
+#: size`` (``max(8, budget // size)`` sweeps): past it the component goes to policy iteration on
+#: its own system (compiled, SuperLU), which measured cheaper than longer sweeping.  A policy
+#: evaluation costs a fixed part (SciPy's and SuperLU's setup, about 0.2 ms) and a part growing
+#: with the size, and policy iteration takes a few: about ``3 (3000 + 15 size)`` updates' worth
+#: at 60 ns per update.  Measured (session 7, same process, interleaved) against the flat
+#: 5·10^4 used before: consensus.2-2's worst case 3.3 -> 1.1 ms, ij.10's best case 8.4 ->
+#: 5.4 ms, consensus.4-2's best case 152 -> 135 ms; blocksworld.5's best case 4.5 -> 8.8 ms
+#: (its 1 124-state component needs 33 sweeps with the extrapolation, predicted as more);
+#: geometric mean over 60 queries 0.957 of before.  (Session 6: consensus.4-2, worst case,
+#: 0.95 s with 10^6 updates, 0.13-0.17 s with 5·10^4.)
+SWEEP_BUDGET = 9_000
+SWEEP_PER_STATE = 45
 #: the budget of a component handed to the whole-set policy-iteration engine (``big`` in
 #: :func:`topological_solve`), whose mixing warm start and sweeps cost far more
 BIG_SWEEP_BUDGET = 1_000_000
 _BIG_MODES = {"none": 0, "half": 1, "all": 2}
+#: the smallest component ``big="half"`` hands to the whole-set engine: below it the component's
+#: own LU wins (firewire.false-3-200's worst case, 2 299 of 4 091 states: 7 ms against 32 ms of
+#: sweeps on the big budget and 52 ms in the whole-set engine), above it the whole-set engine's
+#: solvers do (the grid G(100), 9 999 states: 0.09 s against 0.53 s on its own SuperLU)
+BIG_MIN = 5_000
 
 
 @_njit(cache=True, nogil=True, inline="always")
@@ -276,6 +289,7 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: np.ndarray, maximi
     sweeps in all, or when the changes stop shrinking.
     """
     m = len(states)
+    relative = stop == 0.0
     last = np.zeros(m)
     # a sweep budget in state updates (SWEEP_BUDGET): past it a sparse LU wins
     max_sweeps = min(max_sweeps, max(8, budget // max(m, 1)))
@@ -284,8 +298,7 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: np.ndarray, maximi
     jumps = 0
     for sweep in range(max_sweeps):
         delta = 0.0
-        raw = 0.0
-        vmax = 0.0
+        rel = 0.0
         for j in range(m):
             s = states[j]
             nv = _value_local(s, v, cost, maximize, row_max, sc_ptr, w_ptr, w_idx, w_val, pair_ptr,
@@ -295,19 +308,17 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: np.ndarray, maximi
             d = ch - rtol * abs(nv)
             if d > delta:
                 delta = d
-            if ch > raw:
-                raw = ch
-            if abs(nv) > vmax:
-                vmax = abs(nv)
+            if relative and ch > rel * abs(nv):
+                rel = ch / abs(nv)
             v[s] = nv
         if not np.isfinite(delta):
             return False, sweep + 1
         if delta <= stop:
             return True, sweep + 1
-        # the changes' geometric decay, and the change the stop test needs (a relative stop,
-        # stop = 0, taken at the largest value: an estimate, the test itself is per state)
-        hist[sweep] = max(raw, 1e-300)
-        target = max(stop + rtol * vmax, 1e-300)
+        # the decay of what the stop test measures: the changes beyond ``rtol |v|`` against
+        # ``stop``; with a relative stop (stop = 0) the largest relative change against ``rtol``
+        hist[sweep] = max(rel if relative else delta, 1e-300)
+        target = max(rtol, 1e-300) if relative else stop
         if sweep - k0 >= 16:
             # contraction per sweep over the last 8 sweeps (one noisy ratio decides nothing)
             rho = (hist[sweep] / hist[sweep - 8]) ** 0.125
@@ -334,8 +345,9 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: np.ndarray, maximi
 
 @_njit(cache=True, nogil=True)
 def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: np.ndarray, maximize: bool, row_max: bool,
-                 stop: float, rtol: float, max_sweeps: int, budget: int, big_budget: int,
-                 big_mode: int, start: int, order: np.ndarray, comp_ptr: np.ndarray,
+                 stop: float, rtol: float, max_sweeps: int, budget: int, per_state: int,
+                 big_budget: int, big_mode: int, big_min: int, start: int, order: np.ndarray,
+                 comp_ptr: np.ndarray,
                  loop: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray,
                  w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray,
                  row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray
@@ -351,9 +363,11 @@ def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: np.ndarray, maximiz
                                  succ, prob)
             continue
         # a component the caller hands to its whole-set policy iteration (``big``: 2 every
-        # one, 1 those of at least half the set) costs far more there than on its own LU
-        big = big_mode == 2 or (big_mode == 1 and 2 * (b - a) >= len(order))
-        bud = max(big_budget, 16 * (b - a)) if big else budget
+        # one, 1 those of at least half the set and ``big_min`` states) costs far more there
+        # than on its own LU
+        big = big_mode == 2 or (big_mode == 1 and 2 * (b - a) >= len(order)
+                                and b - a >= big_min)
+        bud = max(big_budget, 16 * (b - a)) if big else budget + per_state * (b - a)
         ok, k = _solve_component(order[a:b], v, cost, maximize, row_max, stop, rtol, max_sweeps,
                                  bud, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
         sweeps += k
@@ -476,7 +490,7 @@ def _cached_arrays(ind: Any) -> tuple[np.ndarray, ...]:
 
 def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside: np.ndarray, *,
                       maximize: bool, stop: float, rtol: float = 4 * _EPS,
-                      max_sweeps: int = 20_000, budget: int = SWEEP_BUDGET,
+                      max_sweeps: int = 20_000, budget: int | None = None,
                       big_budget: int = BIG_SWEEP_BUDGET, big: str = "half", stiff: Any = None,
                       row_max: bool | None = None,
                       arrays: tuple[np.ndarray, ...] | None = None
@@ -517,8 +531,10 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
     start = 0
     while True:
         status, i, k = _topological(n, kF, kv, kc, bool(maximize), bool(rmax),
-                                    float(stop), float(rtol), int(max_sweeps), int(budget),
-                                    int(big_budget), _BIG_MODES[big], start, korder,
+                                    float(stop), float(rtol), int(max_sweeps),
+                                    SWEEP_BUDGET if budget is None else int(budget),
+                                    SWEEP_PER_STATE if budget is None else 0,
+                                    int(big_budget), _BIG_MODES[big], BIG_MIN, start, korder,
                                     comp_ptr, kloop, *karr)
         info["sweeps"] += k
         if status == DONE or stiff is None:
@@ -626,7 +642,7 @@ def warm() -> None:
     order, comp_ptr = _tarjan(2, F, ptr, adj)
     v = np.zeros(2)
     one_c = np.ones(2)
-    _topological(2, F, v, one_c, True, True, 1e-12, 1e-15, 100, 1000, 1000, 1, 0, order,
+    _topological(2, F, v, one_c, True, True, 1e-12, 1e-15, 100, 1000, 1, 1000, 1, 1, 0, order,
                  comp_ptr, loop, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
     from jostle.analysis._kernels_pi import _improve, _policy_matrix
 

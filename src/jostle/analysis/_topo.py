@@ -99,7 +99,8 @@ def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bo
                   linear_solver: str = "auto", tol: float | None = None) -> Any:
     """Policy iteration on a component the sweeps gave up on, from the proper policy (sc0, row0).
 
-    An expected-steps component holding at least half of F goes to the policy-iteration engine
+    An expected-steps component holding at least half of F and ``_kernels.BIG_MIN`` states
+    goes to the policy-iteration engine
     of :mod:`jostle.analysis._policy` (allowed choices, warm start by the mixing adversary,
     banded/triangular/PARDISO solves: the shapes it was tuned on, e.g. a 10^5-state corridor or
     the grid family); any other to
@@ -111,7 +112,7 @@ def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bo
     policy's matrix (zeroconf.20-2-false, 59 672 unknowns: 3.0·10^6 against 2.1·10^5 factor
     entries, 2.3 s against 0.09 s per SuperLU factorisation).
     """
-    from jostle.analysis import _kernels_pi
+    from jostle.analysis import _kernels, _kernels_pi
     from jostle.analysis._policy import policy_iteration
 
     sc = np.asarray(sc0, dtype=np.int64).copy()
@@ -121,7 +122,7 @@ def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bo
     def solve(states: np.ndarray, v: np.ndarray) -> np.ndarray:
         # a large expected-steps component: the whole-set engine, with its allowed choices,
         # proper warm start and the solvers tuned on such shapes
-        if 2 * len(states) >= n_f and cost > 0:
+        if 2 * len(states) >= n_f and len(states) >= _kernels.BIG_MIN and cost > 0:
             mask = np.zeros(ind.n_states, dtype=bool)
             mask[states] = True
             if not all_proper and cost > 0:
