@@ -289,7 +289,6 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: np.ndarray, maximi
     sweeps in all, or when the changes stop shrinking.
     """
     m = len(states)
-    relative = stop == 0.0
     last = np.zeros(m)
     # a sweep budget in state updates (SWEEP_BUDGET): past it a sparse LU wins
     max_sweeps = min(max_sweeps, max(8, budget // max(m, 1)))
@@ -298,27 +297,27 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: np.ndarray, maximi
     jumps = 0
     for sweep in range(max_sweeps):
         delta = 0.0
-        rel = 0.0
+        vmax = 0.0
         for j in range(m):
             s = states[j]
             nv = _value_local(s, v, cost, maximize, row_max, sc_ptr, w_ptr, w_idx, w_val, pair_ptr,
                               row_ptr, succ, prob)
             last[j] = nv - v[s]
-            ch = abs(nv - v[s])
-            d = ch - rtol * abs(nv)
+            d = abs(nv - v[s]) - rtol * abs(nv)
             if d > delta:
                 delta = d
-            if relative and ch > rel * abs(nv):
-                rel = ch / abs(nv)
+            if abs(nv) > vmax:
+                vmax = abs(nv)
             v[s] = nv
         if not np.isfinite(delta):
             return False, sweep + 1
         if delta <= stop:
             return True, sweep + 1
-        # the decay of what the stop test measures: the changes beyond ``rtol |v|`` against
-        # ``stop``; with a relative stop (stop = 0) the largest relative change against ``rtol``
-        hist[sweep] = max(rel if relative else delta, 1e-300)
-        target = max(rtol, 1e-300) if relative else stop
+        hist[sweep] = max(delta, 1e-300)
+        # the excess the stop test allows: ``stop``, or with a relative stop (stop = 0, where
+        # log(stop / delta) predicted infinitely many sweeps) ``rtol`` at the largest value (an
+        # estimate for the prediction only; the test itself is per state)
+        target = max(stop, rtol * vmax, 1e-300)
         if sweep - k0 >= 16:
             # contraction per sweep over the last 8 sweeps (one noisy ratio decides nothing)
             rho = (hist[sweep] / hist[sweep - 8]) ** 0.125
