@@ -20,7 +20,12 @@ Pmax = 1 set are in :mod:`jostle.analysis._kernels_qual`:
 Nothing here is trusted for correctness on its own: the topological pass only *proposes* values,
 and the certificate judges them (stopping rule and bounds in :mod:`jostle.analysis.expected`).
 Without numba the engine runs its NumPy/SciPy paths; :func:`available` says which.  Kernels are
-compiled on first use and cached on disk (numba's ``cache=True``).
+compiled on first use and cached on disk (numba's ``cache=True``), with ``error_model="numpy"``:
+a float division by zero gives IEEE inf/nan (no division here can be by zero: the self-loop
+solve is guarded) instead of a Python exception, whose check on every division cost a fifth of
+the sweeps' time (session 7, same process: resource-gathering.200-15-15's best case 69 -> 41 ms;
+geometric mean over 15 queries 8.1 -> 6.3 ms).  The Bellman-value helpers are inlined into the
+sweeps (``inline="always"``: a sweep of 1 319 states 185 -> 95 us).
 """
 
 from __future__ import annotations
@@ -84,7 +89,7 @@ _BIG_MODES = {"none": 0, "half": 1, "all": 2}
 BIG_MIN = 5_000
 
 
-@_njit(cache=True, nogil=True, inline="always")
+@_njit(cache=True, nogil=True, inline="always", error_model="numpy")
 def _value(s: int, v: np.ndarray, maximize: bool, row_max: bool, sc_ptr: np.ndarray, w_ptr: np.ndarray,
            w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray, row_ptr: np.ndarray,
            succ: np.ndarray, prob: np.ndarray) -> float:
@@ -114,7 +119,7 @@ def _value(s: int, v: np.ndarray, maximize: bool, row_max: bool, sc_ptr: np.ndar
     return best
 
 
-@_njit(cache=True, nogil=True, inline="always")
+@_njit(cache=True, nogil=True, inline="always", error_model="numpy")
 def _value_local(s: int, v: np.ndarray, cost: np.ndarray, maximize: bool, row_max: bool, sc_ptr: np.ndarray,
                  w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray,
                  row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray) -> float:
@@ -169,7 +174,7 @@ def _value_local(s: int, v: np.ndarray, cost: np.ndarray, maximize: bool, row_ma
     return best
 
 
-@_njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True, error_model="numpy")
 def _adjacency(n: int, F: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray,
                pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -208,7 +213,7 @@ def _adjacency(n: int, F: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray, w_i
     return deg, adj, loop
 
 
-@_njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True, error_model="numpy")
 def _tarjan(n: int, F: np.ndarray, ptr: np.ndarray, adj: np.ndarray
             ) -> tuple[np.ndarray, np.ndarray]:
     """Strongly connected components of the graph on F, sinks first (iterative Tarjan).
@@ -277,7 +282,7 @@ def _tarjan(n: int, F: np.ndarray, ptr: np.ndarray, adj: np.ndarray
     return order[:n_out], comp_ptr[:n_comp + 1]
 
 
-@_njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True, error_model="numpy")
 def _solve_component(states: np.ndarray, v: np.ndarray, cost: np.ndarray, maximize: bool, row_max: bool,
                      stop: float, rtol: float, max_sweeps: int, budget: int, sc_ptr: np.ndarray,
                      w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray,
@@ -342,7 +347,7 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: np.ndarray, maximi
     return False, max_sweeps
 
 
-@_njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True, error_model="numpy")
 def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: np.ndarray, maximize: bool, row_max: bool,
                  stop: float, rtol: float, max_sweeps: int, budget: int, per_state: int,
                  big_budget: int, big_mode: int, big_min: int, start: int, order: np.ndarray,
@@ -375,7 +380,7 @@ def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: np.ndarray, maximiz
     return DONE, n_comp, sweeps
 
 
-@_njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True, error_model="numpy")
 def _greedy(n: int, F: np.ndarray, v: np.ndarray, cost: np.ndarray, maximize: bool, row_max: bool,
             sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray,
             pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray,

@@ -32,7 +32,7 @@ MIN_ENTRIES = 50_000
 MAX_ENTRIES = 2_000_000
 
 
-@_njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True, error_model="numpy")
 def _renumber(perm: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray,
               w_val: np.ndarray, pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
               prob: np.ndarray) -> tuple[np.ndarray, ...]:

@@ -17,7 +17,7 @@ from jostle.analysis._kernels import _cached_arrays, _cost, _greedy, _njit
 __all__ = ["component_policy_iteration"]
 
 
-@_njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True, error_model="numpy")
 def _policy_matrix(states: np.ndarray, local: np.ndarray, v: np.ndarray, cost: np.ndarray,
                    sc_choice: np.ndarray, row_choice: np.ndarray, w_ptr: np.ndarray,
                    w_idx: np.ndarray, w_val: np.ndarray, row_ptr: np.ndarray,
@@ -72,7 +72,7 @@ def _policy_matrix(states: np.ndarray, local: np.ndarray, v: np.ndarray, cost: n
     return indptr, indices[:z].copy(), data[:z].copy(), rhs
 
 
-@_njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True, error_model="numpy")
 def _improve(states: np.ndarray, v: np.ndarray, maximize: bool, sc_choice: np.ndarray,
              row_choice: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray,
              w_val: np.ndarray, pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,

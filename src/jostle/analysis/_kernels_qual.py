@@ -21,7 +21,7 @@ from jostle.analysis._kernels import _cached_arrays, _njit, _w, ro
 __all__ = ["attractor", "attractor_levels", "prob1e", "warm"]
 
 
-@_njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True, error_model="numpy")
 def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
                rt_idx: np.ndarray, row_pair: np.ndarray, wt_ptr: np.ndarray, wt_idx: np.ndarray,
                sc_state: np.ndarray, row_need: np.ndarray, pair_need: np.ndarray,
@@ -76,7 +76,7 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
     return inside, rank, sc_w, pair_w
 
 
-@_njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True, error_model="numpy")
 def _transpose(n_out: int, ptr: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The CSR pattern of a CSR pattern's transpose (counting sort: columns become rows, each
     new row's entries in increasing old-row order), as SciPy's ``.T`` gives it."""
@@ -95,7 +95,7 @@ def _transpose(n_out: int, ptr: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray
     return cnt, out
 
 
-@_njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True, error_model="numpy")
 def _attractor_levels(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
                       rt_idx: np.ndarray, row_pair: np.ndarray, wt_ptr: np.ndarray,
                       wt_idx: np.ndarray, sc_state: np.ndarray, row_ptr: np.ndarray,
@@ -171,7 +171,7 @@ def attractor_levels(ind: Any, target: np.ndarray, ok: np.ndarray, *, row_all: b
 _BIG = np.iinfo(np.int64).max
 
 
-@_njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True, error_model="numpy")
 def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np.ndarray,
             rt_idx: np.ndarray, row_pair: np.ndarray, wt_ptr: np.ndarray, wt_idx: np.ndarray,
             sc_state: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray, pair_ptr: np.ndarray,
@@ -248,7 +248,7 @@ def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np
     return False, u, rank, safe_row, sc_safe
 
 
-@_njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True, error_model="numpy")
 def _witness(n: int, rank: np.ndarray, safe_row: np.ndarray, sc_safe: np.ndarray,
              row_ptr: np.ndarray, succ: np.ndarray, row_pair: np.ndarray,
              pair_state: np.ndarray, pair_ptr: np.ndarray, w_ptr: np.ndarray,
