@@ -20,6 +20,12 @@ Rmax      ``R{"unit"}max=? [F "goal"]``              ``expected_steps(adversary=
 plan      ``R{"unit"}min=? [F "goal"]``              ``plan_min_expected`` (choices = actions)
 ========  =========================================  ============================================
 
+Each side runs in a forked child (a timeout per query and side): first ``--warmup`` untimed
+runs (default 1), then the best of ``--repeat`` timed ones.  The warm-up pays, on both sides, the
+first touches of the memory pages the child copies from the parent and the allocator's growth: a
+single cold run had measured jostle's Pmax on elevators.a-11-9 at 35 ms where the steady state
+is 9-13 ms.  jostle's timed runs also have the garbage collector off (as ``timeit`` does).
+
 jostle's time runs from the built model (the task under its strategy, ``induce``, built fresh and
 untimed for every repetition, as Storm's model is built before its timed call) to the values
 (the qualitative sets and the certificate included); for ``plan`` from the task (the planner
@@ -40,6 +46,7 @@ Storm and stormpy are GPL: this script imports stormpy; jostle never does.
 from __future__ import annotations
 
 import argparse
+import gc
 import inspect
 import json
 import math
@@ -125,7 +132,7 @@ def _jostle_fn(query: str, adv_task: Any, act_task: Any
 
 
 def _time_jostle(fns: tuple[Callable[[], Any], Callable[[Any], np.ndarray]],
-                 repeat: int) -> dict[str, Any]:
+                 repeat: int, warmup: int = 0) -> dict[str, Any]:
     from jostle.analysis import _kernels, _pardiso
 
     if _pardiso.available():  # a one-off per-process library load, as stormpy's (bench_grid)
@@ -133,16 +140,25 @@ def _time_jostle(fns: tuple[Callable[[], Any], Callable[[Any], np.ndarray]],
     _kernels.warm()  # numba's import and cache load: one-off per process, as Storm's library
     prepare, solve = fns
     times, vals = [], None
-    for _ in range(repeat):
+    for i in range(warmup + repeat):
         model = prepare()  # fresh each time: nothing cached from the previous repetition
-        t0 = time.perf_counter()
-        vals = solve(model)
-        times.append(time.perf_counter() - t0)
+        # the garbage collector off while timing, as timeit does: a collection of this
+        # process's heap (stormpy's models and results included) is not the solver's cost,
+        # and Storm's side (C++, in a forked child) pays none
+        gc.collect()
+        gc.disable()
+        try:
+            t0 = time.perf_counter()
+            vals = solve(model)
+            if i >= warmup:
+                times.append(time.perf_counter() - t0)
+        finally:
+            gc.enable()
     return {"time": min(times), "values": np.asarray(vals, dtype=np.float64)}
 
 
 def _time_storm(model: Any, query: str, method: str, env_kind: str, precision: float,
-                repeat: int) -> dict[str, Any]:
+                repeat: int, warmup: int = 0) -> dict[str, Any]:
     import stormpy
     import stormpy.environments as E
 
@@ -156,10 +172,11 @@ def _time_storm(model: Any, query: str, method: str, env_kind: str, precision: f
     prop = stormpy.parse_properties(PROPERTIES[query])[0]
     times = []
     res = None
-    for _ in range(repeat):
+    for i in range(warmup + repeat):
         t0 = time.perf_counter()
         res = stormpy.model_checking(model, prop, only_initial_states=False, environment=env)
-        times.append(time.perf_counter() - t0)
+        if i >= warmup:
+            times.append(time.perf_counter() - t0)
     assert res is not None
     vals = np.array([float(x) for x in res.get_value_vector()], dtype=np.float64)
     return {"time": min(times), "values": vals}
@@ -168,7 +185,7 @@ def _time_storm(model: Any, query: str, method: str, env_kind: str, precision: f
 # ------------------------------------------------------------------------------------------------
 def bench_model(entry: dict[str, Any], *, queries: Sequence[str], timeout: float,
                 precision: float, exact_max_states: int, repeat: int | None,
-                methods: Sequence[tuple[str, str, str]]) -> dict[str, Any]:
+                methods: Sequence[tuple[str, str, str]], warmup: int = 1) -> dict[str, Any]:
     """All queries on one model; prints one line per query and returns the figures."""
     import stormpy
 
@@ -202,13 +219,15 @@ def bench_model(entry: dict[str, Any], *, queries: Sequence[str], timeout: float
             out["queries"][q] = row
             print(f"  {q:<5} n/a (jostle's engine has no Pmax query)", flush=True)
             continue
-        row["jostle"] = _run_child(lambda f=fn: _time_jostle(f, rep), timeout * rep)
+        row["jostle"] = _run_child(lambda f=fn: _time_jostle(f, rep, warmup),
+                                   timeout * (rep + warmup))
         for label, method, env_kind in methods:
             model = xmodel if env_kind == "exact" else smodel
             if model is None:
                 continue
             r = _run_child(lambda m=model, me=method, e=env_kind, qq=q:
-                           _time_storm(m, qq, me, e, precision, rep), timeout * rep)
+                           _time_storm(m, qq, me, e, precision, rep, warmup),
+                           timeout * (rep + warmup))
             r["method"] = label
             if "values" in r and "values" in row["jostle"]:
                 r.update(_agreement(row["jostle"]["values"], r["values"],
@@ -369,6 +388,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="run Storm's exact engine on models up to this size")
     ap.add_argument("--repeat", type=int, default=None,
                     help="best of R runs per side (default 3 under 1e4 states, else 1)")
+    ap.add_argument("--warmup", type=int, default=1,
+                    help="untimed runs per side before the timed ones, in the same forked child "
+                    "(default 1: first touches of the pages copied at fork and allocator "
+                    "warm-up are paid there, on both sides)")
     ap.add_argument("--json", action="store_true", help="print the figures as JSON at the end")
     ap.add_argument("--markdown", action="store_true", help="print a Markdown table at the end")
     ap.add_argument("--render", type=Path, default=None, metavar="JSON",
@@ -407,12 +430,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"python {sys.version.split()[0]}; {len(entries)} models; queries {args.queries}; "
           f"Storm precision {args.precision:g} (relative), jostle tol "
           f"{args.tol if args.tol is not None else args.precision:g} (certified), methods "
-          f"{', '.join(m[0] for m in methods)}; timeout {args.timeout:g} s", flush=True)
+          f"{', '.join(m[0] for m in methods)}; timeout {args.timeout:g} s; {args.warmup} "
+          f"untimed warm-up run(s) per side", flush=True)
     global JOSTLE_TOL
     JOSTLE_TOL = args.tol if args.tol is not None else args.precision
     results = [bench_model(e, queries=args.queries, timeout=args.timeout,
                            precision=args.precision, exact_max_states=args.exact_max_states,
-                           repeat=args.repeat, methods=methods) for e in entries]
+                           repeat=args.repeat, methods=methods, warmup=args.warmup)
+               for e in entries]
     summ = summary(results, args.queries)
     print("\ngeometric mean of Storm/jostle (> 1: jostle faster):")
     for k, v in summ.items():
