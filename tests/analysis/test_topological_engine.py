@@ -276,3 +276,38 @@ def test_transpose_kernel_matches_scipy_and_level_attractor_matches_counts() -> 
             for x, y in zip(a, b):
                 np.testing.assert_array_equal(x, y)
 
+
+
+@pytest.mark.parametrize("swept", [-1.0, 0.5])
+def test_best_case_component_starts_greedy_only_when_proper(swept: float) -> None:
+    # two states that may loop between themselves (row 0) or leave for the goal (row 1); the
+    # best case starts policy iteration greedy w.r.t. the swept values only where that policy
+    # leaves the component almost surely (_kernels_pi._proper).  Swept values of -1 make the
+    # loop look strictly better: that greedy policy is improper (its system singular), so the
+    # given proper policy is the start; with 0.5 the greedy one (leaving) is.  Either way the
+    # values are the exact 1, 1
+    pytest.importorskip("numba")
+    from test_maxreach import _ind
+
+    from jostle.analysis import _kernels, _kernels_pi
+
+    ind = _ind(3, [(1, 0, 0, 2, 1.0), (1, 0, 1, 0, 1.0), (2, 0, 0, 1, 1.0), (2, 0, 1, 0, 1.0)],
+               [0])
+    arr = _kernels._cached_arrays(ind)
+    states = np.array([1, 2], dtype=np.int64)
+    local = np.array([-1, 0, 1], dtype=np.int64)
+    sc = arr[0][:-1].copy()
+    loop_rows = arr[4][:-1].copy()  # the first row of each pair (the goal's own: its loop)
+    exit_rows = loop_rows.copy()
+    exit_rows[1:] += 1  # states 1 and 2: their row 1, to the goal
+    assert _kernels_pi._proper(states, local, sc, exit_rows, *arr[1:4], *arr[5:8])
+    assert not _kernels_pi._proper(states, local, sc, loop_rows, *arr[1:4], *arr[5:8])
+    v = np.array([0.0, swept, swept])
+    greedy = exit_rows.copy()
+    _kernels_pi._improve(states, v.copy(), False, sc.copy(), greedy, *arr)
+    assert (greedy == (loop_rows if swept < 0 else exit_rows)).all()
+    out, _ = _kernels_pi.component_policy_iteration(ind, states, v.copy(), 1.0, maximize=False,
+                                                    sc_choice=sc.copy(),
+                                                    row_choice=exit_rows.copy(),
+                                                    greedy_if_proper=True)
+    np.testing.assert_allclose(out[1:], [1.0, 1.0], rtol=0, atol=1e-14)

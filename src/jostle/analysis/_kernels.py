@@ -648,13 +648,15 @@ def warm() -> None:
     one_c = np.ones(2)
     _topological(2, F, v, one_c, True, True, 1e-12, 1e-15, 100, 1000, 1, 1000, 1, 1, 0, order,
                  comp_ptr, loop, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
-    from jostle.analysis._kernels_pi import _improve, _policy_matrix
+    from jostle.analysis._kernels_pi import _improve, _policy_matrix, _proper
 
     first = np.array([0], i64)
     _policy_matrix(first, np.array([0, -1], i64), v, one_c, sc_ptr[:-1].copy(),
                    pair_ptr[:-1].copy(), w_ptr, w_idx, w_val, row_ptr, succ, prob)
     _improve(first, v, True, sc_ptr[:-1].copy(), pair_ptr[:-1].copy(), sc_ptr, w_ptr, w_idx,
              w_val, pair_ptr, row_ptr, succ, prob)
+    _proper(first, np.array([0, -1], i64), sc_ptr[:-1].copy(), pair_ptr[:-1].copy(), w_ptr,
+            w_idx, w_val, row_ptr, succ, prob)
     _greedy(2, F, v, one_c, True, True, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ,
             prob, sc_ptr[:-1].copy(), pair_ptr[:-1].copy(), np.zeros(2), np.zeros(2))
     from jostle.analysis._kernels_layout import warm as warm_layout

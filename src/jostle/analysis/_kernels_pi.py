@@ -135,12 +135,73 @@ def _improve(states: np.ndarray, v: np.ndarray, maximize: bool, sc_choice: np.nd
     return switched
 
 
+@_njit(cache=True, nogil=True, error_model="numpy")
+def _proper(states: np.ndarray, local: np.ndarray, sc_choice: np.ndarray,
+            row_choice: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray,
+            row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray) -> bool:
+    """Whether the policy leaves the component almost surely: every state reaches, through
+    positive-probability moves of the chosen choices, one that leaves it (a backward search
+    from those exits over the policy's graph; linear in its edges)."""
+    m = len(states)
+    cnt = np.zeros(m + 1, dtype=np.int64)
+    leaves = np.zeros(m, dtype=np.bool_)
+    for j in range(m):
+        c = sc_choice[states[j]]
+        for e in range(w_ptr[c], w_ptr[c + 1]):
+            if w_val[e] <= 0.0:
+                continue
+            r = row_choice[w_idx[e]]
+            for k in range(row_ptr[r], row_ptr[r + 1]):
+                if prob[k] <= 0.0:
+                    continue
+                lt = local[succ[k]]
+                if lt < 0:
+                    leaves[j] = True
+                else:
+                    cnt[lt + 1] += 1
+    for j in range(m):
+        cnt[j + 1] += cnt[j]
+    back = np.empty(cnt[m], dtype=np.int64)
+    fill = cnt[:-1].copy()
+    for j in range(m):
+        c = sc_choice[states[j]]
+        for e in range(w_ptr[c], w_ptr[c + 1]):
+            if w_val[e] <= 0.0:
+                continue
+            r = row_choice[w_idx[e]]
+            for k in range(row_ptr[r], row_ptr[r + 1]):
+                if prob[k] <= 0.0:
+                    continue
+                lt = local[succ[k]]
+                if lt >= 0:
+                    back[fill[lt]] = j
+                    fill[lt] += 1
+    seen = leaves.copy()
+    queue = np.empty(m, dtype=np.int64)
+    tail = 0
+    for j in range(m):
+        if leaves[j]:
+            queue[tail] = j
+            tail += 1
+    head = 0
+    while head < tail:
+        x = queue[head]
+        head += 1
+        for f in range(cnt[x], cnt[x + 1]):
+            y = back[f]
+            if not seen[y]:
+                seen[y] = True
+                queue[tail] = y
+                tail += 1
+    return tail == m
+
+
 def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray,
                                cost: float | np.ndarray, *,
                                maximize: bool, sc_choice: np.ndarray, row_choice: np.ndarray,
                                max_iter: int = 1000, greedy_start: bool = False,
-                               residual_below: float | None = None
-                               ) -> tuple[np.ndarray, int]:
+                               residual_below: float | None = None,
+                               greedy_if_proper: bool = False) -> tuple[np.ndarray, int]:
     """Policy iteration on one component (values elsewhere fixed in ``v``), in place.
 
     Each evaluation is a sparse LU solve of the component's own system (SciPy's SuperLU, one
@@ -150,7 +211,11 @@ def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray,
     when an improvement switches nothing, or (``residual_below``) as soon as the evaluated
     value's largest Bellman residual ``cost + T v - v`` on the component (the maximising
     operator) is below that bound, for a caller that needs only a checked super-solution (a
-    time bound); returns ``(v, iterations)``.
+    time bound); returns ``(v, iterations)``.  With ``greedy_if_proper`` (where improper
+    policies exist: the best case) it starts greedy w.r.t. ``v`` when that policy leaves the
+    component almost surely (:func:`_proper`), else from the given proper policy: from the
+    witness, elevators.a-11-9's best case took 2-7 evaluations on each of ten 234-state
+    components.
     """
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
@@ -162,6 +227,12 @@ def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray,
     local[states] = np.arange(k)
     if greedy_start:  # greedy w.r.t. the values the sweeps reached (every policy proper here)
         _improve(states, v, bool(maximize), sc_choice, row_choice, *arr)
+    elif greedy_if_proper:
+        sc_g, rows_g = sc_choice.copy(), row_choice.copy()
+        _improve(states, v, bool(maximize), sc_g, rows_g, *arr)
+        if _proper(states, local, sc_g, rows_g, arr[1], arr[2], arr[3], arr[5], arr[6], arr[7]):
+            sc_choice[:] = sc_g
+            row_choice[:] = rows_g
     cv = _cost(cost, ind.n_states)
     for it in range(1, max_iter + 1):
         indptr, indices, data, rhs = _policy_matrix(states, local, v, cv, sc_choice, row_choice,

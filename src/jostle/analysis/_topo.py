@@ -145,7 +145,8 @@ def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bo
         # strict gains keeps a policy proper when looping costs infinitely much)
         out, _ = _kernels_pi.component_policy_iteration(ind, states, v, cost, maximize=maximize,
                                                      sc_choice=sc, row_choice=rows,
-                                                     greedy_start=all_proper, max_iter=100)
+                                                     greedy_start=all_proper, max_iter=100,
+                                                     greedy_if_proper=not all_proper)
         return out
     return solve
 
