@@ -144,8 +144,8 @@ def _time_jostle(fns: tuple[Callable[[], Any], Callable[[Any], np.ndarray]],
         model = prepare()  # fresh each time: nothing cached from the previous repetition
         # the garbage collector off while timing, as timeit does: a collection of this
         # process's heap (stormpy's models and results included) is not the solver's cost,
-        # and Storm's side (C++, in a forked child) pays none
-        gc.collect()
+        # and Storm's side (C++, in a forked child) pays none.  No gc.collect() before: it
+        # made the next run twice as slow (rabin.3's Pmin 0.5 -> 1.2 ms; measured)
         gc.disable()
         try:
             t0 = time.perf_counter()
