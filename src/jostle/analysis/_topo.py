@@ -280,9 +280,7 @@ def _per_state_bracket(ind: InducedModel, F: np.ndarray, v: np.ndarray, *, maxim
     that reaches the large values only with a tiny probability, ``g`` is tiny too.  None when
     no ``delta`` passes or a value is not finite.
     """
-    from types import SimpleNamespace
-
-    from jostle.analysis import _kernels, _kernels_pi
+    from jostle.analysis import _kernels
 
     if not np.isfinite(v).all():
         return None
@@ -296,23 +294,11 @@ def _per_state_bracket(ind: InducedModel, F: np.ndarray, v: np.ndarray, *, maxim
         if delta in tried or not delta >= sl:
             continue
         tried.add(delta)
-        arr = _near_optimal(ind, v, maximize=maximize, delta=delta, sl=sl)
-        if arr is None:
+        got = _near_optimal_solve(ind, F, v, c, maximize=maximize, delta=delta, sl=sl,
+                                  solve_kw={"stop": 0.0, "rtol": 1e-6}, residual_below=None)
+        if got is None:
             return None
-        shim = SimpleNamespace(_kernel_arrays=arr, n_states=ind.n_states)
-
-        def stiff(states: np.ndarray, g: np.ndarray, arr: tuple = arr, shim: Any = shim
-                  ) -> np.ndarray:
-            try:
-                out, _ = _kernels_pi.component_policy_iteration(
-                    shim, states, g, c, maximize=True, sc_choice=arr[0][:-1].copy(),
-                    row_choice=arr[4][:-1].copy(), greedy_start=True, max_iter=100)
-            except Exception:  # singular: a near-optimal end component (the check refuses)
-                return g
-            return np.asarray(out)
-
-        g, _ = _kernels.topological_solve(shim, F, c, np.zeros(ind.n_states), maximize=True,
-                                          stop=0.0, rtol=1e-6, big="none", stiff=stiff)
+        g, shim = got
         if not (np.isfinite(g[F]).all() and (g[F] >= 0).all()):
             continue
         _, _, _, _, _, rg, lg = _kernels.greedy_residuals(shim, F, g, c, maximize=True)
@@ -357,34 +343,18 @@ def _near_optimal_time(ind: InducedModel, F: np.ndarray, v: np.ndarray, *, maxim
     near-optimal choice gives ``T_a u <= v + d + d (g - 1) = u``; any other is worse than the
     best by more than ``delta``, so ``T_a u <= v + d - delta + d max g <= v <= u``.
     """
-    from types import SimpleNamespace
-
-    from jostle.analysis import _kernels, _kernels_pi
+    from jostle.analysis import _kernels
 
     tried: set[float] = set()
     for delta in (1e3 * d_hard, 0.25 * tol):
         if delta in tried or delta < d_hard:
             continue
         tried.add(delta)
-        arr = _near_optimal(ind, v, maximize=maximize, delta=delta, sl=sl)
-        if arr is None:
+        got = _near_optimal_solve(ind, F, v, 1.0, maximize=maximize, delta=delta, sl=sl,
+                                  solve_kw={"stop": 1e-3}, residual_below=0.25)
+        if got is None:
             return None
-        shim = SimpleNamespace(_kernel_arrays=arr, n_states=ind.n_states)
-
-        def stiff(states: np.ndarray, g: np.ndarray, arr: tuple = arr, shim: Any = shim
-                  ) -> np.ndarray:
-            try:
-                out, _ = _kernels_pi.component_policy_iteration(
-                    shim, states, g, 1.0, maximize=True, sc_choice=arr[0][:-1].copy(),
-                    row_choice=arr[4][:-1].copy(), greedy_start=True, max_iter=100,
-                    residual_below=0.25)
-            except Exception:  # singular: a near-optimal end component (the check refuses)
-                return g
-            return np.asarray(out)
-
-        zero = np.zeros(ind.n_states)
-        g, _ = _kernels.topological_solve(shim, F, 1.0, zero, maximize=True, stop=1e-3,
-                                          big="none", stiff=stiff)
+        g, shim = got
         if not np.isfinite(g[F]).all():
             continue
         _, _, gp, _, gs = _kernels.greedy_residual(shim, F, g, 1.0, maximize=True)
@@ -392,6 +362,39 @@ def _near_optimal_time(ind: InducedModel, F: np.ndarray, v: np.ndarray, *, maxim
         if g_up is not None:
             return g_up
     return None
+
+
+def _near_optimal_solve(ind: InducedModel, F: np.ndarray, v: np.ndarray, cost: float | np.ndarray,
+                        *, maximize: bool, delta: float, sl: float, solve_kw: dict[str, float],
+                        residual_below: float | None
+                        ) -> tuple[np.ndarray, Any] | None:
+    """``(g, shim)``: the largest expected accumulated ``cost`` in F over the choices within
+    ``delta`` of the best w.r.t. ``v`` (:func:`_near_optimal`), by the topological pass with
+    policy iteration on stiff components; ``shim`` carries those choices' kernel arrays for the
+    caller's check.  None when ``v`` is not finite; ``g`` may be infinite (the check refuses).
+    """
+    from types import SimpleNamespace
+
+    from jostle.analysis import _kernels, _kernels_pi
+
+    arr = _near_optimal(ind, v, maximize=maximize, delta=delta, sl=sl)
+    if arr is None:
+        return None
+    shim = SimpleNamespace(_kernel_arrays=arr, n_states=ind.n_states)
+
+    def stiff(states: np.ndarray, g: np.ndarray) -> np.ndarray:
+        try:
+            out, _ = _kernels_pi.component_policy_iteration(
+                shim, states, g, cost, maximize=True, sc_choice=arr[0][:-1].copy(),
+                row_choice=arr[4][:-1].copy(), greedy_start=True, max_iter=100,
+                residual_below=residual_below)
+        except Exception:  # singular: a near-optimal end component (the check refuses)
+            return g
+        return np.asarray(out)
+
+    g, _ = _kernels.topological_solve(shim, F, cost, np.zeros(ind.n_states), maximize=True,
+                                      big="none", stiff=stiff, **solve_kw)  # type: ignore[arg-type]
+    return g, shim
 
 
 def accept_time_bound(g: np.ndarray, gp: float, F: np.ndarray, *, d_hard: float, delta: float
