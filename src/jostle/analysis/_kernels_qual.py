@@ -104,27 +104,17 @@ def _attractor_levels(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.nda
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_attractor` with each level's count ("all": its size, "any": 1) made here from the
     structure (no allowed-choice masks): one call instead of NumPy's four count arrays."""
-    n_rows = len(row_ptr) - 1
-    n_pairs = len(pair_ptr) - 1
-    n_sc = len(w_ptr) - 1
-    row_need = np.ones(n_rows, dtype=np.int64)
-    if row_all:
-        for r in range(n_rows):
-            row_need[r] = row_ptr[r + 1] - row_ptr[r]
-    pair_need = np.ones(n_pairs, dtype=np.int64)
-    if pair_all:
-        for p in range(n_pairs):
-            pair_need[p] = pair_ptr[p + 1] - pair_ptr[p]
-    sc_need = np.ones(n_sc, dtype=np.int64)
-    if sc_all:
-        for c in range(n_sc):
-            sc_need[c] = w_ptr[c + 1] - w_ptr[c]
-    st_need = np.ones(n, dtype=np.int64)
-    if st_all:
-        for s in range(n):
-            st_need[s] = sc_ptr[s + 1] - sc_ptr[s]
     return _attractor(n, inside, ok, rt_ptr, rt_idx, row_pair, wt_ptr, wt_idx, sc_state,
-                      row_need, pair_need, sc_need, st_need)
+                      _need(row_ptr, row_all), _need(pair_ptr, pair_all),
+                      _need(w_ptr, sc_all), _need(sc_ptr, st_all))
+
+
+@_njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _need(ptr: np.ndarray, every: bool) -> np.ndarray:
+    """A level's counts: each segment's size of ``ptr`` ("all"), else 1 ("any")."""
+    if every:
+        return ptr[1:] - ptr[:-1]
+    return np.ones(len(ptr) - 1, dtype=np.int64)
 
 
 
