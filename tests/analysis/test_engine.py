@@ -158,9 +158,10 @@ def test_analyze_matches_the_separate_analyses(name: str, strategy: str) -> None
 
 
 def test_analyze_solves_each_figure_once(monkeypatch: pytest.MonkeyPatch) -> None:
-    # the policy-iteration engine: worst steps, best steps, Pmin and its certificate's time
-    # bound: 4 policy iterations (the separate calls plus worst_adversary for the distribution
-    # took 7)
+    # the policy-iteration engine: Pmin and its certificate's time bound, 2 policy iterations
+    # (the separate calls plus worst_adversary for the distribution took 7); worst and best
+    # steps are infinite off the goal by the qualitative sets alone (no state reaches it with
+    # probability 1), so they take none (they took one each, on an empty set, before)
     from jostle.analysis import _topo, analyze
 
     calls: list[bool] = []
@@ -175,7 +176,8 @@ def test_analyze_solves_each_figure_once(monkeypatch: pytest.MonkeyPatch) -> Non
     ind = _uniform(_tie_task())
     a = analyze(ind)
     a.time_to_success(horizon=5)
-    assert len(calls) == 4
+    assert len(calls) == 2
+    assert np.isinf(a.worst.values[~ind.goal]).all() and np.isinf(a.best.values[~ind.goal]).all()
     assert a.reach.start == pytest.approx(0.5, abs=1e-12)
 
 

@@ -216,11 +216,17 @@ def test_warm_up_compiles_every_signature_a_solve_uses(monkeypatch: pytest.Monke
     # numba compiles one specialisation per argument type, read-only arrays included: a solve
     # that calls a kernel with a signature warm() did not compile pays the compilation inside
     # the timed solve (about a second each on a fresh machine; CI's corridor budget failed)
-    from jostle.analysis import _kernels, _kernels_layout, _kernels_pi, _kernels_qual
+    from jostle.analysis import (
+        _kernels,
+        _kernels_cert,
+        _kernels_layout,
+        _kernels_pi,
+        _kernels_qual,
+    )
 
     def signatures() -> set[tuple[str, str]]:
         return {(f"{mod.__name__}.{k}", str(sig))
-                for mod in (_kernels, _kernels_pi, _kernels_layout, _kernels_qual)
+                for mod in (_kernels, _kernels_pi, _kernels_layout, _kernels_qual, _kernels_cert)
                 for k, f in vars(mod).items() if hasattr(f, "signatures")
                 for sig in f.signatures}
 
@@ -311,3 +317,86 @@ def test_best_case_component_starts_greedy_only_when_proper(swept: float) -> Non
                                                     row_choice=exit_rows.copy(),
                                                     greedy_if_proper=True)
     np.testing.assert_allclose(out[1:], [1.0, 1.0], rtol=0, atol=1e-14)
+
+
+def test_best_case_sweep_skips_choices_whose_rows_are_all_infinite() -> None:
+    # Gauss-Seidel's best case over choices whose every row is infinite (they lead off the
+    # Pmax = 1 set) must rank them infinite: the row picked by the min over rows was left
+    # unassigned, so such a choice took a stale (or 0) value, the sweeps settled low (tireworld.17
+    # planned as a best case: T v - v = 2.84) and only the certificate's refusal, and the slow
+    # engine's re-solve, kept the answer right.  Here s0's first action leads to a dead end.
+    from jostle.analysis import _kernels
+    from jostle.planning.optimal import choices_model
+
+    doc = {"format": "jostle-task/1", "name": "dead-end-first", "states": ["s0", "s1", "d", "G"],
+           "goal": ["G"], "start": ["s0"],
+           "actions": {"a0": {"s0": "d", "s1": "d"},
+                       "a1": {"s0": {"G": "1/2", "s0": "1/2"}, "s1": {"s0": "1/4", "s1": "3/4"}}}}
+    task = task_from_dict(doc)
+    game = choices_model(task)
+    F = np.array([True, True, False, False])
+    outside = np.array([0.0, 0.0, np.inf, 0.0])
+    v, _ = _kernels.topological_solve(game, F, 1.0, outside, maximize=False, stop=1e-13)
+    np.testing.assert_allclose(v[:2], [2.0, 6.0], rtol=1e-12)  # s1: 4 steps to s0, then 2
+    r = expected_steps(game, adversary="best", tol=1e-9)
+    assert r.method.startswith("topological") and r.values[0] == pytest.approx(2.0, rel=1e-12)
+
+
+def _near_optimal_numpy(ind: Any, v: np.ndarray, *, maximize: bool, delta: float, sl: float
+                        ) -> tuple[np.ndarray, ...]:
+    """The NumPy compaction the compiled pass replaced: masks, then every level filtered."""
+    from jostle.analysis import _kernels
+
+    masks = _topo.near_optimal_masks(ind, v, maximize=maximize, delta=delta, sl=sl)
+    assert masks is not None
+    keep_row, keep_sc = masks
+    m = ind.model
+    _, w_ptr, w_idx, w_val, _, row_ptr, succ, prob = _kernels._cached_arrays(ind)
+    sc_ptr2 = np.concatenate([[0], np.cumsum(np.bincount(ind.sc_state[keep_sc],
+                                                         minlength=ind.n_states))])
+    wlen = np.diff(w_ptr)
+    ent = np.repeat(keep_sc, wlen)
+    pair_ptr2 = np.concatenate([[0], np.cumsum(np.bincount(m.row_pair[keep_row],
+                                                           minlength=m.n_pairs))])
+    rlen = np.diff(row_ptr)
+    rent = np.repeat(keep_row, rlen)
+    return (sc_ptr2, np.concatenate([[0], np.cumsum(wlen[keep_sc])]), w_idx[ent], w_val[ent],
+            pair_ptr2, np.concatenate([[0], np.cumsum(rlen[keep_row])]), succ[rent], prob[rent])
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(task_dicts(max_non_goal=5, max_actions=3))
+def test_compiled_near_optimal_choices_match_numpy_masks(doc: dict[str, Any]) -> None:
+    # the certificates' near-optimal arrays (one compiled pass) equal the NumPy masks and
+    # compaction they replaced, exactly, on sensor choices, weighted pairs and adversary rows
+    from jostle.analysis import _kernels_cert
+
+    task = task_from_dict(doc)
+    ind = induce(task, uniform(task))
+    rng = np.random.default_rng(len(doc["states"]))
+    for v in (rng.random(ind.n_states), np.round(rng.random(ind.n_states), 1)):
+        for maximize in (True, False):
+            for delta in (0.0, 0.05, 0.3, 10.0):
+                got = _kernels_cert.near_optimal_arrays(ind, v, maximize=maximize, delta=delta,
+                                                        sl=1e-12)
+                want = _near_optimal_numpy(ind, v, maximize=maximize, delta=delta, sl=1e-12)
+                for g, w in zip(got, want):
+                    np.testing.assert_array_equal(g, w)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_compiled_near_optimal_choices_match_on_chains(seed: int) -> None:
+    from jostle.analysis import _kernels_cert
+
+    task = _chain_task(seed, n=500)
+    ind = induce(task, uniform(task))
+    v = expected_steps(ind, adversary="worst", tol=1e-9).values
+    v = np.where(np.isfinite(v), v, 0.0)
+    for maximize in (True, False):
+        for delta in (0.0, 1e-9, 0.5, 5.0):
+            got = _kernels_cert.near_optimal_arrays(ind, v, maximize=maximize, delta=delta,
+                                                    sl=1e-12)
+            want = _near_optimal_numpy(ind, v, maximize=maximize, delta=delta, sl=1e-12)
+            assert len(got[6]) < len(task.model.succ) or delta > 0  # something is dropped
+            for g, w in zip(got, want):
+                np.testing.assert_array_equal(g, w)

@@ -113,3 +113,57 @@ def test_switched_rows_rebuild_the_table_exactly() -> None:
         got = _switch_rows(table, states, actions)
         np.testing.assert_array_equal(got.toarray(), want)
         assert got.has_canonical_format
+
+
+def _random_mdp(rng: np.random.Generator, n: int, k: int) -> dict:
+    """A task with one row per action (a Markov decision process): n states (the last the
+    goal), each non-goal state with 1..k actions of 1..3 successors."""
+    from catalogue import _doc
+
+    names = [f"s{i}" for i in range(n)]
+    actions: dict = {f"a{a}": {} for a in range(k)}
+    for i in range(n - 1):
+        for a in rng.choice(k, size=int(rng.integers(1, k + 1)), replace=False):
+            succ = rng.choice(n, size=int(rng.integers(1, 4)), replace=False)
+            w = rng.integers(1, 5, len(succ))
+            actions[f"a{a}"][names[i]] = {names[j]: f"{x}/{w.sum()}" for j, x in zip(succ, w)}
+    actions = {a: t for a, t in actions.items() if t}
+    return _doc("mdp", names, [names[-1]], actions, start=[names[0]])
+
+
+def test_one_row_per_action_is_solved_as_a_best_case() -> None:
+    # one row per action: the planner's value is the certified best case of the model whose
+    # choices are the actions; it must equal strategy improvement's (the path every other task
+    # takes) and the returned strategy, evaluated on its own, must attain it
+    from jostle.planning import optimal
+
+    rng = np.random.default_rng(11)
+    checked = 0
+    for trial in range(40):
+        n = int(rng.integers(3, 60)) if trial % 4 else int(rng.integers(200, 400))
+        task = task_from_dict(_random_mdp(rng, n, 3))
+        m = task.model
+        assert m.n_rows == m.n_pairs
+        r = plan_min_expected(task, tol=1e-9)
+        assert r.n_iter == 0
+        W, safe = almost_sure_region(task)
+        assert (np.isfinite(r.values) == W).all()
+        ps = m.pair_state
+        use = np.where(W[ps], safe, _pair_real(task))
+        v_imp, _, _ = optimal._improve(task, W, safe, use,
+                                       optimal._uniform_weights(ps, use, task.n_states),
+                                       tol=1e-9, max_iter=200)
+        fin = np.isfinite(v_imp)
+        assert (fin == np.isfinite(r.values)).all()
+        np.testing.assert_allclose(r.values[fin], v_imp[fin], rtol=1e-8, atol=1e-8)
+        own = expected_steps(induce(task, r.strategy)).values
+        np.testing.assert_allclose(own[fin], r.values[fin], rtol=1e-8, atol=1e-8)
+        assert r.residual <= 1e-8 * max(1.0, float(np.max(r.values[fin], initial=0.0)))
+        checked += 1
+    assert checked == 40
+
+
+def _pair_real(task) -> np.ndarray:  # type: ignore[no-untyped-def]
+    from jostle.planning.optimal import _pair_tables
+
+    return _pair_tables(task)[0]

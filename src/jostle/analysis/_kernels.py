@@ -144,6 +144,7 @@ def _value_local(s: int, v: np.ndarray, cost: np.ndarray, maximize: bool, row_ma
             p = w_idx[e]
             bq = -inf if row_max else inf
             bs = 0.0
+            brest = bq  # every row infinite (the best case's min over them): the pair is too
             for r in range(pair_ptr[p], pair_ptr[p + 1]):
                 q = 0.0
                 selfp = 0.0
@@ -665,3 +666,6 @@ def warm() -> None:
     from jostle.analysis._kernels_qual import warm as warm_qual
 
     warm_qual(sc_ptr, w_ptr, w_idx, pair_ptr, row_ptr, succ)
+    from jostle.analysis._kernels_cert import warm as warm_cert
+
+    warm_cert(sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)

@@ -443,29 +443,14 @@ def near_optimal_masks(ind: InducedModel, v: np.ndarray, *, maximize: bool, delt
 
 def _near_optimal(ind: InducedModel, v: np.ndarray, *, maximize: bool, delta: float, sl: float
                   ) -> tuple[np.ndarray, ...] | None:
-    """The kernel arrays keeping only the choices of :func:`near_optimal_masks`."""
-    from jostle.analysis import _kernels
+    """The kernel arrays keeping only the choices of :func:`near_optimal_masks`, made in one
+    compiled pass (:func:`jostle.analysis._kernels_cert.near_optimal_arrays`: the same masks
+    bit for bit); None when ``v`` is not finite."""
+    from jostle.analysis import _kernels_cert
 
-    masks = near_optimal_masks(ind, v, maximize=maximize, delta=delta, sl=sl)
-    if masks is None:
+    if not np.isfinite(v).all() or not ind.W.nnz:
         return None
-    keep_row, keep_sc = masks
-    m = ind.model
-    _, w_ptr, w_idx, w_val, _, row_ptr, succ, prob = _kernels._cached_arrays(ind)
-    sc_ptr2 = np.concatenate([[0], np.cumsum(np.bincount(ind.sc_state[keep_sc],
-                                                         minlength=ind.n_states))])
-    wlen = np.diff(w_ptr)
-    ent = np.repeat(keep_sc, wlen)
-    w_ptr2 = np.concatenate([[0], np.cumsum(wlen[keep_sc])])
-    pair_ptr2 = np.concatenate([[0], np.cumsum(np.bincount(m.row_pair[keep_row],
-                                                           minlength=m.n_pairs))])
-    rlen = np.diff(row_ptr)
-    rent = np.repeat(keep_row, rlen)
-    row_ptr2 = np.concatenate([[0], np.cumsum(rlen[keep_row])])
-    i64 = np.int64
-    ro = _kernels.ro
-    return (ro(sc_ptr2, i64), ro(w_ptr2, i64), ro(w_idx[ent], i64), ro(w_val[ent], np.float64),
-            ro(pair_ptr2, i64), ro(row_ptr2, i64), ro(succ[rent], i64), ro(prob[rent], np.float64))
+    return _kernels_cert.near_optimal_arrays(ind, v, maximize=maximize, delta=delta, sl=sl)
 
 
 def _method(info: dict[str, int]) -> str:

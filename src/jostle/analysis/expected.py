@@ -236,7 +236,12 @@ def expected_steps(
         allowed_sc = (wpos @ (pair_safe < 0.5).astype(np.float64)) == 0
         sc0 = np.where(F & (scw >= 0), scw, sc0)
         row0 = np.where(pw >= 0, pw, first_safe)
-    if not exact and max_iter > 0 and F.any() and _topo.use_kernels(ind):
+    if not F.any():  # every value decided by the qualitative sets: 0 at the goal, else inf
+        exact_q = tuple(Fraction(0) if g else None for g in ind.goal) if exact else None
+        return ExpectedSteps(outside, outside.copy(), outside.copy(), adversary,
+                             AdversaryPolicy(sc0, row0), "qualitative", 0, True, tol, ind.start,
+                             ind.state_names, exact_q)
+    if not exact and max_iter > 0 and _topo.use_kernels(ind):
         got = _topo.steps(ind, F, outside, maximize=maximize, tol=tol, sc0=sc0, row0=row0,
                           allowed_rows=allowed_rows, allowed_sc=allowed_sc,
                           linear_solver=linear_solver)

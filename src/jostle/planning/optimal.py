@@ -34,13 +34,13 @@ import scipy.sparse as sp
 from jostle._validate import check_int, check_real
 from jostle.analysis.expected import expected_steps
 from jostle.errors import ConvergenceError, ParameterError
-from jostle.induced import induce
+from jostle.induced import InducedModel, induce
 from jostle.model.sparse import STAY_ACTION
 from jostle.model.task import Task
 from jostle.strategy.finite import FiniteMemoryStrategy
 from jostle.strategy.tabular import StationaryStrategy
 
-__all__ = ["MaxWithin", "MinExpected", "almost_sure_region", "plan_max_within",
+__all__ = ["MaxWithin", "MinExpected", "almost_sure_region", "choices_model", "plan_max_within",
            "plan_min_expected", "region_fixpoint"]
 
 
@@ -157,12 +157,105 @@ def plan_min_expected(task: Task, *, tol: float = 1e-9, max_iter: int = 200) -> 
     m = task.model
     n = m.n_states
     goal = np.asarray(task.goal, bool)
-    W, safe = almost_sure_region(task)
     real, ps = _pair_tables(task)
+    got = _plan_one_level(task, tol) if m.n_rows == m.n_pairs else None
+    if got is not None:  # one row per action: the certified best case of the robot's choices
+        v, strat, safe = got
+        it = 0
+    else:
+        W, safe = almost_sure_region(task)
+        use = np.where(W[ps], safe, real)
+        v, strat, it = _improve(task, W, safe, use, _uniform_weights(ps, use, n), tol=tol,
+                                max_iter=max_iter)
+    fin = np.isfinite(v) & ~goal
+    vv = np.where(np.isfinite(v), v, 0.0)
+    q = m.rows @ vv
+    pv = np.where(safe, np.maximum.reduceat(q, m.pair_ptr[:-1].astype(np.int64)), np.inf)
+    bestv = np.full(n, np.inf)
+    np.minimum.at(bestv, ps, pv)
+    res = float(np.max(v[fin] - (1.0 + bestv[fin]))) if fin.any() else 0.0
+    sensor = task.sensor
+    relax = sensor is None or sensor.kind != "perfect"
+    return MinExpected(v, strat, it, res, relax)
+
+
+def _plan_one_level(task: Task, tol: float
+                    ) -> tuple[np.ndarray, StationaryStrategy, np.ndarray] | None:
+    """The optimum when every action has one row: the certified best case of a model whose
+    choices are the robot's actions, or None (then strategy improvement).
+
+    With one row per (state, action) no adversary is left, and ``min_a E[v]`` is the best case
+    of the induced model whose sensor choices are the actions (one pair each, weight 1; free
+    states keep one):
+    :func:`jostle.analysis.expected.expected_steps` with ``adversary="best"`` returns the values,
+    their certified bracket and a minimising policy.  That policy, as a deterministic strategy,
+    is the plan: its value lies in the same bracket (the best case's upper bound is the value
+    bound of the evaluated, proper policy, :func:`jostle.analysis._policy.bracket`), so no
+    further evaluation is needed.  Before, the planner solved the game uncertified as a warm
+    start, then evaluated the greedy strategy as a chain: about twice the best case's time.
+    The almost-sure region W is where the value is finite (the Pmax = 1 set); returns the
+    values, the strategy and the safe pairs.
+    """
+    m = task.model
+    n = m.n_states
+    goal = np.asarray(task.goal, bool)
+    ps = m.pair_state
+    game = choices_model(task)
+    pairs = game.W.indices
+    res = expected_steps(game, adversary="best", tol=tol)
+    v = res.values
+    W = np.isfinite(v)
+    F = W & ~goal
+    real, _ = _pair_tables(task)
+    safe = real & W[ps] & ~((m.rows @ (~W).astype(np.float64)) > 0)  # one row per pair
     use = np.where(W[ps], safe, real)
+    w = _uniform_weights(ps, use, n)
     act = m.pair_action.astype(np.int64)
+    chosen = pairs[res.policy.sc_choice[F]]
+    on = use & ~F[ps]  # off W, and at the goal: uniform among the actions as before
+    rows = np.concatenate([ps[on], np.flatnonzero(F)])
+    cols = np.concatenate([act[on], act[chosen]])
+    data = np.concatenate([w[on], np.ones(int(F.sum()))])
+    strat = StationaryStrategy("optimal", "state",
+                               sp.csr_array((data, (rows, cols)), shape=(n, m.n_actions)))
+    return v, strat, safe
+
+
+def choices_model(task: Task) -> InducedModel:
+    """The induced model whose sensor choices are the robot's actions (perfect information).
+
+    Each pair (state, action) is one choice executed with weight 1; a free state (the goal, a
+    dead end) keeps one, its first pair.  Its best case (``adversary="best"``) is the robot's
+    optimum when every action has one row; with several rows the adversary's pick is minimised
+    too (the robot's best case, not the game).
+    """
+    m = task.model
+    goal = np.asarray(task.goal, bool)
+    ps = m.pair_state
+    free = goal | m.implicit_stay
+    pairs = np.flatnonzero(~free[ps] | (np.arange(m.n_pairs) == m.state_ptr[ps]))
+    sc_ptr = np.concatenate([[0], np.cumsum(np.bincount(ps[pairs], minlength=m.n_states))])
+    Wsc = sp.csr_array((np.ones(len(pairs)), pairs, np.arange(len(pairs) + 1)),
+                       shape=(len(pairs), m.n_pairs))
+    return InducedModel(task, "optimal (the robot's choices)", m, Wsc, sc_ptr.astype(np.int64),
+                        goal, task.start)
+
+
+def _uniform_weights(ps: np.ndarray, use: np.ndarray, n: int) -> np.ndarray:
+    """Per pair, ``1 / (pairs in use at its state)`` where in use, else 0."""
     cnt = np.bincount(ps[use], minlength=n)
-    w = np.where(use, 1.0 / np.maximum(cnt[ps], 1), 0.0)
+    return np.where(use, 1.0 / np.maximum(cnt[ps], 1), 0.0)
+
+
+def _improve(task: Task, W: np.ndarray, safe: np.ndarray, use: np.ndarray, w: np.ndarray, *,
+             tol: float, max_iter: int
+             ) -> tuple[np.ndarray, StationaryStrategy, int]:
+    """Strategy improvement from the warm start's greedy strategy, else from uniform choice
+    among the safe actions; each strategy evaluated (certified) by the analysis engine."""
+    m = task.model
+    n = m.n_states
+    ps = m.pair_state
+    act = m.pair_action.astype(np.int64)
     v = None
     greedy = _greedy_start(task, W, safe, use)
     if greedy is not None:  # the game solved directly: start improvement from its greedy strategy
@@ -205,16 +298,7 @@ def plan_min_expected(task: Task, *, tol: float = 1e-9, max_iter: int = 200) -> 
     else:
         raise ConvergenceError(f"strategy improvement did not stop in {max_iter} steps",
                                n_iter=max_iter)
-    fin = np.isfinite(v) & ~goal
-    vv = np.where(np.isfinite(v), v, 0.0)
-    q = m.rows @ vv
-    pv = np.where(safe, np.maximum.reduceat(q, m.pair_ptr[:-1].astype(np.int64)), np.inf)
-    bestv = np.full(n, np.inf)
-    np.minimum.at(bestv, ps, pv)
-    res = float(np.max(v[fin] - (1.0 + bestv[fin]))) if fin.any() else 0.0
-    sensor = task.sensor
-    relax = sensor is None or sensor.kind != "perfect"
-    return MinExpected(v, strat, it, res, relax)
+    return v, strat, it
 
 
 def _switch_rows(table: Any, states: np.ndarray, actions: np.ndarray) -> Any:
