@@ -325,15 +325,21 @@ def test_best_case_sweep_skips_choices_whose_rows_are_all_infinite() -> None:
     # unassigned, so such a choice took a stale (or 0) value, the sweeps settled low (tireworld.17
     # planned as a best case: T v - v = 2.84) and only the certificate's refusal, and the slow
     # engine's re-solve, kept the answer right.  Here s0's first action leads to a dead end.
+    import scipy.sparse as sp
+
     from jostle.analysis import _kernels
-    from jostle.planning.optimal import choices_model
+    from jostle.induced import InducedModel
 
     doc = {"format": "jostle-task/1", "name": "dead-end-first", "states": ["s0", "s1", "d", "G"],
            "goal": ["G"], "start": ["s0"],
            "actions": {"a0": {"s0": "d", "s1": "d"},
                        "a1": {"s0": {"G": "1/2", "s0": "1/2"}, "s1": {"s0": "1/4", "s1": "3/4"}}}}
     task = task_from_dict(doc)
-    game = choices_model(task)
+    m = task.model  # each action its own sensor choice (one pair, weight 1)
+    game = InducedModel(task, "actions as sensor choices", m,
+                        sp.csr_array((np.ones(m.n_pairs), np.arange(m.n_pairs),
+                                      np.arange(m.n_pairs + 1)), shape=(m.n_pairs, m.n_pairs)),
+                        m.state_ptr, task.goal, task.start)
     F = np.array([True, True, False, False])
     outside = np.array([0.0, 0.0, np.inf, 0.0])
     v, _ = _kernels.topological_solve(game, F, 1.0, outside, maximize=False, stop=1e-13)

@@ -257,6 +257,31 @@ class SparseModel:
         lo, hi = int(self.row_ptr[r]), int(self.row_ptr[r + 1])
         return self.succ[lo:hi], self.prob[lo:hi]
 
+    def rows_pooled(self) -> SparseModel:
+        """This model with each state's pairs pooled into one: every row of every action becomes
+        a row (an adversary choice) of the state's single pair.
+
+        A minimum over the pooled rows is the minimum over actions and rows together: the
+        robot's best case, and with one row per action the robot's optimum as a best case
+        (:func:`jostle.planning.optimal.plan_min_expected`).  Row ``r`` keeps its index, its
+        entries and their bits; the pair of state ``s`` takes the state's first action (the
+        implicit stay at a dead end).  Not re-validated: every invariant carries over (each
+        state one non-empty pair, rows unchanged).
+        """
+        out = object.__new__(SparseModel)
+        set_ = object.__setattr__
+        for name, val in (("n_states", self.n_states), ("n_actions", self.n_actions),
+                          ("state_ptr", _ro(np.arange(self.n_states + 1), np.int64)),
+                          ("pair_action", _ro(self.pair_action[self.state_ptr[:-1]], np.int32)),
+                          ("pair_ptr", _ro(self.pair_ptr[self.state_ptr], np.int64)),
+                          ("row_ptr", self.row_ptr), ("succ", self.succ), ("prob", self.prob),
+                          ("atol", self.atol), ("state_names", self.state_names),
+                          ("action_names", self.action_names)):
+            set_(out, name, val)
+        if "rows" in self.__dict__:  # the same rows: the same CSR view
+            out.__dict__["rows"] = self.__dict__["rows"]
+        return out
+
     def equals(self, other: object) -> bool:
         """Structural equality of two models (same arrays, same sizes)."""
         if not isinstance(other, SparseModel):

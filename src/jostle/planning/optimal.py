@@ -40,7 +40,7 @@ from jostle.model.task import Task
 from jostle.strategy.finite import FiniteMemoryStrategy
 from jostle.strategy.tabular import StationaryStrategy
 
-__all__ = ["MaxWithin", "MinExpected", "almost_sure_region", "choices_model", "plan_max_within",
+__all__ = ["MaxWithin", "MinExpected", "almost_sure_region", "plan_max_within",
            "plan_min_expected", "region_fixpoint"]
 
 
@@ -185,14 +185,15 @@ def _plan_one_level(task: Task, tol: float
     choices are the robot's actions, or None (then strategy improvement).
 
     With one row per (state, action) no adversary is left, and ``min_a E[v]`` is the best case
-    of the induced model whose sensor choices are the actions (one pair each, weight 1; free
-    states keep one):
-    :func:`jostle.analysis.expected.expected_steps` with ``adversary="best"`` returns the values,
-    their certified bracket and a minimising policy.  That policy, as a deterministic strategy,
-    is the plan: its value lies in the same bracket (the best case's upper bound is the value
-    bound of the evaluated, proper policy, :func:`jostle.analysis._policy.bracket`), so no
-    further evaluation is needed.  Before, the planner solved the game uncertified as a warm
-    start, then evaluated the greedy strategy as a chain: about twice the best case's time.
+    of the induced model whose adversary picks among the state's actions as rows
+    (:func:`_pooled`): :func:`jostle.analysis.expected.expected_steps` with ``adversary="best"``
+    returns the values, their certified bracket and a minimising policy.  That policy, as a
+    deterministic strategy, is the plan: its value lies in the same bracket (the best case's
+    upper bound is the value bound of the evaluated, proper policy,
+    :func:`jostle.analysis._policy.bracket`), so no further evaluation is needed.  Before, the
+    planner solved the game uncertified as a warm start, then evaluated the greedy strategy as
+    a chain: about twice the best case's time.  (The actions as sensor choices instead, one
+    pair each, gave the same values more slowly: elevators.a-11-9 63 against 35 ms.)
     The almost-sure region W is where the value is finite (the Pmax = 1 set); returns the
     values, the strategy and the safe pairs.
     """
@@ -200,9 +201,7 @@ def _plan_one_level(task: Task, tol: float
     n = m.n_states
     goal = np.asarray(task.goal, bool)
     ps = m.pair_state
-    game = choices_model(task)
-    pairs = game.W.indices
-    res = expected_steps(game, adversary="best", tol=tol)
+    res = expected_steps(_pooled(task), adversary="best", tol=tol)
     v = res.values
     W = np.isfinite(v)
     F = W & ~goal
@@ -211,7 +210,7 @@ def _plan_one_level(task: Task, tol: float
     use = np.where(W[ps], safe, real)
     w = _uniform_weights(ps, use, n)
     act = m.pair_action.astype(np.int64)
-    chosen = pairs[res.policy.sc_choice[F]]
+    chosen = res.policy.row_choice[F]  # a pooled row is a pair (one row per action)
     on = use & ~F[ps]  # off W, and at the goal: uniform among the actions as before
     rows = np.concatenate([ps[on], np.flatnonzero(F)])
     cols = np.concatenate([act[on], act[chosen]])
@@ -221,24 +220,15 @@ def _plan_one_level(task: Task, tol: float
     return v, strat, safe
 
 
-def choices_model(task: Task) -> InducedModel:
-    """The induced model whose sensor choices are the robot's actions (perfect information).
-
-    Each pair (state, action) is one choice executed with weight 1; a free state (the goal, a
-    dead end) keeps one, its first pair.  Its best case (``adversary="best"``) is the robot's
-    optimum when every action has one row; with several rows the adversary's pick is minimised
-    too (the robot's best case, not the game).
-    """
-    m = task.model
-    goal = np.asarray(task.goal, bool)
-    ps = m.pair_state
-    free = goal | m.implicit_stay
-    pairs = np.flatnonzero(~free[ps] | (np.arange(m.n_pairs) == m.state_ptr[ps]))
-    sc_ptr = np.concatenate([[0], np.cumsum(np.bincount(ps[pairs], minlength=m.n_states))])
-    Wsc = sp.csr_array((np.ones(len(pairs)), pairs, np.arange(len(pairs) + 1)),
-                       shape=(len(pairs), m.n_pairs))
-    return InducedModel(task, "optimal (the robot's choices)", m, Wsc, sc_ptr.astype(np.int64),
-                        goal, task.start)
+def _pooled(task: Task) -> InducedModel:
+    """The induced model whose adversary picks among every row of every action of a state
+    (:meth:`jostle.model.sparse.SparseModel.rows_pooled`; one sensor choice per state): its
+    best case is the robot's optimum when every action has one row."""
+    m = task.model.rows_pooled()
+    n = m.n_states
+    W = sp.csr_array((np.ones(n), np.arange(n), np.arange(n + 1)), shape=(n, n))
+    return InducedModel(task, "optimal (the actions as rows)", m, W,
+                        np.arange(n + 1, dtype=np.int64), np.asarray(task.goal, bool), task.start)
 
 
 def _uniform_weights(ps: np.ndarray, use: np.ndarray, n: int) -> np.ndarray:
