@@ -174,3 +174,22 @@ def test_random_models_keep_the_invariants(args: tuple[Any, ...]) -> None:
     # every input entry is found where it was put (choices renumbered in order within a pair)
     assert m.nnz == len(s) + int((~has).sum())
     assert m.equals(from_coo(n, n_act, s[::-1], a[::-1], c[::-1], t[::-1], p[::-1]))
+
+
+def test_rows_pooled_keeps_every_row_and_passes_validation() -> None:
+    # pooling a state's pairs into one keeps every row (index, entries, bits) and satisfies
+    # every invariant the constructor checks (it is built without re-validation)
+    import jostle.tasks
+
+    for task in (jostle.tasks.three_state(), jostle.tasks.random_walk(5, "0.4")):
+        m = task.model
+        p = m.rows_pooled()
+        assert p.n_pairs == m.n_states and p.n_rows == m.n_rows
+        assert p.row_ptr is m.row_ptr and p.succ is m.succ and p.prob is m.prob
+        np.testing.assert_array_equal(p.pair_ptr, m.pair_ptr[m.state_ptr])
+        np.testing.assert_array_equal(p.implicit_stay, m.implicit_stay)
+        again = SparseModel(n_states=p.n_states, n_actions=p.n_actions, state_ptr=p.state_ptr,
+                            pair_action=p.pair_action, pair_ptr=p.pair_ptr, row_ptr=p.row_ptr,
+                            succ=p.succ, prob=p.prob)
+        assert again.equals(p)
+        np.testing.assert_array_equal(p.rows.toarray(), m.rows.toarray())
