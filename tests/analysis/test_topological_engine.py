@@ -406,3 +406,65 @@ def test_compiled_near_optimal_choices_match_on_chains(seed: int) -> None:
             assert len(got[6]) < len(task.model.succ) or delta > 0  # something is dropped
             for g, w in zip(got, want):
                 np.testing.assert_array_equal(g, w)
+
+
+def _grid_task(N: int) -> Any:
+    """An N x N grid, goal at a corner; at each state the adversary picks one of two
+    neighbour-biased moves (so policy iteration evaluates several policies)."""
+    from jostle.model.builders import from_coo
+    from jostle.model.task import Task
+
+    S, A, C, T, P = [], [], [], [], []
+    for i in range(N):
+        for j in range(N):
+            s = i * N + j
+            if s == 0:
+                continue
+            nb = [(i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)]
+            nb = [a * N + b for a, b in nb if 0 <= a < N and 0 <= b < N]
+            for c in range(2):
+                w = np.ones(len(nb))
+                w[c % len(nb)] += 1.0  # the adversary's two choices lean differently
+                for t, p in zip(nb, w / w.sum()):
+                    S.append(s)
+                    A.append(0)
+                    C.append(c)
+                    T.append(t)
+                    P.append(p)
+    goal = np.zeros(N * N, dtype=bool)
+    goal[0] = True
+    model = from_coo(N * N, 1, np.array(S), np.array(A), np.array(C), np.array(T), np.array(P),
+                     state_names=[f"s{i}" for i in range(N * N)], action_names=["a"],
+                     sum_duplicates=True)
+    return Task("grid", model, goal, ~goal)
+
+
+def test_component_lu_orders_after_heavy_fill(monkeypatch: pytest.MonkeyPatch) -> None:
+    # a component's first LU takes Tarjan's order as it is (FIRST_ORDERING); a 2-D grid fills
+    # in heavily in that order, so its later factorisations are ordered by MMD; the values are
+    # those of MMD throughout
+    import scipy.sparse.linalg as spla
+
+    from jostle.analysis import _kernels_pi
+
+    task = _grid_task(30)
+    specs: list[str] = []
+    real = spla.splu
+
+    def spy(A: Any, **kw: Any) -> Any:
+        specs.append(kw.get("permc_spec", ""))
+        return real(A, **kw)
+
+    def solve() -> np.ndarray:
+        ind = induce(task, uniform(task))
+        return expected_steps(ind, adversary="best", tol=1e-9).values
+
+    with monkeypatch.context() as m:
+        m.setattr(_topo, "use_kernels", lambda ind: True)
+        m.setattr(spla, "splu", spy)
+        v = solve()
+        got = list(specs)
+        m.setattr(_kernels_pi, "FIRST_ORDERING", "MMD_AT_PLUS_A")
+        want = solve()
+    assert got[0] == "NATURAL" and len(got) >= 2 and set(got[1:]) == {"MMD_AT_PLUS_A"}
+    np.testing.assert_allclose(v, want, rtol=1e-9)

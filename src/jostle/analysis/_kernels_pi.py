@@ -16,6 +16,17 @@ from jostle.analysis._kernels import _cached_arrays, _cost, _greedy, _njit
 
 __all__ = ["component_policy_iteration"]
 
+#: SuperLU's column ordering for a component's first factorisation.  Its states come in
+#: Tarjan's depth-first order, in which the stiff components of the QVBS models fill in little
+#: (at most 6.8x the matrix's entries, 46 components measured) while the fill-reducing ordering
+#: itself cost more than the factorisation: MMD on A^T + A took 32.6 ms over those components,
+#: COLAMD 28.0 ms, none 17.7 ms (every one faster without, e.g. wlan.0-0's 795 states 0.45
+#: against 0.17 ms).  On a 2-D grid in depth-first order it fills in 16-40x and is 2-5x slower
+#: (63^2 states: 25 against 7.8 ms), so a factorisation filling in more than ``NATURAL_FILL``
+#: times the entries sends the component's later ones to MMD.
+FIRST_ORDERING = "NATURAL"
+NATURAL_FILL = 10
+
 
 @_njit(cache=True, nogil=True, error_model="numpy")
 def _policy_matrix(states: np.ndarray, local: np.ndarray, v: np.ndarray, cost: np.ndarray,
@@ -234,13 +245,16 @@ def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray,
             sc_choice[:] = sc_g
             row_choice[:] = rows_g
     cv = _cost(cost, ind.n_states)
+    spec = FIRST_ORDERING
     for it in range(1, max_iter + 1):
         indptr, indices, data, rhs = _policy_matrix(states, local, v, cv, sc_choice, row_choice,
                                                     arr[1], arr[2], arr[3], arr[5], arr[6],
                                                     arr[7])
         # the CSR arrays of I - P read as CSC are its transpose: factor that, solve with trans
         At = sp.csc_array((data, indices, indptr), shape=(k, k))
-        lu = spla.splu(At, permc_spec="MMD_AT_PLUS_A")
+        lu = spla.splu(At, permc_spec=spec)
+        if lu.L.nnz + lu.U.nnz > NATURAL_FILL * len(data):  # much fill: order the next ones
+            spec = "MMD_AT_PLUS_A"
         y = lu.solve(rhs, trans="T")
         y = y + lu.solve(rhs - At.T @ y, trans="T")
         v[states] = y
