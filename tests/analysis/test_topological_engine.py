@@ -348,9 +348,10 @@ def test_best_case_sweep_skips_choices_whose_rows_are_all_infinite() -> None:
     assert r.method.startswith("topological") and r.values[0] == pytest.approx(2.0, rel=1e-12)
 
 
-def _near_optimal_numpy(ind: Any, v: np.ndarray, *, maximize: bool, delta: float, sl: float
-                        ) -> tuple[np.ndarray, ...]:
-    """The NumPy compaction the compiled pass replaced: masks, then every level filtered."""
+def _near_optimal_numpy(ind: Any, F: np.ndarray, v: np.ndarray, *, maximize: bool,
+                        delta: float, sl: float) -> tuple[np.ndarray, ...]:
+    """The NumPy compaction the compiled pass replaced (masks, then every level filtered),
+    keeping only what the states of F execute."""
     from jostle.analysis import _kernels
 
     masks = _topo.near_optimal_masks(ind, v, maximize=maximize, delta=delta, sl=sl)
@@ -358,6 +359,11 @@ def _near_optimal_numpy(ind: Any, v: np.ndarray, *, maximize: bool, delta: float
     keep_row, keep_sc = masks
     m = ind.model
     _, w_ptr, w_idx, w_val, _, row_ptr, succ, prob = _kernels._cached_arrays(ind)
+    on = F[ind.sc_state]
+    used = np.zeros(m.n_pairs, dtype=bool)
+    used[w_idx[np.repeat(on, np.diff(w_ptr))]] = True
+    keep_sc = keep_sc & on
+    keep_row = keep_row & used[m.row_pair]
     sc_ptr2 = np.concatenate([[0], np.cumsum(np.bincount(ind.sc_state[keep_sc],
                                                          minlength=ind.n_states))])
     wlen = np.diff(w_ptr)
@@ -380,14 +386,17 @@ def test_compiled_near_optimal_choices_match_numpy_masks(doc: dict[str, Any]) ->
     task = task_from_dict(doc)
     ind = induce(task, uniform(task))
     rng = np.random.default_rng(len(doc["states"]))
+    everywhere = np.ones(ind.n_states, dtype=bool)
     for v in (rng.random(ind.n_states), np.round(rng.random(ind.n_states), 1)):
-        for maximize in (True, False):
-            for delta in (0.0, 0.05, 0.3, 10.0):
-                got = _kernels_cert.near_optimal_arrays(ind, v, maximize=maximize, delta=delta,
-                                                        sl=1e-12)
-                want = _near_optimal_numpy(ind, v, maximize=maximize, delta=delta, sl=1e-12)
-                for g, w in zip(got, want):
-                    np.testing.assert_array_equal(g, w)
+        for F in (everywhere, rng.random(ind.n_states) < 0.5):
+            for maximize in (True, False):
+                for delta in (0.0, 0.05, 0.3, 10.0):
+                    got = _kernels_cert.near_optimal_arrays(ind, F, v, maximize=maximize,
+                                                            delta=delta, sl=1e-12)
+                    want = _near_optimal_numpy(ind, F, v, maximize=maximize, delta=delta,
+                                               sl=1e-12)
+                    for g, w in zip(got, want):
+                        np.testing.assert_array_equal(g, w)
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -398,12 +407,13 @@ def test_compiled_near_optimal_choices_match_on_chains(seed: int) -> None:
     ind = induce(task, uniform(task))
     v = expected_steps(ind, adversary="worst", tol=1e-9).values
     v = np.where(np.isfinite(v), v, 0.0)
+    F = ~ind.goal & (np.arange(ind.n_states) % 3 > 0)
     for maximize in (True, False):
         for delta in (0.0, 1e-9, 0.5, 5.0):
-            got = _kernels_cert.near_optimal_arrays(ind, v, maximize=maximize, delta=delta,
+            got = _kernels_cert.near_optimal_arrays(ind, F, v, maximize=maximize, delta=delta,
                                                     sl=1e-12)
-            want = _near_optimal_numpy(ind, v, maximize=maximize, delta=delta, sl=1e-12)
-            assert len(got[6]) < len(task.model.succ) or delta > 0  # something is dropped
+            want = _near_optimal_numpy(ind, F, v, maximize=maximize, delta=delta, sl=1e-12)
+            assert len(got[6]) < len(task.model.succ)  # something is dropped
             for g, w in zip(got, want):
                 np.testing.assert_array_equal(g, w)
 
@@ -468,3 +478,43 @@ def test_component_lu_orders_after_heavy_fill(monkeypatch: pytest.MonkeyPatch) -
         want = solve()
     assert got[0] == "NATURAL" and len(got) >= 2 and set(got[1:]) == {"MMD_AT_PLUS_A"}
     np.testing.assert_allclose(v, want, rtol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_simple_attractor_matches_the_generic_levels(seed: int) -> None:
+    # on a model with one sensor choice per state executing one pair (an MDP under its only
+    # action, as DRN files read), the attractor's two-level path (and its reachability path,
+    # every need 1) gives what the four generic levels give: set, ranks and both witnesses
+    import scipy.sparse as sp
+
+    from jostle.analysis import _kernels_qual
+    from jostle.strategy.tabular import StationaryStrategy
+
+    task = _chain_task(seed, n=300)
+    m = task.model
+    strat_rows = np.flatnonzero(~task.goal)  # the first action only: one pair per state
+    table = sp.csr_array((np.ones(len(strat_rows)), (strat_rows, np.zeros(len(strat_rows)))),
+                         shape=(task.n_states, m.n_actions))
+    ind = induce(task, StationaryStrategy("first", "state", table))
+    rev = _kernels_qual._reverse(ind)
+    assert len(rev[6]) > 0  # detected as simple
+    generic = (*rev[:6], np.zeros(0, dtype=np.int64))
+    rng = np.random.default_rng(seed)
+    big = np.iinfo(np.int64).max
+    n, nr, npairs, nsc = ind.n_states, m.n_rows, m.n_pairs, ind.W.shape[0]
+    for trial in range(6):
+        if trial == 0:  # reachability: every need 1
+            needs = [np.ones(k, dtype=np.int64) for k in (nr, npairs, nsc, n)]
+        else:
+            needs = [np.where(rng.random(nr) < 0.1, big, 1),
+                     np.where(rng.random(npairs) < 0.5, np.diff(m.pair_ptr), 1),
+                     np.where(rng.random(nsc) < 0.05, big, 1),
+                     np.where(rng.random(n) < 0.05, big, 1)]
+        target = rng.random(n) < 0.05
+        target[0] = True
+        ok = rng.random(n) < 0.9
+        a = _kernels_qual._attractor(n, target.copy(), ok, *rev, *needs)
+        b = _kernels_qual._attractor(n, target.copy(), ok, *generic, *needs)
+        for x, y in zip(a, b):
+            np.testing.assert_array_equal(x, y)
+        assert a[0].sum() > target.sum()  # something was attracted

@@ -21,23 +21,31 @@ __all__ = ["near_optimal_arrays", "warm"]
 
 
 @_njit(cache=True, nogil=True, error_model="numpy")
-def _near_optimal(v: np.ndarray, maximize: bool, bound: float, sc_ptr: np.ndarray,
-                  w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray,
-                  row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray
+def _near_optimal(F: np.ndarray, v: np.ndarray, maximize: bool, bound: float,
+                  sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray,
+                  pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray
                   ) -> tuple[np.ndarray, ...]:
-    """The arrays keeping the rows and sensor choices within ``bound`` (``delta + sl``).
+    """The arrays keeping, at the states of ``F``, the rows and sensor choices within
+    ``bound`` (``delta + sl``); states off F keep no choice (the solves read only their values).
 
     A row is kept when ``|q_r - best_p| * wmin_p <= bound`` (``best_p`` the pair's best row,
     ``wmin_p`` the smallest weight a sensor choice gives the pair, 1 when none does); a sensor
     choice when ``|z_c - best_s| <= bound`` (``z_c`` its weighted pair values, ``best_s`` the
-    state's best).  Pairs keep their global numbering; rows and entries are compacted.
+    state's best).  Pairs keep their global numbering (those no state of F executes get no
+    row); rows and entries are compacted.
     """
     n = len(sc_ptr) - 1
     n_pairs = len(pair_ptr) - 1
-    n_rows = len(row_ptr) - 1
-    q = np.empty(n_rows)
-    best = np.empty(n_pairs)
+    used = np.zeros(n_pairs, dtype=np.bool_)
+    for s in range(n):
+        if F[s]:
+            for e in range(w_ptr[sc_ptr[s]], w_ptr[sc_ptr[s + 1]]):
+                used[w_idx[e]] = True
+    q = np.empty(len(row_ptr) - 1)
+    best = np.zeros(n_pairs)
     for p in range(n_pairs):
+        if not used[p]:
+            continue
         b = 0.0
         for r in range(pair_ptr[p], pair_ptr[p + 1]):
             x = 0.0
@@ -51,18 +59,16 @@ def _near_optimal(v: np.ndarray, maximize: bool, bound: float, sc_ptr: np.ndarra
     for e in range(len(w_idx)):
         if w_val[e] < wmin[w_idx[e]]:
             wmin[w_idx[e]] = w_val[e]
-    keep_row = np.empty(n_rows, dtype=np.bool_)
     pair_ptr2 = np.empty(n_pairs + 1, dtype=np.int64)
     pair_ptr2[0] = 0
     kr = 0
     ke = 0
     for p in range(n_pairs):
-        for r in range(pair_ptr[p], pair_ptr[p + 1]):
-            keep = abs(q[r] - best[p]) * wmin[p] <= bound
-            keep_row[r] = keep
-            if keep:
-                kr += 1
-                ke += row_ptr[r + 1] - row_ptr[r]
+        if used[p]:
+            for r in range(pair_ptr[p], pair_ptr[p + 1]):
+                if abs(q[r] - best[p]) * wmin[p] <= bound:
+                    kr += 1
+                    ke += row_ptr[r + 1] - row_ptr[r]
         pair_ptr2[p + 1] = kr
     row_ptr2 = np.empty(kr + 1, dtype=np.int64)
     succ2 = np.empty(ke, dtype=np.int64)
@@ -70,27 +76,19 @@ def _near_optimal(v: np.ndarray, maximize: bool, bound: float, sc_ptr: np.ndarra
     row_ptr2[0] = 0
     j = 0
     z_ = 0
-    for r in range(n_rows):
-        if keep_row[r]:
-            for k in range(row_ptr[r], row_ptr[r + 1]):
-                succ2[z_] = succ[k]
-                prob2[z_] = prob[k]
-                z_ += 1
-            j += 1
-            row_ptr2[j] = z_
+    for p in range(n_pairs):
+        if not used[p]:
+            continue
+        for r in range(pair_ptr[p], pair_ptr[p + 1]):
+            if abs(q[r] - best[p]) * wmin[p] <= bound:
+                for k in range(row_ptr[r], row_ptr[r + 1]):
+                    succ2[z_] = succ[k]
+                    prob2[z_] = prob[k]
+                    z_ += 1
+                j += 1
+                row_ptr2[j] = z_
     n_sc = len(w_ptr) - 1
     z = np.empty(n_sc)
-    zbest = np.empty(n)
-    for s in range(n):
-        b = 0.0
-        for c in range(sc_ptr[s], sc_ptr[s + 1]):
-            x = 0.0
-            for e in range(w_ptr[c], w_ptr[c + 1]):
-                x += w_val[e] * best[w_idx[e]]
-            z[c] = x
-            if c == sc_ptr[s] or (maximize and x > b) or (not maximize and x < b):
-                b = x
-        zbest[s] = b
     sc_ptr2 = np.empty(n + 1, dtype=np.int64)
     sc_ptr2[0] = 0
     w_ptr2 = np.empty(n_sc + 1, dtype=np.int64)
@@ -100,24 +98,35 @@ def _near_optimal(v: np.ndarray, maximize: bool, bound: float, sc_ptr: np.ndarra
     kc = 0
     kw = 0
     for s in range(n):
-        for c in range(sc_ptr[s], sc_ptr[s + 1]):
-            if abs(z[c] - zbest[s]) <= bound:
+        if F[s]:
+            b = 0.0
+            for c in range(sc_ptr[s], sc_ptr[s + 1]):
+                x = 0.0
                 for e in range(w_ptr[c], w_ptr[c + 1]):
-                    w_idx2[kw] = w_idx[e]
-                    w_val2[kw] = w_val[e]
-                    kw += 1
-                kc += 1
-                w_ptr2[kc] = kw
+                    x += w_val[e] * best[w_idx[e]]
+                z[c] = x
+                if c == sc_ptr[s] or (maximize and x > b) or (not maximize and x < b):
+                    b = x
+            for c in range(sc_ptr[s], sc_ptr[s + 1]):
+                if abs(z[c] - b) <= bound:
+                    for e in range(w_ptr[c], w_ptr[c + 1]):
+                        w_idx2[kw] = w_idx[e]
+                        w_val2[kw] = w_val[e]
+                        kw += 1
+                    kc += 1
+                    w_ptr2[kc] = kw
         sc_ptr2[s + 1] = kc
     return (sc_ptr2, w_ptr2[:kc + 1].copy(), w_idx2[:kw].copy(), w_val2[:kw].copy(), pair_ptr2,
             row_ptr2, succ2, prob2)
 
 
-def near_optimal_arrays(ind: Any, v: np.ndarray, *, maximize: bool, delta: float, sl: float
-                        ) -> tuple[np.ndarray, ...]:
-    """The kernel arrays of ``ind`` keeping only the choices within ``delta`` of the best
-    w.r.t. ``v`` (:func:`jostle.analysis._topo.near_optimal_masks`; ``v`` finite)."""
-    out = _near_optimal(np.ascontiguousarray(v, dtype=np.float64), bool(maximize),
+def near_optimal_arrays(ind: Any, F: np.ndarray, v: np.ndarray, *, maximize: bool,
+                        delta: float, sl: float) -> tuple[np.ndarray, ...]:
+    """The kernel arrays of ``ind`` keeping, at the states of ``F``, only the choices within
+    ``delta`` of the best w.r.t. ``v`` (:func:`jostle.analysis._topo.near_optimal_masks`;
+    ``v`` finite), and no choice off F."""
+    out = _near_optimal(np.ascontiguousarray(F, dtype=np.bool_),
+                        np.ascontiguousarray(v, dtype=np.float64), bool(maximize),
                         float(delta + sl), *_cached_arrays(ind))
     return tuple(ro(a) for a in out)
 
@@ -125,5 +134,6 @@ def near_optimal_arrays(ind: Any, v: np.ndarray, *, maximize: bool, delta: float
 def warm(sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray,
          pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray) -> None:
     """Compile (or load) the kernel on the two-state model of :func:`._kernels.warm`."""
-    _near_optimal(np.zeros(len(sc_ptr) - 1), True, 1.0, sc_ptr, w_ptr, w_idx, w_val, pair_ptr,
-                  row_ptr, succ, prob)
+    n = len(sc_ptr) - 1
+    _near_optimal(np.ones(n, dtype=np.bool_), np.zeros(n), True, 1.0, sc_ptr, w_ptr, w_idx,
+                  w_val, pair_ptr, row_ptr, succ, prob)

@@ -24,17 +24,30 @@ __all__ = ["attractor", "attractor_levels", "prob1e", "warm"]
 @_njit(cache=True, nogil=True, error_model="numpy")
 def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
                rt_idx: np.ndarray, row_pair: np.ndarray, wt_ptr: np.ndarray, wt_idx: np.ndarray,
-               sc_state: np.ndarray, row_need: np.ndarray, pair_need: np.ndarray,
-               sc_need: np.ndarray, st_need: np.ndarray
+               sc_state: np.ndarray, pair_st: np.ndarray, row_need: np.ndarray,
+               pair_need: np.ndarray, sc_need: np.ndarray, st_need: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Work-list attractor (FIFO, so ranks are breadth-first layers) with witnesses."""
+    """Work-list attractor (FIFO, so ranks are breadth-first layers) with witnesses.
+
+    ``pair_st`` (when not empty) says the model is *simple*: one sensor choice per state (its
+    index the state's), executing one pair with weight 1; ``pair_st[p]`` is the state whose
+    choice executes pair ``p`` (-1: none).  A completed pair then completes its state directly
+    when that state's choice and the state need one (the counts of the generic levels would
+    reach exactly 1), skipping two levels of counters; with every row and pair needing one
+    (reachability) the first row reaching the set completes its pair, whose witness marks it
+    done, with no counters at all.  csma.3-2's Pmax > 0 set (55 862 reverse edges): 1.7-2.7 ->
+    0.9-1.0 ms; Pmax on the five QVBS models of 2-4·10^4 states 0.50-0.67 of the time before
+    (interleaved).
+    """
     n_rows = len(row_need)
     n_pairs = len(pair_need)
-    n_sc = len(sc_need)
-    row_cnt = np.zeros(n_rows, dtype=np.int64)
-    pair_cnt = np.zeros(n_pairs, dtype=np.int64)
-    sc_cnt = np.zeros(n_sc, dtype=np.int64)
-    st_cnt = np.zeros(n, dtype=np.int64)
+    simple = len(pair_st) > 0
+    # every row and pair needs one (reachability, "any"): no counters (see above)
+    reach = simple and (row_need == 1).all() and (pair_need == 1).all()
+    row_cnt = np.zeros(0 if reach else n_rows, dtype=np.int64)
+    pair_cnt = np.zeros(0 if reach else n_pairs, dtype=np.int64)
+    sc_cnt = np.zeros(0 if simple else len(sc_need), dtype=np.int64)
+    st_cnt = np.zeros(0 if simple else n, dtype=np.int64)
     rank = np.full(n, -1, dtype=np.int64)
     pair_w = np.full(n_pairs, -1, dtype=np.int64)
     sc_w = np.full(n, -1, dtype=np.int64)
@@ -51,14 +64,30 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
         head += 1
         for e in range(rt_ptr[x], rt_ptr[x + 1]):
             r = rt_idx[e]
-            row_cnt[r] += 1
-            if row_cnt[r] != row_need[r]:
-                continue
-            p = row_pair[r]
-            if pair_w[p] < 0:
+            if reach:
+                p = row_pair[r]
+                if pair_w[p] >= 0:
+                    continue
                 pair_w[p] = r
-            pair_cnt[p] += 1
-            if pair_cnt[p] != pair_need[p]:
+            else:
+                row_cnt[r] += 1
+                if row_cnt[r] != row_need[r]:
+                    continue
+                p = row_pair[r]
+                if pair_w[p] < 0:
+                    pair_w[p] = r
+                pair_cnt[p] += 1
+                if pair_cnt[p] != pair_need[p]:
+                    continue
+            if simple:
+                s = pair_st[p]
+                if (s >= 0 and sc_need[s] == 1 and st_need[s] == 1 and ok[s]
+                        and not inside[s]):
+                    inside[s] = True
+                    rank[s] = rank[x] + 1
+                    sc_w[s] = s
+                    queue[tail] = s
+                    tail += 1
                 continue
             for f in range(wt_ptr[p], wt_ptr[p + 1]):
                 c = wt_idx[f]
@@ -98,14 +127,15 @@ def _transpose(n_out: int, ptr: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray
 @_njit(cache=True, nogil=True, error_model="numpy")
 def _attractor_levels(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
                       rt_idx: np.ndarray, row_pair: np.ndarray, wt_ptr: np.ndarray,
-                      wt_idx: np.ndarray, sc_state: np.ndarray, row_ptr: np.ndarray,
+                      wt_idx: np.ndarray, sc_state: np.ndarray, pair_st: np.ndarray,
+                      row_ptr: np.ndarray,
                       pair_ptr: np.ndarray, w_ptr: np.ndarray, sc_ptr: np.ndarray,
                       row_all: bool, pair_all: bool, sc_all: bool, st_all: bool
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_attractor` with each level's count ("all": its size, "any": 1) made here from the
     structure (no allowed-choice masks): one call instead of NumPy's four count arrays."""
     return _attractor(n, inside, ok, rt_ptr, rt_idx, row_pair, wt_ptr, wt_idx, sc_state,
-                      _need(row_ptr, row_all), _need(pair_ptr, pair_all),
+                      pair_st, _need(row_ptr, row_all), _need(pair_ptr, pair_all),
                       _need(w_ptr, sc_all), _need(sc_ptr, st_all))
 
 
@@ -129,12 +159,26 @@ def _reverse(ind: Any) -> tuple[np.ndarray, ...]:
         rt_ptr, rt_idx = _transpose(ind.n_states, arr[5], arr[6])
         wt_ptr, wt_idx = _transpose(m.n_pairs, arr[1], arr[2])
         got = (ro(rt_ptr), ro(rt_idx), ro(m.row_pair, np.int64), ro(wt_ptr), ro(wt_idx),
-               ro(ind.sc_state, np.int64))
+               ro(ind.sc_state, np.int64), ro(_simple_pairs(ind, arr), np.int64))
         try:
             object.__setattr__(ind, "_kernel_reverse", got)
         except (AttributeError, TypeError):  # pragma: no cover - slotted models
             pass
     return got
+
+
+def _simple_pairs(ind: Any, arr: tuple[np.ndarray, ...]) -> np.ndarray:
+    """``pair_st`` of :func:`_attractor`: per pair the state whose one sensor choice executes
+    it with weight 1 (-1: none), when every state has one such choice; else empty."""
+    sc_ptr, w_ptr, w_idx, w_val = arr[0], arr[1], arr[2], arr[3]
+    n = ind.n_states
+    if not (len(sc_ptr) == n + 1 and len(w_ptr) == n + 1 and len(w_idx) == n
+            and (sc_ptr == np.arange(n + 1)).all() and (w_ptr == np.arange(n + 1)).all()
+            and (w_val == 1.0).all()):
+        return np.zeros(0, dtype=np.int64)
+    out = np.full(ind.model.n_pairs, -1, dtype=np.int64)
+    out[w_idx] = np.arange(n)
+    return out
 
 
 def attractor(ind: Any, target: np.ndarray, ok: np.ndarray, row_need: np.ndarray,
@@ -164,7 +208,8 @@ _BIG = np.iinfo(np.int64).max
 @_njit(cache=True, nogil=True, error_model="numpy")
 def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np.ndarray,
             rt_idx: np.ndarray, row_pair: np.ndarray, wt_ptr: np.ndarray, wt_idx: np.ndarray,
-            sc_state: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray, pair_ptr: np.ndarray,
+            sc_state: np.ndarray, pair_st: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
+            pair_ptr: np.ndarray,
             w_ptr: np.ndarray, w_idx: np.ndarray, sc_ptr: np.ndarray, pair_state: np.ndarray
             ) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Rounds of Prob1E from ``u`` (at most ``max_rounds``; -1: until the set is stable).
@@ -198,7 +243,7 @@ def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np
     while max_rounds < 0 or rounds < max_rounds:
         rounds += 1
         out, _, _, _ = _attractor(n, ~u, not_goal, rt_ptr, rt_idx, row_pair, wt_ptr, wt_idx,
-                                  sc_state, ones_rows, pair_all, ones_sc, st_all)
+                                  sc_state, pair_st, ones_rows, pair_all, ones_sc, st_all)
         for s in range(n):
             if out[s]:
                 u[s] = False
@@ -225,8 +270,8 @@ def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np
             sc_safe[c] = ok
         sc_need = np.where(sc_safe, 1, _BIG)
         inside, rank, _, _ = _attractor(n, goal.copy(), u.copy(), rt_ptr, rt_idx, row_pair,
-                                        wt_ptr, wt_idx, sc_state, row_need, ones_pairs,
-                                        sc_need, ones_st)
+                                        wt_ptr, wt_idx, sc_state, pair_st, row_need,
+                                        ones_pairs, sc_need, ones_st)
         same = True
         for s in range(n):
             if inside[s] != u[s]:
@@ -318,7 +363,8 @@ def warm(sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, pair_ptr: np.
     one = np.ones(2, i64)
     rt_ptr, rt_idx = _transpose(2, row_ptr, succ)
     wt_ptr, wt_idx = _transpose(2, w_ptr, w_idx)
-    rev = (ro(rt_ptr), ro(rt_idx), ro([0, 1], i64), ro(wt_ptr), ro(wt_idx), ro([0, 1], i64))
+    rev = (ro(rt_ptr), ro(rt_idx), ro([0, 1], i64), ro(wt_ptr), ro(wt_idx), ro([0, 1], i64),
+           ro(np.zeros(0, i64)))
     goal = np.array([False, True])
     _attractor(2, goal.copy(), np.ones(2, np.bool_), *rev, one, one, one, one)
     _attractor_levels(2, goal.copy(), np.ones(2, np.bool_), *rev, row_ptr, pair_ptr, w_ptr,

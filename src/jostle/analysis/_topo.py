@@ -377,7 +377,7 @@ def _near_optimal_solve(ind: InducedModel, F: np.ndarray, v: np.ndarray, cost: f
 
     from jostle.analysis import _kernels, _kernels_pi
 
-    arr = _near_optimal(ind, v, maximize=maximize, delta=delta, sl=sl)
+    arr = _near_optimal(ind, F, v, maximize=maximize, delta=delta, sl=sl)
     if arr is None:
         return None
     shim = SimpleNamespace(_kernel_arrays=arr, n_states=ind.n_states)
@@ -441,16 +441,18 @@ def near_optimal_masks(ind: InducedModel, v: np.ndarray, *, maximize: bool, delt
     return keep_row, keep_sc
 
 
-def _near_optimal(ind: InducedModel, v: np.ndarray, *, maximize: bool, delta: float, sl: float
-                  ) -> tuple[np.ndarray, ...] | None:
-    """The kernel arrays keeping only the choices of :func:`near_optimal_masks`, made in one
-    compiled pass (:func:`jostle.analysis._kernels_cert.near_optimal_arrays`: the same masks
-    bit for bit); None when ``v`` is not finite."""
+def _near_optimal(ind: InducedModel, F: np.ndarray, v: np.ndarray, *, maximize: bool,
+                  delta: float, sl: float) -> tuple[np.ndarray, ...] | None:
+    """The kernel arrays keeping, at the states of F, only the choices of
+    :func:`near_optimal_masks` (the same masks bit for bit there) and none elsewhere (the
+    solves on F only read those values), made in one compiled pass
+    (:func:`jostle.analysis._kernels_cert.near_optimal_arrays`); None when ``v`` is not finite.
+    """
     from jostle.analysis import _kernels_cert
 
     if not np.isfinite(v).all() or not ind.W.nnz:
         return None
-    return _kernels_cert.near_optimal_arrays(ind, v, maximize=maximize, delta=delta, sl=sl)
+    return _kernels_cert.near_optimal_arrays(ind, F, v, maximize=maximize, delta=delta, sl=sl)
 
 
 def _method(info: dict[str, int]) -> str:

@@ -335,13 +335,15 @@ def _compiled_attractor(task: Task) -> Any:
     pair_need = np.diff(np.asarray(m.pair_ptr, i64))
     st_need = np.ones(m.n_states, i64)
     big = np.iinfo(i64).max
+    no_simple = ro(np.zeros(0, i64))  # several choices (actions) per state: the generic levels
 
     def run(goal: np.ndarray, W: np.ndarray, safe: np.ndarray) -> np.ndarray:
         sc_need = np.where(safe, 1, big).astype(i64)
         inside, _, _, _ = _kernels_qual._attractor(m.n_states, np.array(goal, dtype=np.bool_),
                                                    np.array(W, dtype=np.bool_), rt_ptr, rt_idx,
                                                    row_pair, wt_ptr, wt_idx, pair_state,
-                                                   ones_rows, pair_need, sc_need, st_need)
+                                                   no_simple, ones_rows, pair_need, sc_need,
+                                                   st_need)
         return inside
     return run
 
