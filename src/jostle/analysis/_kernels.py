@@ -649,11 +649,13 @@ def warm() -> None:
     one_c = np.ones(2)
     _topological(2, F, v, one_c, True, True, 1e-12, 1e-15, 100, 1000, 1, 1000, 1, 1, 0, order,
                  comp_ptr, loop, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
-    from jostle.analysis._kernels_pi import _improve, _policy_matrix, _proper
+    from jostle.analysis._kernels_pi import _improve, _policy_matrix, _proper, _residual
 
     first = np.array([0], i64)
-    _policy_matrix(first, np.array([0, -1], i64), v, one_c, sc_ptr[:-1].copy(),
-                   pair_ptr[:-1].copy(), w_ptr, w_idx, w_val, row_ptr, succ, prob)
+    m_ptr, m_idx, m_val, m_rhs = _policy_matrix(first, np.array([0, -1], i64), v, one_c,
+                                                sc_ptr[:-1].copy(), pair_ptr[:-1].copy(),
+                                                w_ptr, w_idx, w_val, row_ptr, succ, prob)
+    _residual(m_ptr, m_idx, m_val, m_rhs.copy(), m_rhs)
     _improve(first, v, True, sc_ptr[:-1].copy(), pair_ptr[:-1].copy(), sc_ptr, w_ptr, w_idx,
              w_val, pair_ptr, row_ptr, succ, prob)
     _proper(first, np.array([0, -1], i64), sc_ptr[:-1].copy(), pair_ptr[:-1].copy(), w_ptr,

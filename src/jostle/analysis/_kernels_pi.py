@@ -84,6 +84,20 @@ def _policy_matrix(states: np.ndarray, local: np.ndarray, v: np.ndarray, cost: n
 
 
 @_njit(cache=True, nogil=True, error_model="numpy")
+def _residual(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray, y: np.ndarray,
+              rhs: np.ndarray) -> np.ndarray:
+    """``rhs - A y`` for ``A`` in CSR (the refinement step's residual; SciPy's transpose view
+    and product cost two constructions, about 50 us, per evaluation)."""
+    out = np.empty(len(rhs))
+    for j in range(len(rhs)):
+        x = 0.0
+        for z in range(indptr[j], indptr[j + 1]):
+            x += data[z] * y[indices[z]]
+        out[j] = rhs[j] - x
+    return out
+
+
+@_njit(cache=True, nogil=True, error_model="numpy")
 def _improve(states: np.ndarray, v: np.ndarray, maximize: bool, sc_choice: np.ndarray,
              row_choice: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray,
              w_val: np.ndarray, pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
@@ -253,10 +267,10 @@ def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray,
         # the CSR arrays of I - P read as CSC are its transpose: factor that, solve with trans
         At = sp.csc_array((data, indices, indptr), shape=(k, k))
         lu = spla.splu(At, permc_spec=spec)
-        if lu.L.nnz + lu.U.nnz > NATURAL_FILL * len(data):  # much fill: order the next ones
+        if lu.nnz > NATURAL_FILL * len(data):  # much fill: order the next ones
             spec = "MMD_AT_PLUS_A"
         y = lu.solve(rhs, trans="T")
-        y = y + lu.solve(rhs - At.T @ y, trans="T")
+        y = y + lu.solve(_residual(indptr, indices, data, y, rhs), trans="T")
         v[states] = y
         if residual_below is not None:
             mask = np.zeros(ind.n_states, dtype=np.bool_)
