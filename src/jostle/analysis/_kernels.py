@@ -534,6 +534,7 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
         korder, kloop, kF, kv = np.arange(len(order), dtype=np.int64), loop[perm], Fm[perm], v[perm]
         kc = cv[perm]
     start = 0
+    synced = 0  # with the layout: the renumbered states below this are current in v
     while True:
         status, i, k = _topological(n, kF, kv, kc, bool(maximize), bool(rmax),
                                     float(stop), float(rtol), int(max_sweeps),
@@ -547,9 +548,21 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
                 info["stiff"] += 1
             return (kv if lay is None else kv[pos]), info
         info["stiff"] += 1
-        v = kv if lay is None else kv[pos]
-        v = np.asarray(stiff(order[comp_ptr[i]:comp_ptr[i + 1]], v), dtype=np.float64)
-        kv = v if lay is None else v[perm]
+        a, b = comp_ptr[i], comp_ptr[i + 1]
+        if lay is None:
+            kv = v = np.asarray(stiff(order[a:b], kv), dtype=np.float64)
+        else:
+            # only what changed crosses between the numberings (two full gathers per stiff
+            # component cost consensus.4-2's best case, 65 of them, several ms): the states
+            # solved since the last hand-off, then the component's new values; a component a
+            # whole-set engine may take (it may solve beyond the component) crosses in full
+            v[perm[synced:b]] = kv[synced:b]
+            v = np.asarray(stiff(order[a:b], v), dtype=np.float64)
+            if b - a >= BIG_MIN:
+                kv = v[perm]
+            else:
+                kv[a:b] = v[perm[a:b]]
+            synced = b
         start = i + 1
 
 
