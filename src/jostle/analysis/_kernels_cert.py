@@ -20,6 +20,22 @@ from jostle.analysis._kernels import _cached_arrays, _njit, ro
 __all__ = ["near_optimal_arrays", "warm"]
 
 
+@_njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _segment_best(lo: int, hi: int, ent_ptr: np.ndarray, idx: np.ndarray, val: np.ndarray,
+                  x: np.ndarray, out: np.ndarray, maximize: bool) -> float:
+    """``out[r] = sum_k val[k] x[idx[k]]`` over ``ent_ptr[r]:ent_ptr[r+1]`` for ``r`` in
+    ``lo:hi`` (in CSR order, as SciPy's product), and the best of them (the first on ties)."""
+    b = 0.0
+    for r in range(lo, hi):
+        y = 0.0
+        for k in range(ent_ptr[r], ent_ptr[r + 1]):
+            y += val[k] * x[idx[k]]
+        out[r] = y
+        if r == lo or (maximize and y > b) or (not maximize and y < b):
+            b = y
+    return b
+
+
 @_njit(cache=True, nogil=True, error_model="numpy")
 def _near_optimal(F: np.ndarray, v: np.ndarray, maximize: bool, bound: float,
                   sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray,
@@ -46,15 +62,8 @@ def _near_optimal(F: np.ndarray, v: np.ndarray, maximize: bool, bound: float,
     for p in range(n_pairs):
         if not used[p]:
             continue
-        b = 0.0
-        for r in range(pair_ptr[p], pair_ptr[p + 1]):
-            x = 0.0
-            for k in range(row_ptr[r], row_ptr[r + 1]):
-                x += prob[k] * v[succ[k]]
-            q[r] = x
-            if r == pair_ptr[p] or (maximize and x > b) or (not maximize and x < b):
-                b = x
-        best[p] = b
+        best[p] = _segment_best(pair_ptr[p], pair_ptr[p + 1], row_ptr, succ, prob, v, q,
+                                maximize)
     wmin = np.ones(n_pairs)
     for e in range(len(w_idx)):
         if w_val[e] < wmin[w_idx[e]]:
@@ -99,14 +108,7 @@ def _near_optimal(F: np.ndarray, v: np.ndarray, maximize: bool, bound: float,
     kw = 0
     for s in range(n):
         if F[s]:
-            b = 0.0
-            for c in range(sc_ptr[s], sc_ptr[s + 1]):
-                x = 0.0
-                for e in range(w_ptr[c], w_ptr[c + 1]):
-                    x += w_val[e] * best[w_idx[e]]
-                z[c] = x
-                if c == sc_ptr[s] or (maximize and x > b) or (not maximize and x < b):
-                    b = x
+            b = _segment_best(sc_ptr[s], sc_ptr[s + 1], w_ptr, w_idx, w_val, best, z, maximize)
             for c in range(sc_ptr[s], sc_ptr[s + 1]):
                 if abs(z[c] - b) <= bound:
                     for e in range(w_ptr[c], w_ptr[c + 1]):
