@@ -482,39 +482,53 @@ def test_component_lu_orders_after_heavy_fill(monkeypatch: pytest.MonkeyPatch) -
 
 @pytest.mark.parametrize("seed", range(8))
 def test_simple_attractor_matches_the_generic_levels(seed: int) -> None:
-    # on a model with one sensor choice per state executing one pair (an MDP under its only
-    # action, as DRN files read), the attractor's two-level path (and its reachability path,
-    # every need 1) gives what the four generic levels give: set, ranks and both witnesses
+    # on a model with one sensor choice per state executing one pair (an MDP under one action,
+    # or its actions pooled as one pair's rows, as DRN files read), the attractor's two-level
+    # path, its reachability path (every need 1) and the identity path (each state's pair the
+    # state itself) give what the four generic levels give: set, ranks and sensor-choice
+    # witnesses everywhere, pair witnesses at the states that join (the identity path keeps no
+    # other; nothing reads them)
     import scipy.sparse as sp
 
     from jostle.analysis import _kernels_qual
+    from jostle.induced import InducedModel
     from jostle.strategy.tabular import StationaryStrategy
 
     task = _chain_task(seed, n=300)
     m = task.model
+    n = task.n_states
     strat_rows = np.flatnonzero(~task.goal)  # the first action only: one pair per state
     table = sp.csr_array((np.ones(len(strat_rows)), (strat_rows, np.zeros(len(strat_rows)))),
-                         shape=(task.n_states, m.n_actions))
-    ind = induce(task, StationaryStrategy("first", "state", table))
-    rev = _kernels_qual._reverse(ind)
-    assert len(rev[6]) > 0  # detected as simple
-    generic = (*rev[:6], np.zeros(0, dtype=np.int64))
+                         shape=(n, m.n_actions))
+    first = induce(task, StationaryStrategy("first", "state", table))
+    pooled = InducedModel(task, "pooled", m.rows_pooled(),
+                          sp.csr_array((np.ones(n), np.arange(n), np.arange(n + 1)),
+                                       shape=(n, n)),
+                          np.arange(n + 1, dtype=np.int64), task.goal, task.start)
     rng = np.random.default_rng(seed)
     big = np.iinfo(np.int64).max
-    n, nr, npairs, nsc = ind.n_states, m.n_rows, m.n_pairs, ind.W.shape[0]
-    for trial in range(6):
-        if trial == 0:  # reachability: every need 1
-            needs = [np.ones(k, dtype=np.int64) for k in (nr, npairs, nsc, n)]
-        else:
-            needs = [np.where(rng.random(nr) < 0.1, big, 1),
-                     np.where(rng.random(npairs) < 0.5, np.diff(m.pair_ptr), 1),
-                     np.where(rng.random(nsc) < 0.05, big, 1),
-                     np.where(rng.random(n) < 0.05, big, 1)]
-        target = rng.random(n) < 0.05
-        target[0] = True
-        ok = rng.random(n) < 0.9
-        a = _kernels_qual._attractor(n, target.copy(), ok, *rev, *needs)
-        b = _kernels_qual._attractor(n, target.copy(), ok, *generic, *needs)
-        for x, y in zip(a, b):
-            np.testing.assert_array_equal(x, y)
-        assert a[0].sum() > target.sum()  # something was attracted
+    for ind in (first, pooled):
+        mm = ind.model
+        rev = _kernels_qual._reverse(ind)
+        assert len(rev[6]) > 0  # detected as simple
+        generic = (*rev[:6], np.zeros(0, dtype=np.int64))
+        nr, npairs, nsc = mm.n_rows, mm.n_pairs, ind.W.shape[0]
+        for trial in range(6):
+            if trial == 0:  # reachability: every need 1
+                needs = [np.ones(k, dtype=np.int64) for k in (nr, npairs, nsc, n)]
+            else:
+                needs = [np.where(rng.random(nr) < 0.1, big, 1),
+                         np.where(rng.random(npairs) < 0.5, np.diff(mm.pair_ptr), 1),
+                         np.where(rng.random(nsc) < 0.05, big, 1),
+                         np.where(rng.random(n) < 0.05, big, 1)]
+            target = rng.random(n) < 0.05
+            target[0] = True
+            ok = rng.random(n) < 0.9
+            a = _kernels_qual._attractor(n, target.copy(), ok, *rev, *needs)
+            b = _kernels_qual._attractor(n, target.copy(), ok, *generic, *needs)
+            for x, y in zip(a[:3], b[:3]):
+                np.testing.assert_array_equal(x, y)
+            joined = a[0] & ~target
+            assert joined.any()
+            jp = ind.W.indices[ind.sc_ptr[:-1][joined]]  # the pair each joined state executes
+            np.testing.assert_array_equal(a[3][jp], b[3][jp])

@@ -18,7 +18,7 @@ import numpy as np
 
 from jostle.analysis._kernels import _cached_arrays, _njit, _w, ro
 
-__all__ = ["attractor", "attractor_levels", "prob1e", "warm"]
+__all__ = ["attractor", "attractor_levels", "first_safe_rows", "prob1e", "warm"]
 
 
 @_njit(cache=True, nogil=True, error_model="numpy")
@@ -44,6 +44,14 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
     simple = len(pair_st) > 0
     # every row and pair needs one (reachability, "any"): no counters (see above)
     reach = simple and (row_need == 1).all() and (pair_need == 1).all()
+    # ... and each state's pair is the state itself (a DRN file's adversary): one lookup per
+    # edge (the pair witness is then kept only for the states that join)
+    ident = reach and n_pairs == n
+    if ident:
+        for p in range(n_pairs):
+            if pair_st[p] != p:
+                ident = False
+                break
     row_cnt = np.zeros(0 if reach else n_rows, dtype=np.int64)
     pair_cnt = np.zeros(0 if reach else n_pairs, dtype=np.int64)
     sc_cnt = np.zeros(0 if simple else len(sc_need), dtype=np.int64)
@@ -62,6 +70,19 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
     while head < tail:
         x = queue[head]
         head += 1
+        if ident:
+            for e in range(rt_ptr[x], rt_ptr[x + 1]):
+                r = rt_idx[e]
+                s = row_pair[r]
+                if inside[s] or not ok[s] or sc_need[s] != 1 or st_need[s] != 1:
+                    continue
+                pair_w[s] = r
+                inside[s] = True
+                rank[s] = rank[x] + 1
+                sc_w[s] = s
+                queue[tail] = s
+                tail += 1
+            continue
         for e in range(rt_ptr[x], rt_ptr[x + 1]):
             r = rt_idx[e]
             if reach:
@@ -344,6 +365,34 @@ def prob1e(ind: Any, u: np.ndarray, *, max_rounds: int
     return True, u2, wit
 
 
+@_njit(cache=True, nogil=True, error_model="numpy")
+def _first_safe(one: np.ndarray, pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray
+                ) -> np.ndarray:
+    """Per pair its first row whose successors all lie in ``one`` (the pair's first row when
+    none does), as ``segment_argbest`` of the safe rows in NumPy (1.3 ms of elevators.a-11-9's
+    qualitative Pmax; this pass about 0.1 ms)."""
+    n_pairs = len(pair_ptr) - 1
+    out = np.empty(n_pairs, dtype=np.int64)
+    for p in range(n_pairs):
+        out[p] = pair_ptr[p]
+        for r in range(pair_ptr[p], pair_ptr[p + 1]):
+            ok = True
+            for k in range(row_ptr[r], row_ptr[r + 1]):
+                if not one[succ[k]]:
+                    ok = False
+                    break
+            if ok:
+                out[p] = r
+                break
+    return out
+
+
+def first_safe_rows(ind: Any, one: np.ndarray) -> np.ndarray:
+    """Per pair the first row staying in ``one`` (else its first row): :func:`_first_safe`."""
+    arr = _cached_arrays(ind)
+    return _first_safe(_w(one, np.bool_), arr[4], arr[5], arr[6])
+
+
 def _pair_state(ind: Any) -> np.ndarray:
     got = getattr(ind, "_kernel_pair_state", None)
     if got is None:
@@ -374,3 +423,4 @@ def warm(sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, pair_ptr: np.
                                             row_ptr, succ, pair_ptr, w_ptr, w_idx, sc_ptr, ps)
     _witness(2, rank, safe_row, sc_safe, row_ptr, succ, rev[2], ps, pair_ptr, w_ptr, w_idx,
              sc_ptr)
+    _first_safe(goal.copy(), pair_ptr, row_ptr, succ)

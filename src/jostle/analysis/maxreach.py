@@ -248,8 +248,14 @@ def _policy_on_targets(ind: InducedModel, q: Qualitative) -> tuple[np.ndarray, n
     sc0, _ = default_policy(ind)
     one = q.almost_sure_some
     scw, pw = q.prob1e_witness
-    safe = ~((ind.model.rows @ (~one).astype(np.float64)) > 0)
-    _, first_safe = segment_argbest(safe.astype(np.float64), ind.model.pair_ptr, maximize=True)
+    if _topo.use_kernels(ind):
+        from jostle.analysis._kernels_qual import first_safe_rows
+
+        first_safe = first_safe_rows(ind, one)
+    else:
+        safe = ~((ind.model.rows @ (~one).astype(np.float64)) > 0)
+        _, first_safe = segment_argbest(safe.astype(np.float64), ind.model.pair_ptr,
+                                        maximize=True)
     sc = np.where(one & (scw >= 0), scw, sc0)
     rows = np.where(pw >= 0, pw, first_safe)
     return sc, rows
