@@ -158,9 +158,8 @@ def plan_min_expected(task: Task, *, tol: float = 1e-9, max_iter: int = 200) -> 
     n = m.n_states
     goal = np.asarray(task.goal, bool)
     real, ps = _pair_tables(task)
-    got = _plan_one_level(task, tol) if m.n_rows == m.n_pairs else None
-    if got is not None:  # one row per action: the certified best case of the robot's choices
-        v, strat, safe = got
+    if m.n_rows == m.n_pairs:  # one row per action: the certified best case of its choices
+        v, strat, safe = _plan_one_level(task, tol)
         it = 0
     else:
         W, safe = almost_sure_region(task)
@@ -171,8 +170,7 @@ def plan_min_expected(task: Task, *, tol: float = 1e-9, max_iter: int = 200) -> 
     vv = np.where(np.isfinite(v), v, 0.0)
     q = m.rows @ vv
     pv = np.where(safe, np.maximum.reduceat(q, m.pair_ptr[:-1].astype(np.int64)), np.inf)
-    bestv = np.full(n, np.inf)
-    np.minimum.at(bestv, ps, pv)
+    bestv = np.minimum.reduceat(pv, m.state_ptr[:-1])  # pairs lie state by state, >= 1 each
     res = float(np.max(v[fin] - (1.0 + bestv[fin]))) if fin.any() else 0.0
     sensor = task.sensor
     relax = sensor is None or sensor.kind != "perfect"
@@ -180,9 +178,9 @@ def plan_min_expected(task: Task, *, tol: float = 1e-9, max_iter: int = 200) -> 
 
 
 def _plan_one_level(task: Task, tol: float
-                    ) -> tuple[np.ndarray, StationaryStrategy, np.ndarray] | None:
+                    ) -> tuple[np.ndarray, StationaryStrategy, np.ndarray]:
     """The optimum when every action has one row: the certified best case of a model whose
-    choices are the robot's actions, or None (then strategy improvement).
+    choices are the robot's actions.
 
     With one row per (state, action) no adversary is left, and ``min_a E[v]`` is the best case
     of the induced model whose adversary picks among the state's actions as rows
@@ -210,13 +208,15 @@ def _plan_one_level(task: Task, tol: float
     use = np.where(W[ps], safe, real)
     w = _uniform_weights(ps, use, n)
     act = m.pair_action.astype(np.int64)
-    chosen = res.policy.row_choice[F]  # a pooled row is a pair (one row per action)
-    on = use & ~F[ps]  # off W, and at the goal: uniform among the actions as before
-    rows = np.concatenate([ps[on], np.flatnonzero(F)])
-    cols = np.concatenate([act[on], act[chosen]])
-    data = np.concatenate([w[on], np.ones(int(F.sum()))])
-    strat = StationaryStrategy("optimal", "state",
-                               sp.csr_array((data, (rows, cols)), shape=(n, m.n_actions)))
+    # the chosen pair at F (a pooled row is a pair: one row per action); off W, and at the
+    # goal, uniform among the actions as before.  Pairs lie state by state in increasing
+    # action order, so the kept ones are the table's CSR entries as they stand
+    keep = use & ~F[ps]
+    keep[res.policy.row_choice[F]] = True
+    wk = np.where(F[ps], 1.0, w)[keep]
+    strat = StationaryStrategy("optimal", "state", sp.csr_array(
+        (wk, act[keep], np.concatenate([[0], np.cumsum(np.bincount(ps[keep], minlength=n))])),
+        shape=(n, m.n_actions)))
     return v, strat, safe
 
 
