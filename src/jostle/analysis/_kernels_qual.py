@@ -21,6 +21,18 @@ from jostle.analysis._kernels import _cached_arrays, _njit, _w, ro
 __all__ = ["attractor", "attractor_levels", "first_safe_rows", "prob1e", "warm"]
 
 
+@_njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _join(s: int, c: int, x: int, inside: np.ndarray, rank: np.ndarray, sc_w: np.ndarray,
+          queue: np.ndarray, tail: int) -> int:
+    """State ``s`` joins the attractor through sensor choice ``c``, one layer after ``x``;
+    returns the queue's new tail."""
+    inside[s] = True
+    rank[s] = rank[x] + 1
+    sc_w[s] = c
+    queue[tail] = s
+    return tail + 1
+
+
 @_njit(cache=True, nogil=True, error_model="numpy")
 def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
                rt_idx: np.ndarray, row_pair: np.ndarray, wt_ptr: np.ndarray, wt_idx: np.ndarray,
@@ -77,11 +89,7 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
                 if inside[s] or not ok[s] or sc_need[s] != 1 or st_need[s] != 1:
                     continue
                 pair_w[s] = r
-                inside[s] = True
-                rank[s] = rank[x] + 1
-                sc_w[s] = s
-                queue[tail] = s
-                tail += 1
+                tail = _join(s, s, x, inside, rank, sc_w, queue, tail)
             continue
         for e in range(rt_ptr[x], rt_ptr[x + 1]):
             r = rt_idx[e]
@@ -104,11 +112,7 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
                 s = pair_st[p]
                 if (s >= 0 and sc_need[s] == 1 and st_need[s] == 1 and ok[s]
                         and not inside[s]):
-                    inside[s] = True
-                    rank[s] = rank[x] + 1
-                    sc_w[s] = s
-                    queue[tail] = s
-                    tail += 1
+                    tail = _join(s, s, x, inside, rank, sc_w, queue, tail)
                 continue
             for f in range(wt_ptr[p], wt_ptr[p + 1]):
                 c = wt_idx[f]
@@ -118,11 +122,7 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
                 s = sc_state[c]
                 st_cnt[s] += 1
                 if st_cnt[s] == st_need[s] and ok[s] and not inside[s]:
-                    inside[s] = True
-                    rank[s] = rank[x] + 1
-                    sc_w[s] = c
-                    queue[tail] = s
-                    tail += 1
+                    tail = _join(s, c, x, inside, rank, sc_w, queue, tail)
     return inside, rank, sc_w, pair_w
 
 
