@@ -36,6 +36,17 @@ def _segment_best(lo: int, hi: int, ent_ptr: np.ndarray, idx: np.ndarray, val: n
     return b
 
 
+@_njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _copy(lo: int, hi: int, idx: np.ndarray, val: np.ndarray, idx2: np.ndarray,
+          val2: np.ndarray, z: int) -> int:
+    """Entries ``lo:hi`` of (idx, val) appended to (idx2, val2) at ``z``; the new end."""
+    for k in range(lo, hi):
+        idx2[z] = idx[k]
+        val2[z] = val[k]
+        z += 1
+    return z
+
+
 @_njit(cache=True, nogil=True, error_model="numpy")
 def _near_optimal(F: np.ndarray, v: np.ndarray, maximize: bool, bound: float,
                   sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray,
@@ -90,10 +101,7 @@ def _near_optimal(F: np.ndarray, v: np.ndarray, maximize: bool, bound: float,
             continue
         for r in range(pair_ptr[p], pair_ptr[p + 1]):
             if abs(q[r] - best[p]) * wmin[p] <= bound:
-                for k in range(row_ptr[r], row_ptr[r + 1]):
-                    succ2[z_] = succ[k]
-                    prob2[z_] = prob[k]
-                    z_ += 1
+                z_ = _copy(row_ptr[r], row_ptr[r + 1], succ, prob, succ2, prob2, z_)
                 j += 1
                 row_ptr2[j] = z_
     n_sc = len(w_ptr) - 1
@@ -111,10 +119,7 @@ def _near_optimal(F: np.ndarray, v: np.ndarray, maximize: bool, bound: float,
             b = _segment_best(sc_ptr[s], sc_ptr[s + 1], w_ptr, w_idx, w_val, best, z, maximize)
             for c in range(sc_ptr[s], sc_ptr[s + 1]):
                 if abs(z[c] - b) <= bound:
-                    for e in range(w_ptr[c], w_ptr[c + 1]):
-                        w_idx2[kw] = w_idx[e]
-                        w_val2[kw] = w_val[e]
-                        kw += 1
+                    kw = _copy(w_ptr[c], w_ptr[c + 1], w_idx, w_val, w_idx2, w_val2, kw)
                     kc += 1
                     w_ptr2[kc] = kw
         sc_ptr2[s + 1] = kc

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from jostle.analysis._kernels import _cached_arrays, _cost, _greedy, _njit
+from jostle.analysis._kernels_qual import _transpose
 
 __all__ = ["component_policy_iteration"]
 
@@ -166,10 +167,19 @@ def _proper(states: np.ndarray, local: np.ndarray, sc_choice: np.ndarray,
             row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray) -> bool:
     """Whether the policy leaves the component almost surely: every state reaches, through
     positive-probability moves of the chosen choices, one that leaves it (a backward search
-    from those exits over the policy's graph; linear in its edges)."""
+    from those exits over the policy's graph, its reverse by the counting-sort transpose;
+    linear in its edges)."""
     m = len(states)
-    cnt = np.zeros(m + 1, dtype=np.int64)
+    n_edges = 0
+    for j in range(m):
+        c = sc_choice[states[j]]
+        for e in range(w_ptr[c], w_ptr[c + 1]):
+            r = row_choice[w_idx[e]]
+            n_edges += row_ptr[r + 1] - row_ptr[r]
+    ptr = np.zeros(m + 1, dtype=np.int64)  # the policy's moves inside the component, as CSR
+    dst = np.empty(n_edges, dtype=np.int64)
     leaves = np.zeros(m, dtype=np.bool_)
+    z = 0
     for j in range(m):
         c = sc_choice[states[j]]
         for e in range(w_ptr[c], w_ptr[c + 1]):
@@ -183,24 +193,10 @@ def _proper(states: np.ndarray, local: np.ndarray, sc_choice: np.ndarray,
                 if lt < 0:
                     leaves[j] = True
                 else:
-                    cnt[lt + 1] += 1
-    for j in range(m):
-        cnt[j + 1] += cnt[j]
-    back = np.empty(cnt[m], dtype=np.int64)
-    fill = cnt[:-1].copy()
-    for j in range(m):
-        c = sc_choice[states[j]]
-        for e in range(w_ptr[c], w_ptr[c + 1]):
-            if w_val[e] <= 0.0:
-                continue
-            r = row_choice[w_idx[e]]
-            for k in range(row_ptr[r], row_ptr[r + 1]):
-                if prob[k] <= 0.0:
-                    continue
-                lt = local[succ[k]]
-                if lt >= 0:
-                    back[fill[lt]] = j
-                    fill[lt] += 1
+                    dst[z] = lt
+                    z += 1
+        ptr[j + 1] = z
+    cnt, back = _transpose(m, ptr, dst[:z])
     seen = leaves.copy()
     queue = np.empty(m, dtype=np.int64)
     tail = 0

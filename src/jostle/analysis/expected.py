@@ -62,7 +62,7 @@ from jostle.analysis._policy import (
     residual,
     residual_extended,
 )
-from jostle.analysis.qualitative import Qualitative, attractor, qualitative
+from jostle.analysis.qualitative import Qualitative, attractor, first_safe_rows, qualitative
 from jostle.errors import ConvergenceError, ParameterError
 from jostle.induced import InducedModel
 
@@ -228,8 +228,7 @@ def expected_steps(
     if not maximize and F.any():
         scw, pw = q.prob1e_witness
         allowed_rows = ~((ind.model.rows @ (~finite).astype(np.float64)) > 0)
-        _, first_safe = segment_argbest(allowed_rows.astype(np.float64), ind.model.pair_ptr,
-                                        maximize=True)
+        first_safe = first_safe_rows(ind, finite)
         pair_safe = np.maximum.reduceat(allowed_rows.astype(np.float64), ind.model.pair_ptr[:-1])
         wpos = ind.W.copy()
         wpos.data[:] = 1.0

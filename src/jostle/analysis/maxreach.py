@@ -58,7 +58,7 @@ from jostle.analysis._linalg import chain_matrix, factorize, segment_argbest
 from jostle.analysis._mec import FlatMDP, flatten, maximal_end_components
 from jostle.analysis._policy import AdversaryPolicy, default_policy, gap_error
 from jostle.analysis.expected import ReachProbability
-from jostle.analysis.qualitative import Qualitative, qualitative
+from jostle.analysis.qualitative import Qualitative, first_safe_rows, qualitative
 from jostle.errors import ConvergenceError
 from jostle.induced import InducedModel
 
@@ -248,14 +248,7 @@ def _policy_on_targets(ind: InducedModel, q: Qualitative) -> tuple[np.ndarray, n
     sc0, _ = default_policy(ind)
     one = q.almost_sure_some
     scw, pw = q.prob1e_witness
-    if _topo.use_kernels(ind):
-        from jostle.analysis._kernels_qual import first_safe_rows
-
-        first_safe = first_safe_rows(ind, one)
-    else:
-        safe = ~((ind.model.rows @ (~one).astype(np.float64)) > 0)
-        _, first_safe = segment_argbest(safe.astype(np.float64), ind.model.pair_ptr,
-                                        maximize=True)
+    first_safe = first_safe_rows(ind, one)
     sc = np.where(one & (scw >= 0), scw, sc0)
     rows = np.where(pw >= 0, pw, first_safe)
     return sc, rows

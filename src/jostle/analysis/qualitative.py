@@ -33,7 +33,7 @@ import numpy as np
 from jostle._segments import ranges
 from jostle.induced import InducedModel
 
-__all__ = ["Qualitative", "qualitative"]
+__all__ = ["Qualitative", "first_safe_rows", "qualitative"]
 
 
 def _gather(indptr: np.ndarray, indices: np.ndarray, sel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -93,6 +93,22 @@ def attractor(
             return fast
     return _attractor_layered(ind, target, row=row, pair=pair, sc=sc, state=state, within=within,
                               allowed_rows=allowed_rows, allowed_sc=allowed_sc, witness=witness)
+
+
+def first_safe_rows(ind: InducedModel, inside: np.ndarray) -> np.ndarray:
+    """Per pair its first row whose successors all lie in ``inside`` (its first row when none
+    does): compiled where the kernels run
+    (:func:`jostle.analysis._kernels_qual.first_safe_rows`), else a product and
+    ``segment_argbest``."""
+    if _use_kernels(ind):
+        from jostle.analysis import _kernels_qual
+
+        return _kernels_qual.first_safe_rows(ind, inside)
+    from jostle.analysis._linalg import segment_argbest
+
+    m = ind.model
+    safe = ~((m.rows @ (~np.asarray(inside, dtype=bool)).astype(np.float64)) > 0)
+    return segment_argbest(safe.astype(np.float64), m.pair_ptr, maximize=True)[1]
 
 
 def _use_kernels(ind: InducedModel) -> bool:
