@@ -58,8 +58,10 @@ def _vertices(lo: np.ndarray, hi: np.ndarray) -> list[np.ndarray]:
     return out
 
 
-def _random_imdp(seed: int, *, max_actions: int = 2) -> tuple[IntervalModel, object]:
-    """A random interval task (uniform strategy) and the explicit model of its rows' vertices."""
+def _random_imdp(seed: int, *, max_actions: int = 2, max_choices: int = 2
+                 ) -> tuple[IntervalModel, object]:
+    """A random interval task (uniform strategy) and the explicit model of its rows' vertices
+    (``max_choices=1``: one row per pair, so the members are the adversary's only choice)."""
     rng = np.random.default_rng(seed)
     n = int(rng.integers(3, 6))
     goal = n - 1
@@ -69,7 +71,7 @@ def _random_imdp(seed: int, *, max_actions: int = 2) -> tuple[IntervalModel, obj
     for s in range(n - 1):
         for a in range(int(rng.integers(1, max_actions + 1))):
             vc = 0
-            for c in range(int(rng.integers(1, 3))):
+            for c in range(int(rng.integers(1, max_choices + 1))):
                 k = int(rng.integers(1, min(n, 4) + 1))
                 succ = np.sort(rng.choice(n, k, replace=False))
                 while True:
@@ -130,9 +132,26 @@ def _random_imdp(seed: int, *, max_actions: int = 2) -> tuple[IntervalModel, obj
     return im, induce(explicit, uniform(explicit))
 
 
+def _paths(monkeypatch: pytest.MonkeyPatch, path: str) -> None:
+    """Select the engine's path: compiled steps on small models (the default), the NumPy steps
+    with the compiled system assembly and searches, or no compiled kernel at all."""
+    from jostle.analysis import _interval_bellman, _kernels_interval
+
+    if path == "numpy-steps":
+        monkeypatch.setattr(_interval_bellman, "KERNEL_NNZ", -1)
+    elif path == "no-numba":
+        monkeypatch.setattr(_kernels_interval, "available", lambda: False)
+
+
+@pytest.mark.parametrize("path", ["compiled", "numpy-steps", "no-numba"])
+@pytest.mark.parametrize("max_choices", [1, 2])
 @pytest.mark.parametrize("seed", range(40))
-def test_interval_model_equals_vertex_model(seed: int) -> None:
-    im, vind = _random_imdp(seed)
+def test_interval_model_equals_vertex_model(seed: int, max_choices: int, path: str,
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    # max_choices=1: the members are the only choice (the worst case starts from the
+    # breadth-first distance, no sweeps); 2: rows too (the mixture start, fixed-member sweeps)
+    _paths(monkeypatch, path)
+    im, vind = _random_imdp(seed, max_choices=max_choices)
     q, vq = interval_qualitative(im), qualitative(vind)
     np.testing.assert_array_equal(q.almost_sure, vq.almost_sure)
     np.testing.assert_array_equal(q.almost_sure_some, vq.almost_sure_some)

@@ -8,6 +8,8 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from jostle._segments import ranges
+from jostle.analysis import _kernels_interval as _ki
 from jostle.analysis._interval_model import IntervalModel
 from jostle.model.ambiguity import IntervalSet, L1BallSet
 
@@ -47,6 +49,7 @@ class _Inner:
             self.slack = self.base
             budget = np.minimum(aset.radius / 2.0, 1.0)
             free = (aset.radius > 0) & (size > 1)
+        self.budget, self.free = np.broadcast_to(budget, size.shape), free
         self.key = np.empty(aset.nnz + 1)
         self.buckets: list[dict[str, Any]] = []
         self.out: dict[bool, np.ndarray] = {}
@@ -157,6 +160,99 @@ def _inner(im: IntervalModel) -> _Inner:
     return inner
 
 
+#: Set entries up to which the Bellman steps run compiled (:mod:`jostle.analysis._kernels_interval`):
+#: its per-entry cost is higher than NumPy's vectorised passes, its per-call cost far lower.
+#: Measured (one process, best of 30, ``± 0.05`` intervals; compiled / NumPy, us): the grid
+#: G(10), 717 entries: step 29/56, fixed-member step 11/27, step with choices 22/97; G(20), 3 037:
+#: 46/71, 19/31, 52/117; G(30), 6 957: 96/92, 32/38, 104/149; a walk of 2 001 states, 4 001
+#: entries: 94/66, 36/24, 103/75; G(150), 178 797: 2 240/920, 570/280
+KERNEL_NNZ = 3_000
+
+
+def _compiled(im: IntervalModel) -> _ki.IntervalArrays | None:
+    """The compiled Bellman steps' arrays: :func:`_kernel_arrays` up to :data:`KERNEL_NNZ` set
+    entries, else None."""
+    if im.ambiguity.nnz > KERNEL_NNZ:
+        return None
+    return _kernel_arrays(im)
+
+
+def _kernel_arrays(im: IntervalModel) -> _ki.IntervalArrays | None:
+    """The compiled kernels' arrays (:mod:`jostle.analysis._kernels_interval`), built once per
+    model from the inner problem's; None without numba."""
+    if not _ki.available():
+        return None
+    arr = im.__dict__.get("_kernel_cache")
+    if arr is None:
+        inner = _inner(im)
+        arr = _ki.IntervalArrays(im, inner.base[:-1], inner.slack[:-1], inner.budget,
+                                 inner.free, inner.interval)
+        object.__setattr__(im, "_kernel_cache", arr)
+    return arr
+
+
+def _csr_rows(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray, sel: np.ndarray,
+              n_cols: int) -> sp.csr_array:
+    """Rows ``sel`` of a CSR matrix given by its arrays (a gather, no scipy fancy indexing)."""
+    lo, hi = indptr[sel], indptr[sel + 1]
+    _, pos = ranges(lo, hi)
+    ptr = np.concatenate([[0], np.cumsum(hi - lo)])
+    return sp.csr_array((data[pos], indices[pos], ptr), shape=(len(sel), n_cols))
+
+
+class _FixedMembers:
+    """The Bellman step at the states of ``active`` with every row's member fixed to ``probs``:
+    a point model's step (the extremum over rows and sensor choices only), for the sweeps of
+    modified policy iteration.
+
+    When each pair has at most four rows (``pair_padding``) or one, the active states' rows are
+    stacked once into one matrix, block ``j`` holding the ``j``-th row of every pair (a pair's
+    first row repeated where it has fewer), and, when each state executes one pair, in state
+    order: a step is then one sparse product and one extremum over the blocks.  Entries of
+    probability zero are dropped, so an unreachable infinite successor costs nothing.
+    Otherwise, and on models small enough for the compiled step (:data:`KERNEL_NNZ`),
+    :func:`_sweep` with ``probs``.
+    """
+
+    def __init__(self, im: IntervalModel, probs: np.ndarray, active: np.ndarray, *,
+                 maximize: bool) -> None:
+        ind, m, a = im.induced, im.induced.model, im.ambiguity
+        self.im, self.probs, self.maximize = im, probs, maximize
+        self.idx = np.flatnonzero(active)
+        self.fixed = ~np.asarray(active, dtype=bool)
+        self.S: sp.csr_array | None = None
+        if _compiled(im) is not None:
+            return  # a small model: the compiled step
+        if m.n_rows == m.n_pairs:
+            pad = np.arange(m.n_pairs)[None, :]
+        elif ind.pair_padding is not None:
+            pad = ind.pair_padding
+            pad = np.where(pad == m.n_rows, pad[0][None, :], pad)
+        else:
+            return
+        self.by_state = ind.deterministic_w and len(ind.sc_state) == ind.n_states
+        if self.by_state:  # one sensor choice per state, executing one pair: the state's rows
+            pad = pad[:, ind.W.indices[self.idx]]
+        self.k = pad.shape[0]
+        S = _csr_rows(a.row_ptr, a.succ, probs, pad.ravel(), a.n_states)
+        if (S.data == 0).any():
+            S.eliminate_zeros()
+        self.S = S
+
+    def __call__(self, v: np.ndarray) -> np.ndarray:
+        im, maximize = self.im, self.maximize
+        if self.S is None:
+            return _sweep(im, v, maximize=maximize, fixed=self.fixed, probs=self.probs)
+        q = (self.S @ v).reshape(self.k, -1)
+        y = q.max(axis=0) if maximize else q.min(axis=0)
+        if not self.by_state:
+            y = _state_values(im, y, maximize=maximize)[1][self.idx]
+        out = v.copy()
+        out[im.goal] = 0.0
+        out[self.idx] = 1.0 + y
+        return out
+
+
 # -- Bellman operator ----------------------------------------------------------------------------
 @dataclass(frozen=True)
 class _Choice:
@@ -192,13 +288,15 @@ def _row_values(aset: IntervalSet | L1BallSet, probs: np.ndarray, v: np.ndarray,
     return np.add.reduceat(terms, aset.row_ptr[:-1])
 
 
-def _pair_values(im: IntervalModel, v: np.ndarray, *, maximize: bool, copy: bool = True
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _pair_values(im: IntervalModel, v: np.ndarray, *, maximize: bool, copy: bool = True,
+                 probs: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(member probabilities, row values, pair values) of the adversary's extremal choices;
-    with ``copy=False`` the probabilities are the inner problem's own buffer (read only)."""
+    with ``copy=False`` the probabilities are the inner problem's own buffer (read only); with
+    ``probs`` given, those members (no inner problem: the rows' extremum only)."""
     ind, m = im.induced, im.induced.model
     inner = _inner(im)
-    probs = inner.extreme(v, maximize=maximize, copy=copy)
+    if probs is None:
+        probs = inner.extreme(v, maximize=maximize, copy=copy)
     q = _row_values(im.ambiguity, probs, v, inner)
     if m.n_rows == m.n_pairs:
         return probs, q, q
@@ -234,9 +332,14 @@ def _state_values(im: IntervalModel, pm: np.ndarray, *, maximize: bool
 
 
 def _sweep(im: IntervalModel, v: np.ndarray, *, maximize: bool, cost: float = 1.0,
-           fixed: np.ndarray | None = None) -> np.ndarray:
-    """The Bellman step of :func:`_bellman` without the choice bookkeeping."""
-    _, _, pm = _pair_values(im, v, maximize=maximize, copy=False)
+           fixed: np.ndarray | None = None, probs: np.ndarray | None = None) -> np.ndarray:
+    """The Bellman step of :func:`_bellman` without the choice bookkeeping; with ``probs``, the
+    step with every row's member fixed to those probabilities (the extremum over rows and sensor
+    choices only: a point model's step)."""
+    arr = _compiled(im)
+    if arr is not None:
+        return _ki.sweep(arr, v, im.goal, maximize=maximize, cost=cost, fixed=fixed, probs=probs)
+    _, _, pm = _pair_values(im, v, maximize=maximize, copy=False, probs=probs)
     _, y = _state_values(im, pm, maximize=maximize)
     out = cost + y
     out[im.goal] = 0.0
@@ -248,6 +351,11 @@ def _sweep(im: IntervalModel, v: np.ndarray, *, maximize: bool, cost: float = 1.
 def _bellman(im: IntervalModel, v: np.ndarray, *, maximize: bool, cost: float = 1.0,
              fixed: np.ndarray | None = None) -> tuple[np.ndarray, _Choice]:
     """One robot step: ``cost + ext_sc W ext_rows ext_{p in set} p . v``; goal states 0."""
+    arr = _compiled(im)
+    if arr is not None:
+        out, sc, rows, probs = _ki.bellman(arr, v, im.goal, maximize=maximize, cost=cost,
+                                           fixed=fixed)
+        return out, _Choice(sc=sc, rows=rows, probs=probs)
     ind, m = im.induced, im.induced.model
     probs, q, pm = _pair_values(im, v, maximize=maximize)
     rows = m.pair_ptr[:-1].copy() if m.n_rows == m.n_pairs else _first_hit(q, pm, m.pair_ptr)

@@ -9,6 +9,7 @@ import scipy.sparse as sp
 import scipy.sparse.csgraph as csg
 
 from jostle._segments import ranges
+from jostle.analysis import _kernels_interval as _ki
 from jostle.analysis._interval_model import (
     IntervalModel,
     _adjacency,
@@ -82,21 +83,20 @@ class _Graph:
     def reach(self, edge_ok: np.ndarray, target: np.ndarray, blocked: np.ndarray) -> np.ndarray:
         """States with a path of allowed edges to ``target`` whose states before the end avoid
         ``blocked`` (a blocked state has no outgoing edge); targets included."""
-        n = self.n
-        keep = edge_ok & self.live & ~blocked[self.src]
-        ts = np.flatnonzero(target)
-        G = sp.csr_array((np.ones(int(keep.sum()) + len(ts)),
-                          (np.concatenate([self.dst[keep], np.full(len(ts), n)]),
-                           np.concatenate([self.src[keep], ts]))), shape=(n + 1, n + 1))
-        order = csg.breadth_first_order(G, n, directed=True, return_predecessors=False)
-        out = np.zeros(n + 1, dtype=bool)
-        out[order] = True
-        return out[:n]
+        return np.isfinite(self._bfs(edge_ok & ~blocked[self.src], target))
 
     def distance(self, edge_ok: np.ndarray, target: np.ndarray) -> np.ndarray:
         """Breadth-first distance to ``target`` along allowed edges out of non-target states."""
+        return self._bfs(edge_ok & ~target[self.src], target)
+
+    def _bfs(self, edge_ok: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """Breadth-first distance to ``target`` along the allowed live edges (``inf`` where no
+        path): compiled (:func:`jostle.analysis._kernels_interval.reverse_bfs`), or by
+        ``scipy.sparse.csgraph`` from a super-source joined to the targets."""
         n = self.n
-        keep = edge_ok & self.live & ~target[self.src]
+        keep = edge_ok & self.live
+        if _ki.available():
+            return _ki.reverse_bfs(n, self.src, self.dst, keep, target)
         ts = np.flatnonzero(target)
         G = sp.csr_array((np.ones(int(keep.sum()) + len(ts)),
                           (np.concatenate([self.dst[keep], np.full(len(ts), n)]),
@@ -183,9 +183,10 @@ def _forced_layered(im: IntervalModel, g: _Graph) -> np.ndarray:
     return X
 
 
-def _avoidable(im: IntervalModel, g: _Graph, may: np.ndarray) -> np.ndarray:
+def _avoidable(im: IntervalModel, g: _Graph, may: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pmin = 0: the complement of the least fixpoint X of "every adversary reaches X with
-    positive probability" (X grows from the goal).
+    positive probability" (X grows from the goal); and the breadth-first distance to the goal
+    through possible entries (``inf`` off Pmax > 0).
 
     Guess and verify first (as :mod:`jostle.analysis.qualitative` does): the states reaching
     the goal through possible entries, ranked by breadth-first distance, are a superset of X;
@@ -203,8 +204,8 @@ def _avoidable(im: IntervalModel, g: _Graph, may: np.ndarray) -> np.ndarray:
     st_hold = np.logical_and.reduceat(sc_hold, ind.sc_ptr[:-1])
     need = guess & ~goal
     if st_hold[need].all():
-        return ~guess
-    return ~_forced_layered(im, g)
+        return ~guess, d
+    return ~_forced_layered(im, g), d
 
 
 def _almost_sure_some(im: IntervalModel, g: _Graph) -> np.ndarray:
@@ -267,11 +268,23 @@ def interval_qualitative(im: IntervalModel) -> IntervalQualitative:
     goal = im.goal
     may = im.ambiguity.possible_within(np.ones(im.n_states, dtype=bool))
     possible = g.reach(may, goal, goal) | goal
-    Z = _avoidable(im, g, may)
+    Z, _ = _avoidable(im, g, may)
     almost = ~g.reach(may, Z, goal)
     some = _almost_sure_some(im, g)
     return IntervalQualitative(possible=possible, trap=~possible, avoidable=Z, almost_sure=almost,
                                almost_sure_some=some)
+
+
+def _finite_set(im: IntervalModel, *, worst: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    """The one set an expected-steps query needs, as :func:`interval_qualitative` computes it:
+    Pmin = 1 for the worst case (with the breadth-first distance to the goal), Pmax = 1 for
+    the best case (no distance: None)."""
+    g = _Graph(im)
+    if not worst:
+        return _almost_sure_some(im, g), None
+    may = im.ambiguity.possible_within(np.ones(im.n_states, dtype=bool))
+    Z, d = _avoidable(im, g, may)
+    return ~g.reach(may, Z, im.goal), d
 
 
 def _qualitative_reference(im: IntervalModel) -> IntervalQualitative:

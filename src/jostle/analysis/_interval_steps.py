@@ -9,9 +9,16 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from jostle._segments import ranges
 from jostle._validate import check_choice, check_int, check_real
-from jostle.analysis._interval_bellman import _bellman, _Choice, _sweep
+from jostle.analysis import _kernels_interval as _ki
+from jostle.analysis._interval_bellman import (
+    _bellman,
+    _Choice,
+    _csr_rows,
+    _FixedMembers,
+    _kernel_arrays,
+    _sweep,
+)
 from jostle.analysis._interval_model import (
     IntervalModel,
     _adjacency,
@@ -19,8 +26,8 @@ from jostle.analysis._interval_model import (
     _pair_of_row,
     _reach_back,
 )
-from jostle.analysis._interval_qual import IntervalQualitative, interval_qualitative
-from jostle.analysis._linalg import factorize
+from jostle.analysis._interval_qual import IntervalQualitative, _finite_set
+from jostle.analysis._linalg import bandwidth, factorize
 from jostle.errors import ConvergenceError
 
 __all__ = ["IntervalSteps", "interval_expected_steps"]
@@ -35,23 +42,21 @@ _STALE_ROWS = 8
 #: 31 ms against SuperLU's 5 ms; at 10^4, 11 ms plus a 19 ms analysis against 24 ms)
 _PARDISO_MIN = 8_000
 
+#: Sweeps before each policy improvement (modified policy iteration), each with the members of
+#: the last greedy step fixed: a point model's step (G(150) with ``± 0.05`` intervals: 0.2 ms
+#: stacked, against 1.0 ms for the sorted step), so as many as the point engine's policy
+#: iteration takes (:func:`jostle.analysis._policy.policy_iteration`).  Measured (same process,
+#: best of 3, G(30), G(100), G(150) with point, ``± 0.02`` and ``± 0.05`` intervals): 30 to 150
+#: sweeps are within the noise of each other on the wide sets (3 or 4 evaluations on G(150),
+#: 180-200 ms), 60 the fastest on point intervals (G(150): 104-110 against 112-122 ms for 90-150);
+#: the sorted step with ``clip(sqrt(n) / 5, 2, 40)`` sweeps used before took 310 ms on G(150)
+#: ``± 0.05`` (5 evaluations)
+_SWEEPS = 60
 
-def _n_sweeps(n_transient: int) -> int:
-    """Bellman sweeps before each policy improvement (modified policy iteration).
-
-    Sweeps trade against sparse LU evaluations, whose cost grows faster than the model: a
-    deterministic rule of thumb (measured on the grid family and walks with point and wide
-    intervals, benchmarks/bench_learn.py --compare), ``sqrt(n) / 5`` clipped to [2, 40].
-    """
-    return int(min(40, max(2, round(np.sqrt(n_transient) / 5))))
-
-def _csr_rows(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray, sel: np.ndarray,
-              n_cols: int) -> sp.csr_array:
-    """Rows ``sel`` of a CSR matrix given by its arrays (a gather, no scipy fancy indexing)."""
-    lo, hi = indptr[sel], indptr[sel + 1]
-    _, pos = ranges(lo, hi)
-    ptr = np.concatenate([[0], np.cumsum(hi - lo)])
-    return sp.csr_array((data[pos], indices[pos], ptr), shape=(len(sel), n_cols))
+#: Bandwidth (lower + upper) up to which the chains go to LAPACK's banded LU, not PARDISO (as
+#: :func:`jostle.analysis._linalg.banded_lu`'s ``max_band``; a walk of 2·10^4 states: one
+#: evaluation 1 ms against PARDISO's 16 ms analysis and 7 ms per chain)
+_BANDED = 8
 
 
 def _chain(im: IntervalModel, ch: _Choice) -> sp.csr_array:
@@ -133,10 +138,53 @@ def _evaluate(im: IntervalModel, ch: _Choice | sp.csr_array, F: np.ndarray, *,
     """Expected steps of a fixed choice (or chain) on ``F`` (None when some F state is not
     absorbed, or, with ``outside_ok=False``, when it leaves ``F`` and the goal).  With
     ``check_proper=False`` the caller guarantees that every F state is absorbed; ``cache``
-    carries a factorisation between calls (see :func:`_solve_reusing`)."""
-    P = _chain(im, ch) if isinstance(ch, _Choice) else ch
+    carries a factorisation between calls (see :func:`_solve_reusing`).  A choice's system is
+    assembled by a compiled pass when numba is installed
+    (:func:`jostle.analysis._kernels_interval.system`), which also treats mass leaving ``F`` and
+    the goal as not absorbed (None): no caller's choice does that (``F`` is closed under the
+    worst case's successors, and the best case's greedy choices stay in it)."""
+    arr = _kernel_arrays(im) if isinstance(ch, _Choice) else None
     n = im.n_states
     idx = np.flatnonzero(F)
+    k = len(idx)
+    if arr is not None:
+        assert isinstance(ch, _Choice)
+        indptr, indices, data, to_goal, leave = _ki.system(arr, F, im.goal, ch.sc, ch.rows,
+                                                           ch.probs)
+        if (leave > 0).any():
+            return None
+        if check_proper:  # every F state reaches the goal in the chain's graph
+            src = np.repeat(np.arange(k), np.diff(indptr))
+            if not np.isfinite(_ki.reverse_bfs(k, src, indices, indices != src,
+                                               to_goal > 0)).all():
+                return None
+        A = sp.csc_array(sp.csr_array((data, indices, indptr), shape=(k, k)))
+    else:
+        A_or_none = _system_numpy(im, ch, F, idx, outside_ok=outside_ok,
+                                  check_proper=check_proper)
+        if A_or_none is None:
+            return None
+        A = A_or_none
+    x = _solve_reusing(A, np.ones(k), cache)
+    if not np.isfinite(x).all() or (x < 1.0 - 1e-6).any():
+        raise ConvergenceError(
+            f"policy evaluation on {len(idx)} states is numerically singular (values "
+            f"{float(np.min(x)):.3g} .. {float(np.max(x)):.3g}; expected finite values >= 1): the "
+            "adversary's expected times exceed what float64 solves resolve", n_iter=0,
+            gap=float("inf"), tol=0.0)
+    v = np.full(n, np.inf)
+    v[im.goal] = 0.0
+    v[idx] = np.atleast_1d(x)
+    return v
+
+
+def _system_numpy(im: IntervalModel, ch: _Choice | sp.csr_array, F: np.ndarray,
+                  idx: np.ndarray, *, outside_ok: bool, check_proper: bool
+                  ) -> sp.csc_array | None:
+    """``I - P_FF`` of :func:`_evaluate` by SciPy products (a chain given as a matrix, or no
+    numba), None on the same conditions."""
+    P = _chain(im, ch) if isinstance(ch, _Choice) else ch
+    n = im.n_states
     if not outside_ok:
         out = ~(F | im.goal)
         if (np.asarray(P[idx] @ out.astype(np.float64)) > 0).any():
@@ -152,22 +200,10 @@ def _evaluate(im: IntervalModel, ch: _Choice | sp.csr_array, F: np.ndarray, *,
     row = np.repeat(np.arange(n), np.diff(P.indptr))
     keep = (pos[row] >= 0) & (pos[P.indices] >= 0)
     k = len(idx)
-    A = sp.csc_array(sp.coo_array(
+    return sp.csc_array(sp.coo_array(
         (np.concatenate([-P.data[keep], np.ones(k)]),
          (np.concatenate([pos[row[keep]], np.arange(k)]),
           np.concatenate([pos[P.indices[keep]], np.arange(k)]))), shape=(k, k)))
-    b = np.ones(len(idx))
-    x = _solve_reusing(A, b, cache)
-    if not np.isfinite(x).all() or (x < 1.0 - 1e-6).any():
-        raise ConvergenceError(
-            f"policy evaluation on {len(idx)} states is numerically singular (values "
-            f"{float(np.min(x)):.3g} .. {float(np.max(x)):.3g}; expected finite values >= 1): the "
-            "adversary's expected times exceed what float64 solves resolve", n_iter=0,
-            gap=float("inf"), tol=0.0)
-    v = np.full(n, np.inf)
-    v[im.goal] = 0.0
-    v[idx] = np.atleast_1d(x)
-    return v
 
 
 @dataclass(frozen=True, eq=False)
@@ -252,12 +288,19 @@ def interval_expected_steps(im: IntervalModel, *, adversary: str = "worst", tol:
     the rows are restricted to members on that set (mass elsewhere would make the time infinite).
     Modified policy iteration: each step takes the adversary's greedy choice (the sorted vertex of
     every row's set, the best row per pair, the best sensor choice) for the values swept
-    ``k = clip(sqrt(|F|) / 5, 2, 40)`` more times by ``T`` (monotone: the greedy choice for
-    ``T^k v`` is at least as good as the one for ``v``), and solves its chain
-    ``(I - P_FF) v = 1`` sparsely (a structure-aware LU, or GMRES preconditioned by the last LU
-    when the chain changed in few rows; the residual is checked either way).  The worst case
-    starts from the chain mixing uniformly over sensor choices and rows with the sets' centres
-    (proper: every adversary is, on Pmin = 1).  The Bellman operator ``T`` is monotone and
+    ``k = 60`` more times by ``T_M``, the Bellman operator with every row's member fixed to the
+    greedy member ``M`` of ``T v`` (a point model's step, a quarter of ``T``'s cost).  Monotone:
+    ``T_M v = T v >= v`` for a policy's value ``v`` (worst case; ``<=`` for the best), so the
+    iterates ``w = T_M^k v`` increase, ``T w >= T_M w >= w``, and the greedy choice for ``w``
+    has a value at least ``w``.  With no row or sensor choice (the members are the only choice)
+    ``k = 0``: sweeps with the members fixed would only iterate the chain its evaluation solves.
+    Each choice's chain ``(I - P_FF) v = 1`` is solved sparsely (banded LU, MKL PARDISO with one
+    symbolic analysis for the whole iteration, or a structure-aware LU, GMRES preconditioned by
+    the last LU when the chain changed in few rows; the residual is checked either way).  The
+    worst case starts from the chain mixing uniformly over sensor choices and rows with the sets'
+    centres (proper: every adversary is, on Pmin = 1), or, when the members are the only choice,
+    from the breadth-first distance ``d`` to the goal through possible successors (``T d >= d``:
+    each of them is at least ``d - 1`` away).  The Bellman operator ``T`` is monotone and
     positively homogeneous apart from its unit cost, ``T(a v) = 1 + a (T v - 1)``, so with
     ``rho+ = max(Tv - v, 0)`` and ``rho- = max(v - Tv, 0)`` over the finite states,
     ``T(v / (1 - rho+)) <= v / (1 - rho+)`` and ``T(v / (1 + rho-)) >= v / (1 + rho-)``: as ``T``'s
@@ -268,7 +311,9 @@ def interval_expected_steps(im: IntervalModel, *, adversary: str = "worst", tol:
     else on the first ones, when their chain stays in the finite set and reaches the goal (its
     values ``v`` have ``T v <= v``, so the greedy choice for them is proper), else the greedy
     choice once value iteration from 0 has a residual below 1/2 (a greedy improper choice would
-    need a residual of at least 1 on its closed set).
+    need a residual of at least 1 on its closed set).  The bracket holds for any ``v``, so both
+    the evaluated values and the swept ones are tested against ``tol`` (the sweeps spread a
+    residual left at a few states, which often certifies without another evaluation).
 
     Examples
     --------
@@ -287,8 +332,11 @@ def interval_expected_steps(im: IntervalModel, *, adversary: str = "worst", tol:
     check_real("tol", tol, positive=True)
     check_int("max_iter", max_iter, minimum=0)
     maximize = adversary == "worst"
-    q = qual if qual is not None else interval_qualitative(im)
-    fin = q.almost_sure if maximize else q.almost_sure_some
+    distance = None
+    if qual is not None:
+        fin = qual.almost_sure if maximize else qual.almost_sure_some
+    else:
+        fin, distance = _finite_set(im, worst=maximize)
     F = fin & ~im.goal
     n = im.n_states
     v = np.full(n, np.inf)
@@ -301,7 +349,8 @@ def interval_expected_steps(im: IntervalModel, *, adversary: str = "worst", tol:
     lu_cache = _solver_cache(im, F)
     try:
         return _policy_iteration(im, F, v, fixed, maximize=maximize, adversary=adversary,
-                                 tol=tol, max_iter=max_iter, lu_cache=lu_cache)
+                                 tol=tol, max_iter=max_iter, lu_cache=lu_cache,
+                                 distance=distance)
     finally:
         if "pardiso" in lu_cache:
             lu_cache["pardiso"].close()
@@ -314,13 +363,15 @@ def _solver_cache(im: IntervalModel, F: np.ndarray) -> dict[str, Any]:
     k = int(F.sum())
     if k < _PARDISO_MIN:
         return cache
+    idx = np.flatnonzero(F)
+    adj = _adjacency(im, np.ones(im.ambiguity.nnz, dtype=bool))
+    pat = sp.eye_array(k, format="csr") + sp.csr_array(adj[idx][:, idx])
+    if sum(bandwidth(pat)) <= _BANDED:
+        return cache  # every chain is banded: LAPACK's banded LU is linear
     from jostle.analysis import _pardiso
 
     if not _pardiso.available():
         return cache
-    idx = np.flatnonzero(F)
-    adj = _adjacency(im, np.ones(im.ambiguity.nnz, dtype=bool))
-    pat = sp.eye_array(k, format="csr") + sp.csr_array(adj[idx][:, idx])
     try:
         cache["pardiso"] = _pardiso.PatternSolver(pat)
     except Exception:  # any PARDISO failure: SuperLU serves instead (as in _policy)
@@ -328,19 +379,51 @@ def _solver_cache(im: IntervalModel, F: np.ndarray) -> dict[str, Any]:
     return cache
 
 
+def _bracket(v: np.ndarray, tv: np.ndarray, F: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, float]:
+    """``(lower, upper, relative gap)`` from the residual ``T v - v`` on ``F`` (Notes of
+    :func:`interval_expected_steps`); an infinite gap when ``max(T v - v) >= 1``."""
+    d = tv[F] - v[F]
+    rp, rm = max(float(d.max()), 0.0), max(float(-d.min()), 0.0)
+    lower, upper = v.copy(), v.copy()
+    if rp >= 1.0:
+        return lower, upper, float("inf")
+    lower[F] = v[F] / (1.0 + rm)
+    upper[F] = v[F] / (1.0 - rp)
+    return lower, upper, float(((upper[F] - lower[F]) / np.maximum(1.0, lower[F])).max())
+
+
 def _policy_iteration(im: IntervalModel, F: np.ndarray, v: np.ndarray, fixed: np.ndarray, *,
                       maximize: bool, adversary: str, tol: float, max_iter: int,
-                      lu_cache: dict[str, Any]) -> IntervalSteps:
+                      lu_cache: dict[str, Any], distance: np.ndarray | None
+                      ) -> IntervalSteps:
     """The policy iteration of :func:`interval_expected_steps` from its first values ``v``."""
     n_iter = 0
     names = im.induced.state_names
     vc: np.ndarray | None = None
+    ind = im.induced
+    # with no row or sensor choice, the members are the only choice, and sweeps with them fixed
+    # only iterate the greedy chain (its evaluation does that exactly)
+    members_only = ind.model.n_rows == ind.model.n_pairs and len(ind.sc_state) == ind.n_states
+    n_sweeps = 0 if members_only else _SWEEPS
     if maximize:
-        # warm start: every adversary is proper on Pmin = 1, the uniform mixture of centres too
-        vc = _evaluate(im, _mixture_chain(im), F, check_proper=False, cache=lu_cache)
-        n_iter += 1
-        assert vc is not None
-        v = vc
+        if members_only:
+            # the members are the only choice: start from the breadth-first distance d, a
+            # sub-solution (T d >= d: every possible successor is at least d - 1 away), whose
+            # greedy members already order the successors by remoteness
+            if distance is None:
+                from jostle.analysis._interval_qual import _Graph
+
+                may = im.ambiguity.possible_within(np.ones(im.n_states, dtype=bool))
+                distance = _Graph(im).distance(may, im.goal)
+            v = v.copy()
+            v[F] = distance[F]
+        else:
+            # every adversary is proper on Pmin = 1, the uniform mixture of centres too
+            vc = _evaluate(im, _mixture_chain(im), F, check_proper=False, cache=lu_cache)
+            n_iter += 1
+            assert vc is not None
+            v = vc
     else:
         # a proper first choice without value iteration: the uniform mixture of sensor choices
         # and rows with each set's centre (the nominal point of a learned task), else the first
@@ -370,28 +453,27 @@ def _policy_iteration(im: IntervalModel, F: np.ndarray, v: np.ndarray, fixed: np
                     f"best-case value iteration: residual {res:g} after {sweeps} sweeps; expected "
                     "below 0.5 to start policy iteration", n_iter=sweeps, gap=float(res), tol=tol)
         n_iter += sweeps
-    lower = upper = v
     gap = np.inf
     prev: _Choice | None = None
-    n_sweeps = _n_sweeps(int(F.sum()))
-    tv = _sweep(im, v, maximize=maximize, fixed=fixed)
+    start = np.asarray(im.induced.start)
+    tv, ch = _bellman(im, v, maximize=maximize, fixed=fixed)
     for _ in range(max_iter):
-        d = tv[F] - v[F]
-        rp, rm = max(float(d.max()), 0.0), max(float(-d.min()), 0.0)
-        if rp < 1.0:
-            lower = v.copy()
-            upper = v.copy()
-            lower[F] = v[F] / (1.0 + rm)
-            upper[F] = v[F] / (1.0 - rp)
-            gap = float(((upper[F] - lower[F]) / np.maximum(1.0, lower[F])).max())
-            if gap <= tol:
-                return IntervalSteps(v, lower, upper, adversary, "policy-iteration", n_iter, True,
-                                     tol, np.asarray(im.induced.start), names)
-        # modified policy iteration: greedy on a few more sweeps (monotone, see Notes)
+        lower, upper, gap = _bracket(v, tv, F)
+        if gap <= tol:
+            return IntervalSteps(v, lower, upper, adversary, "policy-iteration", n_iter, True,
+                                 tol, start, names)
+        # modified policy iteration: greedy on more sweeps with the members of T v fixed
+        # (monotone, see Notes)
         w = tv
-        for _ in range(n_sweeps):
-            w = _sweep(im, w, maximize=maximize, fixed=fixed)
-        _, ch = _bellman(im, w, maximize=maximize, fixed=fixed)
+        if n_sweeps:
+            step = _FixedMembers(im, ch.probs, F, maximize=maximize)
+            for _ in range(n_sweeps):
+                w = step(w)
+        tw, ch = _bellman(im, w, maximize=maximize, fixed=fixed)
+        lower, upper, gap_w = _bracket(w, tw, F)
+        if gap_w <= tol:  # the swept values are certified already (see Notes)
+            return IntervalSteps(w, lower, upper, adversary, "policy-iteration", n_iter, True,
+                                 tol, start, names)
         if prev is not None and _same(prev, ch):
             break  # the greedy choice is stable: another evaluation cannot tighten the gap
         prev = ch
@@ -401,7 +483,7 @@ def _policy_iteration(im: IntervalModel, F: np.ndarray, v: np.ndarray, fixed: np
             raise ConvergenceError("policy iteration met an improper choice", n_iter=n_iter,
                                    gap=float("inf"), tol=tol)
         v = nv
-        tv = _sweep(im, v, maximize=maximize, fixed=fixed)
+        tv, ch = _bellman(im, v, maximize=maximize, fixed=fixed)
     raise ConvergenceError(
         f"interval expected steps ({adversary}): certified gap {gap:g} after {n_iter} "
         f"iterations (largest finite value {float(np.max(v[F])):.3g}); expected at most "

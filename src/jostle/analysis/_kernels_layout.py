@@ -20,7 +20,7 @@ import numpy as np
 
 from jostle.analysis._kernels import _njit, ro
 
-__all__ = ["MAX_ENTRIES", "MIN_ENTRIES", "renumbered"]
+__all__ = ["MAX_ENTRIES", "MIN_ENTRIES", "embed", "renumbered"]
 
 #: renumber only when the set's transitions exceed what the caches hold (the copy costs about
 #: one sweep; below this the original numbering is as fast)
@@ -109,3 +109,35 @@ def warm() -> None:
     two = ro([0, 1, 2], i64)
     _renumber(np.array([1, 0], i64), two, two, ro([0, 1], i64), ro([1.0, 1.0], np.float64),
               two, ro([0, 2, 3], i64), ro([0, 1, 1], i64), ro([0.5, 0.5, 1.0], np.float64))
+    embed(np.array([0, 1, 2]), np.array([0, 1]), np.array([0, 1, 1]), np.array([0]),
+          np.array([1.0]))
+
+
+@_njit(cache=True, nogil=True, error_model="numpy")
+def _embed(p_ptr: np.ndarray, p_idx: np.ndarray, a_ptr: np.ndarray, a_idx: np.ndarray,
+           a_val: np.ndarray, slot: np.ndarray) -> tuple[np.ndarray, bool]:
+    """The values of the CSR matrix ``a`` at the positions of the CSR pattern ``p`` (rows of ``a``
+    in any column order, duplicates summed); False when an entry of ``a`` lies outside ``p``.
+    ``slot`` (one int per column, any contents) is scratch: a column's last slot is trusted
+    only when it lies in the current row and names the column."""
+    data = np.zeros(len(p_idx))
+    for i in range(len(p_ptr) - 1):
+        lo, hi = p_ptr[i], p_ptr[i + 1]
+        for j in range(lo, hi):
+            slot[p_idx[j]] = j
+        for j in range(a_ptr[i], a_ptr[i + 1]):
+            c = a_idx[j]
+            q = slot[c]
+            if q < lo or q >= hi or p_idx[q] != c:
+                return data, False
+            data[q] += a_val[j]
+    return data, True
+
+
+def embed(p_ptr: np.ndarray, p_idx: np.ndarray, a_ptr: np.ndarray, a_idx: np.ndarray,
+          a_val: np.ndarray) -> np.ndarray | None:
+    """:func:`_embed` on the kernels' array types: the values in the pattern, or None."""
+    data, ok = _embed(ro(p_ptr, np.int64), ro(p_idx, np.int64), ro(a_ptr, np.int64),
+                      ro(a_idx, np.int64), ro(a_val, np.float64),
+                      np.zeros(len(p_ptr) - 1, dtype=np.int64))
+    return data if ok else None
