@@ -4,8 +4,8 @@
    goal at 0, two actions), then times ``count_transitions`` (vectorised block parser and
    ``np.unique`` counting) and ``learn_task``; checks the counts against the number of rows.
 2. On the learned task, times ``interval_expected_steps`` (worst and best, certified) against
-   ``jostle.analysis.expected_steps`` on the same induced model with the point distributions,
-   and prints the ratio (target: within 2x).
+   ``jostle.analysis.expected_steps`` (worst and best) on the same induced model with the point
+   distributions, and prints the ratios (target: within 2x).
 3. ``--compare``: the same comparison on larger models (the grid family G(N) and a biased walk),
    each with point intervals ``[p, p]`` and with intervals ``[p - w, p + w]`` (w = 0.02, 0.05;
    clipped), timing
@@ -74,14 +74,16 @@ def _best_of(fns: list, repeat: int) -> list[float]:
 
 
 def _compare(repeat: int) -> None:
-    """Interval analysis against the point engine on the same induced models (section 3)."""
+    """Interval analysis against the point engine on the same induced models (section 3): the
+    worst case against the point engine's worst case, the best against its best."""
     import jostle.tasks
     from jostle.induced import induce
     from jostle.strategy import uniform
 
     print("interval analysis vs point engine, same induced model (qualitative sets included; "
           f"best of {repeat})")
-    print(f"  {'model':<32}{'states':>8}{'point':>10}{'interval':>10}{'ratio':>8}  agree")
+    print(f"  {'model':<32}{'states':>8}{'point':>9}{'interval':>10}{'worst':>7}"
+          f"{'point':>9}{'interval':>10}{'best':>7}  agree")
     for label, task in (("grid G(30)", jostle.tasks.grid(30)), ("grid G(100)", jostle.tasks.grid(100)),
                         ("grid G(150)", jostle.tasks.grid(150)),
                         ("walk n=2000, p=3/5", jostle.tasks.random_walk(2000, "3/5")),
@@ -90,21 +92,25 @@ def _compare(repeat: int) -> None:
         m = ind.model
         for wlabel, w in (("[p,p]", 0.0), ("[p-.02,p+.02]", 0.02), ("[p-.05,p+.05]", 0.05)):
             lo, hi = np.maximum(m.prob - w, 0.0), np.minimum(m.prob + w, 1.0)
+            fns = []
+            for adv in ("worst", "best"):
+                def interval(lo: np.ndarray = lo, hi: np.ndarray = hi, ind: object = ind,
+                             adv: str = adv) -> object:
+                    m = ind.model  # type: ignore[attr-defined]
+                    im = IntervalModel(ind, IntervalSet(m.n_states, m.row_ptr, m.succ, lo, hi))  # type: ignore[arg-type]
+                    return interval_expected_steps(im, adversary=adv, tol=1e-6)
 
-            def interval(lo: np.ndarray = lo, hi: np.ndarray = hi, ind: object = ind) -> object:
-                m = ind.model  # type: ignore[attr-defined]
-                im = IntervalModel(ind, IntervalSet(m.n_states, m.row_ptr, m.succ, lo, hi))  # type: ignore[arg-type]
-                return interval_expected_steps(im, adversary="worst", tol=1e-6)
+                def point(ind: object = ind, adv: str = adv) -> object:
+                    return expected_steps(ind, adversary=adv, tol=1e-6)  # type: ignore[arg-type]
 
-            def point(ind: object = ind) -> object:
-                return expected_steps(ind, adversary="worst", tol=1e-6)  # type: ignore[arg-type]
-
-            t_p, t_i = _best_of([point, interval], repeat)
+                fns += [point, interval]
+            t_pw, t_iw, t_pb, t_ib = _best_of(fns, repeat)
             agree = ""
             if w == 0.0:
-                agree = f"{_rel_diff(interval().values, point().values):.1e}"  # type: ignore[attr-defined]
-            print(f"  {label + ' ' + wlabel:<32}{m.n_states:>8}{t_p:>9.3f}s{t_i:>9.3f}s"
-                  f"{t_i / t_p:>7.2f}x  {agree}")
+                agree = ", ".join(f"{_rel_diff(fns[i + 1]().values, fns[i]().values):.1e}"  # type: ignore[attr-defined]
+                                  for i in (0, 2))
+            print(f"  {label + ' ' + wlabel:<32}{m.n_states:>8}{t_pw:>8.3f}s{t_iw:>9.3f}s"
+                  f"{t_iw / t_pw:>6.2f}x{t_pb:>8.3f}s{t_ib:>9.3f}s{t_ib / t_pb:>6.2f}x  {agree}")
 
 
 def main() -> None:
@@ -151,15 +157,17 @@ def main() -> None:
         def fresh(lt: object = lt) -> IntervalModel:
             return IntervalModel(lt.induced, lt.ambiguity)  # type: ignore[attr-defined]
 
-        t_w, t_b, t_p = _best_of(
+        t_w, t_b, t_p, t_pb = _best_of(
             [lambda: interval_expected_steps(fresh(), adversary="worst", tol=1e-6),
              lambda: interval_expected_steps(fresh(), adversary="best", tol=1e-6),
-             lambda lt=lt: expected_steps(lt.induced, adversary="worst", tol=1e-6)], args.repeat)
+             lambda lt=lt: expected_steps(lt.induced, adversary="worst", tol=1e-6),
+             lambda lt=lt: expected_steps(lt.induced, adversary="best", tol=1e-6)], args.repeat)
         print(f"[{bound}, support=observed] learn_task {t_learn:.2f} s; {lt.task.n_states} states, "
               f"{im.ambiguity.nnz:,} set entries")
         print(f"  interval qualitative {t_q:.3f} s; worst {t_w:.4f} s ({w.n_iter} evaluations), "
               f"best {t_b:.4f} s ({b.n_iter} iterations), both with their qualitative sets; point "
-              f"expected_steps {t_p:.4f} s; worst/point = {t_w / t_p:.2f}x (target <= 2x)")
+              f"expected_steps worst {t_p:.4f} s, best {t_pb:.4f} s; worst/point = "
+              f"{t_w / t_p:.2f}x, best/point = {t_b / t_pb:.2f}x (target <= 2x)")
         print(f"  max over starts: point {pw.start:.4g}, band [{b.start:.4g}, {w.start:.4g}]")
     # the same sparsity: point intervals l = u = p on the nominal rows
     m = lt.induced.model

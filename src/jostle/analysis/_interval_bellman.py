@@ -17,6 +17,24 @@ __all__: list[str] = []
 
 
 # -- the inner problem, fast --------------------------------------------------------------------
+def _row_params(aset: IntervalSet | L1BallSet
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(base, slack, budget, free)`` of every entry and row: for intervals the lower bounds,
+    ``u - l``, ``1 - sum l`` and "the budget and the slack are positive"; for L1 balls the
+    centre, the centre, ``min(r / 2, 1)`` and "``r > 0`` and two entries or more"."""
+    ptr = aset.row_ptr
+    if isinstance(aset, IntervalSet):
+        base = np.asarray(aset.lower, dtype=np.float64)
+        slack = np.asarray(aset.upper - aset.lower, dtype=np.float64)
+        budget = 1.0 - np.add.reduceat(base, ptr[:-1])
+        free = (budget > 0) & (np.add.reduceat(slack, ptr[:-1]) > 0)
+    else:
+        base = slack = np.asarray(aset.center_prob, dtype=np.float64)
+        budget = np.minimum(aset.radius / 2.0, 1.0)
+        free = (aset.radius > 0) & (np.diff(ptr) > 1)
+    return base, slack, np.broadcast_to(budget, free.shape), free
+
+
 class _Inner:
     """The adversary's exact inner problem for every row at once, cached per ambiguity set.
 
@@ -39,17 +57,8 @@ class _Inner:
         self.interval = isinstance(aset, IntervalSet)
         ptr = aset.row_ptr
         size = np.diff(ptr)
-        if isinstance(aset, IntervalSet):
-            self.base = np.append(np.asarray(aset.lower, dtype=np.float64), 0.0)
-            self.slack = np.append(aset.upper - aset.lower, 0.0)
-            budget = 1.0 - np.add.reduceat(aset.lower, ptr[:-1])
-            free = (budget > 0) & (np.add.reduceat(self.slack[:-1], ptr[:-1]) > 0)
-        else:
-            self.base = np.append(np.asarray(aset.center_prob, dtype=np.float64), 0.0)
-            self.slack = self.base
-            budget = np.minimum(aset.radius / 2.0, 1.0)
-            free = (aset.radius > 0) & (size > 1)
-        self.budget, self.free = np.broadcast_to(budget, size.shape), free
+        base, slack, budget, free = _row_params(aset)
+        self.base, self.slack = np.append(base, 0.0), np.append(slack, 0.0)
         self.key = np.empty(aset.nnz + 1)
         self.buckets: list[dict[str, Any]] = []
         self.out: dict[bool, np.ndarray] = {}
@@ -184,9 +193,9 @@ def _kernel_arrays(im: IntervalModel) -> _ki.IntervalArrays | None:
         return None
     arr = im.__dict__.get("_kernel_cache")
     if arr is None:
-        inner = _inner(im)
-        arr = _ki.IntervalArrays(im, inner.base[:-1], inner.slack[:-1], inner.budget,
-                                 inner.free, inner.interval)
+        base, slack, budget, free = _row_params(im.ambiguity)
+        arr = _ki.IntervalArrays(im, base, slack, budget, free,
+                                 isinstance(im.ambiguity, IntervalSet))
         object.__setattr__(im, "_kernel_cache", arr)
     return arr
 

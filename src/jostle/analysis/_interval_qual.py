@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
@@ -69,16 +70,28 @@ class _Graph:
         self.row_state = m.pair_state[m.row_pair]
         self.src = self.row_state[a.row_of]
         self.dst = a.succ
-        W = ind.W
-        self.wpos = sp.csr_array((np.ones_like(W.data), W.indices, W.indptr), shape=W.shape)
-        self.wposT = sp.csr_array(self.wpos.T)
+        self._W = W = ind.W
         # entries of rows of pairs that some sensor choice executes (the strategy's support)
         executed = self.pairs_executed(np.ones(W.shape[0], dtype=bool))
         self.live = executed[self.row_pair][self.row_of]
 
+    @cached_property
+    def wpos(self) -> sp.csr_array:
+        """Sensor choice -> executed pair (weight 1 on every stored entry)."""
+        W = self._W
+        return sp.csr_array((np.ones_like(W.data), W.indices, W.indptr), shape=W.shape)
+
+    @cached_property
+    def wposT(self) -> sp.csr_array:
+        """Pair -> sensor choices executing it."""
+        return sp.csr_array(self.wpos.T)
+
     def pairs_executed(self, sc_ok: np.ndarray) -> np.ndarray:
         """Pairs executed with positive weight by some allowed sensor choice."""
-        return np.asarray(self.wposT @ sc_ok.astype(np.float64)) > 0
+        W = self._W
+        out = np.zeros(W.shape[1], dtype=bool)
+        out[W.indices[np.repeat(np.asarray(sc_ok, dtype=bool), np.diff(W.indptr))]] = True
+        return out
 
     def reach(self, edge_ok: np.ndarray, target: np.ndarray, blocked: np.ndarray) -> np.ndarray:
         """States with a path of allowed edges to ``target`` whose states before the end avoid

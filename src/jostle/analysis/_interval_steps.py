@@ -36,6 +36,10 @@ __all__ = ["IntervalSteps", "interval_expected_steps"]
 #: Rows a chain may differ in from the last factorised one for a preconditioned GMRES solve
 _STALE_ROWS = 8
 
+#: Unknowns below which a chain is factorised afresh by SuperLU with no reuse and no structure
+#: test (banded and triangular factorisations start at 256 and 1 000 unknowns anyway)
+_SMALL = 256
+
 #: Transient states from which evaluations go to MKL PARDISO (extra ``fast``) with one symbolic
 #: analysis of the union pattern for the whole policy iteration (measured on the grid family,
 #: python benchmarks/bench_learn.py --compare: at 2,500 unknowns a numerical factorisation costs
@@ -89,8 +93,25 @@ def _mixture_chain(im: IntervalModel) -> sp.csr_array:
     return sp.csr_array(S2SC @ (ind.W @ (P2R @ R)))
 
 
-def _solve_reusing(A: sp.csc_array, b: np.ndarray, cache: dict[str, Any] | None) -> np.ndarray:
+class _TransposedLU:
+    """``solve`` of ``A`` from SuperLU's factors of ``A^T``: a CSR matrix's arrays read as CSC
+    are its transpose, so a small system is factorised without a format conversion (SciPy's
+    CSR -> CSC costs about as much as SuperLU on a 200-state chain)."""
+
+    def __init__(self, A: sp.csr_array) -> None:
+        At = sp.csc_array((A.data, A.indices, A.indptr), shape=A.shape[::-1])
+        self._lu = spla.splu(At, permc_spec="MMD_AT_PLUS_A")
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        return np.asarray(self._lu.solve(b, trans="T"))
+
+
+def _solve_reusing(A: sp.csc_array | sp.csr_array, b: np.ndarray, cache: dict[str, Any] | None
+                   ) -> np.ndarray:
     """Solve ``A x = b`` to a residual below ``1e-13 max(1, |x|)``.
+
+    Below ``_SMALL`` unknowns, SuperLU directly (a CSR ``A`` through its transpose), with no
+    reuse; otherwise:
 
     With a ``cache`` from an earlier call whose matrix differs in at most ``_STALE_ROWS`` rows or
     1 % of them (policy iteration changes few choices per step), GMRES preconditioned by the
@@ -100,6 +121,9 @@ def _solve_reusing(A: sp.csc_array, b: np.ndarray, cache: dict[str, Any] | None)
     (banded, triangular or SuperLU by structure), iteratively refined.
     """
     tol = 1e-13
+    if A.shape[0] < _SMALL:
+        lu: Any = _TransposedLU(A) if isinstance(A, sp.csr_array) else factorize(A)
+        return _refined(A, b, lu, tol)
     ps = None if cache is None else cache.get("pardiso")
     if ps is not None and ps.n == A.shape[0]:
         y = ps.solve(A, b)
@@ -119,16 +143,22 @@ def _solve_reusing(A: sp.csc_array, b: np.ndarray, cache: dict[str, Any] | None)
                 cache["x"] = y
                 return np.asarray(y)
     lu = factorize(A)
+    x = _refined(A, b, lu, tol)
+    if cache is not None:
+        cache.update(A=A, lu=lu, x=x)
+    return x
+
+
+def _refined(A: Any, b: np.ndarray, lu: Any, tol: float) -> np.ndarray:
+    """``lu.solve(b)`` iteratively refined (at most 4 rounds) towards a residual below
+    ``tol max(1, |x|)``: long-horizon chains (values ~1e8 and more) need the residual of the
+    solve well below 1 for the certificate of interval_expected_steps."""
     x = lu.solve(b)
-    # iterative refinement: long-horizon chains (values ~1e8 and more) need the residual of the
-    # solve well below 1 for the certificate of interval_expected_steps
     for _ in range(4):
         r = b - A @ x
         if np.abs(r).max() <= tol * max(1.0, float(np.abs(x).max())):
             break
         x = x + lu.solve(r)
-    if cache is not None:
-        cache.update(A=A, lu=lu, x=x)
     return np.asarray(x)
 
 
@@ -158,7 +188,7 @@ def _evaluate(im: IntervalModel, ch: _Choice | sp.csr_array, F: np.ndarray, *,
             if not np.isfinite(_ki.reverse_bfs(k, src, indices, indices != src,
                                                to_goal > 0)).all():
                 return None
-        A = sp.csc_array(sp.csr_array((data, indices, indptr), shape=(k, k)))
+        A = sp.csr_array((data, indices, indptr), shape=(k, k))
     else:
         A_or_none = _system_numpy(im, ch, F, idx, outside_ok=outside_ok,
                                   check_proper=check_proper)
@@ -431,10 +461,12 @@ def _policy_iteration(im: IntervalModel, F: np.ndarray, v: np.ndarray, fixed: np
         # values v satisfy T v <= v (the min is below the average), so the greedy choice for v
         # is proper too
         m = im.induced.model
-        vc = _evaluate(im, _mixture_chain(im), F, outside_ok=False, cache=lu_cache)
+        ctr = _Choice(sc=im.induced.sc_ptr[:-1].copy(), rows=m.pair_ptr[:-1].copy(),
+                      probs=np.asarray(im.ambiguity.center(), dtype=np.float64))
+        # (with the members the only choice, the mixture is the centres' choice itself)
+        vc = None if members_only else _evaluate(im, _mixture_chain(im), F, outside_ok=False,
+                                                 cache=lu_cache)
         if vc is None:
-            ctr = _Choice(sc=im.induced.sc_ptr[:-1].copy(), rows=m.pair_ptr[:-1].copy(),
-                          probs=np.asarray(im.ambiguity.center(), dtype=np.float64))
             vc = _evaluate(im, ctr, F, outside_ok=False, cache=lu_cache)
         if vc is not None:
             v = vc
