@@ -119,6 +119,11 @@ def _jostle(task: Any, repeat: int = 1) -> dict[str, Any]:
     backend = "pardiso (MKL)" if _pardiso.available() else "superlu"
     if _pardiso.available():
         _pardiso._release(_pardiso._acquire())
+    # and numba's compiled kernels from their on-disk cache (as bench_models does): about 0.5 s
+    # once per process, which a single timed run otherwise counts as solving
+    from jostle.analysis import _kernels
+
+    _kernels.warm()
     times = []
     for _ in range(repeat):  # best of `repeat` runs in one process, as for each Storm method
         # the induced model is the model (built before timing, as Storm builds its model from

@@ -25,6 +25,7 @@ from jostle.analysis import _interval_bellman as B
 from jostle.analysis import _kernels_interval as K
 from jostle.analysis import _kernels_layout
 from jostle.analysis._interval_steps import _system_numpy
+from jostle.analysis._linalg import csr_rows
 from jostle.analysis.interval import IntervalModel, interval_expected_steps
 from jostle.induced import induce
 from jostle.model.ambiguity import IntervalSet, L1BallSet
@@ -120,7 +121,7 @@ def test_compiled_system_equals_scipy_assembly(seed: int) -> None:
         assert want is not None
         np.testing.assert_allclose(A.toarray(), want.toarray(), rtol=0, atol=1e-15)
         # the masses: into the goal, and out of F and the goal
-        P = B._csr_rows(im.ambiguity.row_ptr, im.ambiguity.succ, ch.probs, ch.rows, n)
+        P = csr_rows(im.ambiguity.row_ptr, im.ambiguity.succ, ch.probs, ch.rows, n)
         full = (im.induced.W[ch.sc] @ P).toarray()[F]
         np.testing.assert_allclose(to_goal, full[:, im.goal].sum(axis=1), atol=1e-15)
         np.testing.assert_allclose(leave, full[:, ~F & ~im.goal].sum(axis=1), atol=1e-15)
@@ -175,7 +176,7 @@ def test_fixed_member_step_equals_numpy(shape: str, monkeypatch: pytest.MonkeyPa
         v[im.goal] = 0.0
         _, ch = B._bellman(im, v, maximize=maximize, fixed=~F)
         step = B._FixedMembers(im, ch.probs, F, maximize=maximize)
-        assert step.S is not None
+        assert step.rows is not None
         got = step(v)
         want = B._sweep(im, v, maximize=maximize, fixed=~F, probs=ch.probs)
         # infinite values off F: NumPy's rows are reduceat sums (last-place rounding may differ)

@@ -8,9 +8,9 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from jostle._segments import ranges
 from jostle.analysis import _kernels_interval as _ki
 from jostle.analysis._interval_model import IntervalModel
+from jostle.analysis._linalg import StackedRows
 from jostle.model.ambiguity import IntervalSet, L1BallSet
 
 __all__: list[str] = []
@@ -200,61 +200,32 @@ def _kernel_arrays(im: IntervalModel) -> _ki.IntervalArrays | None:
     return arr
 
 
-def _csr_rows(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray, sel: np.ndarray,
-              n_cols: int) -> sp.csr_array:
-    """Rows ``sel`` of a CSR matrix given by its arrays (a gather, no scipy fancy indexing)."""
-    lo, hi = indptr[sel], indptr[sel + 1]
-    _, pos = ranges(lo, hi)
-    ptr = np.concatenate([[0], np.cumsum(hi - lo)])
-    return sp.csr_array((data[pos], indices[pos], ptr), shape=(len(sel), n_cols))
-
-
 class _FixedMembers:
     """The Bellman step at the states of ``active`` with every row's member fixed to ``probs``:
     a point model's step (the extremum over rows and sensor choices only), for the sweeps of
-    modified policy iteration.
-
-    When each pair has at most four rows (``pair_padding``) or one, the active states' rows are
-    stacked once into one matrix, block ``j`` holding the ``j``-th row of every pair (a pair's
-    first row repeated where it has fewer), and, when each state executes one pair, in state
-    order: a step is then one sparse product and one extremum over the blocks.  Entries of
-    probability zero are dropped, so an unreachable infinite successor costs nothing.
-    Otherwise, and on models small enough for the compiled step (:data:`KERNEL_NNZ`),
+    modified policy iteration, on rows stacked once (:class:`jostle.analysis._linalg.
+    StackedRows`: one sparse product and one extremum per sweep).  Otherwise (pairs of more
+    than four rows), and on models small enough for the compiled step (:data:`KERNEL_NNZ`),
     :func:`_sweep` with ``probs``.
     """
 
     def __init__(self, im: IntervalModel, probs: np.ndarray, active: np.ndarray, *,
                  maximize: bool) -> None:
-        ind, m, a = im.induced, im.induced.model, im.ambiguity
+        a = im.ambiguity
         self.im, self.probs, self.maximize = im, probs, maximize
         self.idx = np.flatnonzero(active)
         self.fixed = ~np.asarray(active, dtype=bool)
-        self.S: sp.csr_array | None = None
-        if _compiled(im) is not None:
-            return  # a small model: the compiled step
-        if m.n_rows == m.n_pairs:
-            pad = np.arange(m.n_pairs)[None, :]
-        elif ind.pair_padding is not None:
-            pad = ind.pair_padding
-            pad = np.where(pad == m.n_rows, pad[0][None, :], pad)
-        else:
-            return
-        self.by_state = ind.deterministic_w and len(ind.sc_state) == ind.n_states
-        if self.by_state:  # one sensor choice per state, executing one pair: the state's rows
-            pad = pad[:, ind.W.indices[self.idx]]
-        self.k = pad.shape[0]
-        S = _csr_rows(a.row_ptr, a.succ, probs, pad.ravel(), a.n_states)
-        if (S.data == 0).any():
-            S.eliminate_zeros()
-        self.S = S
+        self.rows: StackedRows | None = None
+        if _compiled(im) is None:
+            rows = StackedRows(im.induced, a.row_ptr, a.succ, probs, self.idx)
+            self.rows = rows if rows.S is not None else None
 
     def __call__(self, v: np.ndarray) -> np.ndarray:
-        im, maximize = self.im, self.maximize
-        if self.S is None:
+        im, maximize, rows = self.im, self.maximize, self.rows
+        if rows is None:
             return _sweep(im, v, maximize=maximize, fixed=self.fixed, probs=self.probs)
-        q = (self.S @ v).reshape(self.k, -1)
-        y = q.max(axis=0) if maximize else q.min(axis=0)
-        if not self.by_state:
+        y = rows.extremum(v, maximize=maximize)
+        if not rows.by_state:
             y = _state_values(im, y, maximize=maximize)[1][self.idx]
         out = v.copy()
         out[im.goal] = 0.0

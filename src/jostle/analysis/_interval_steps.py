@@ -14,7 +14,6 @@ from jostle.analysis import _kernels_interval as _ki
 from jostle.analysis._interval_bellman import (
     _bellman,
     _Choice,
-    _csr_rows,
     _FixedMembers,
     _kernel_arrays,
     _sweep,
@@ -27,7 +26,7 @@ from jostle.analysis._interval_model import (
     _reach_back,
 )
 from jostle.analysis._interval_qual import IntervalQualitative, _finite_set
-from jostle.analysis._linalg import bandwidth, factorize
+from jostle.analysis._linalg import bandwidth, csr_rows, factorize
 from jostle.errors import ConvergenceError
 
 __all__ = ["IntervalSteps", "interval_expected_steps"]
@@ -66,12 +65,12 @@ _BANDED = 8
 def _chain(im: IntervalModel, ch: _Choice) -> sp.csr_array:
     """The Markov chain of a fixed adversary choice (n_states x n_states)."""
     ind, a = im.induced, im.ambiguity
-    R = _csr_rows(a.row_ptr, a.succ, ch.probs, ch.rows, a.n_states)  # pairs x states
+    R = csr_rows(a.row_ptr, a.succ, ch.probs, ch.rows, a.n_states)  # pairs x states
     W = ind.W
     if ind.deterministic_w:
         pairs = W.indices[W.indptr[ch.sc]]
-        return _csr_rows(R.indptr, R.indices, R.data, pairs, a.n_states)
-    Ws = _csr_rows(W.indptr, W.indices, W.data, ch.sc, W.shape[1])
+        return csr_rows(R.indptr, R.indices, R.data, pairs, a.n_states)
+    Ws = csr_rows(W.indptr, W.indices, W.data, ch.sc, W.shape[1])
     return sp.csr_array(Ws @ R)
 
 

@@ -9,10 +9,62 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from jostle._segments import ranges
 from jostle.induced import InducedModel
 
-__all__ = ["BandedLU", "banded_lu", "chain_matrix", "factorize", "segment_argbest",
-           "solve_exact", "solve_exact_sparse", "solve_transient", "triangular_lu"]
+__all__ = ["BandedLU", "StackedRows", "banded_lu", "chain_matrix", "csr_rows", "factorize",
+           "segment_argbest", "solve_exact", "solve_exact_sparse", "solve_transient",
+           "triangular_lu"]
+
+
+def csr_rows(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray, sel: np.ndarray,
+             n_cols: int) -> sp.csr_array:
+    """Rows ``sel`` of a CSR matrix given by its arrays (a gather, no SciPy fancy indexing)."""
+    lo, hi = indptr[sel], indptr[sel + 1]
+    _, pos = ranges(lo, hi)
+    ptr = np.concatenate([[0], np.cumsum(hi - lo)])
+    return sp.csr_array((data[pos], indices[pos], ptr), shape=(len(sel), n_cols))
+
+
+class StackedRows:
+    """The rows of a model's pairs stacked once into one matrix for repeated Bellman sweeps.
+
+    Block ``j`` of the matrix holds the ``j``-th row of every pair (a pair's first row repeated
+    where it has fewer; given when each pair has at most four rows, ``pair_padding``, or one),
+    so the rows' extremum per pair is one sparse product and one extremum over the blocks: no
+    padded gathers and no sentinel copy per sweep.  When every state has one sensor choice
+    executing one pair (``by_state``), only the pairs of the states ``idx`` are stacked, in that
+    order, and :meth:`extremum` gives those states' values directly; otherwise every pair's, for
+    the caller to mix by sensor choice.  ``data`` are the rows' probabilities (the model's, or
+    an interval model's fixed members); entries of probability zero are dropped, so an
+    unreachable infinite successor costs nothing.  ``S`` is None when the pairs have more rows.
+    """
+
+    def __init__(self, ind: InducedModel, row_ptr: np.ndarray, succ: np.ndarray,
+                 data: np.ndarray, idx: np.ndarray) -> None:
+        m = ind.model
+        self.S: sp.csr_array | None = None
+        self.by_state = bool(ind.deterministic_w and len(ind.sc_state) == ind.n_states)
+        if m.n_rows == m.n_pairs:
+            pad = np.arange(m.n_pairs)[None, :]
+        elif ind.pair_padding is not None:
+            pad = ind.pair_padding
+            pad = np.where(pad == m.n_rows, pad[0][None, :], pad)
+        else:
+            return
+        if self.by_state:
+            pad = pad[:, ind.W.indices[idx]]
+        self.k = pad.shape[0]
+        S = csr_rows(row_ptr, succ, data, pad.ravel(), m.n_states)
+        if (S.data == 0).any():
+            S.eliminate_zeros()
+        self.S = S
+
+    def extremum(self, v: np.ndarray, *, maximize: bool) -> np.ndarray:
+        """Per stacked pair (or state, ``by_state``): the largest or smallest row value."""
+        assert self.S is not None
+        q = (self.S @ v).reshape(self.k, -1)
+        return np.asarray(q.max(axis=0) if maximize else q.min(axis=0))
 
 
 def chain_matrix(ind: InducedModel, sc_choice: np.ndarray, row_choice: np.ndarray) -> sp.csr_array:

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from jostle.analysis._linalg import (
+    StackedRows,
     banded_lu,
     chain_matrix,
     factorize,
@@ -308,6 +309,32 @@ def policy_iteration(
         evaluate.close()
 
 
+def _sweeps(ind: InducedModel, w: np.ndarray, F: np.ndarray, cost: float, outside: np.ndarray,
+            k: int, stacked: list[Any], kw: dict[str, Any]) -> np.ndarray:
+    """``k`` Bellman sweeps of the improvement step (``outside`` off F).  With every choice
+    allowed and each state executing one pair, on the F states' rows stacked once per policy
+    iteration (:class:`jostle.analysis._linalg.StackedRows`: one sparse product and one
+    extremum per sweep; G(300) 0.76 against 0.97 ms, bit for bit), else :func:`sweep` on the
+    whole model."""
+    if k and not stacked:
+        rows: StackedRows | None = None
+        idx = np.flatnonzero(F)
+        if kw["allowed_rows"] is None and kw["allowed_sc"] is None:
+            m = ind.model
+            rows = StackedRows(ind, m.row_ptr, m.succ, m.prob, idx)
+            if rows.S is None or not rows.by_state:
+                rows = None
+        stacked += [rows, idx]
+    for _ in range(k):
+        if stacked[0] is None:
+            w = np.where(F, cost + sweep(ind, w, **kw), outside)
+        else:
+            y = stacked[0].extremum(w, maximize=kw["maximize"])
+            w = outside.copy()
+            w[stacked[1]] = cost + y
+    return w
+
+
 def _pi_loop(ind: InducedModel, F: np.ndarray, cost: float, outside: np.ndarray,
              evaluate: Evaluator, mix: Any, *, maximize: bool, sc0: np.ndarray,
              row0: np.ndarray, max_iter: int, allowed_rows: np.ndarray | None,
@@ -315,6 +342,7 @@ def _pi_loop(ind: InducedModel, F: np.ndarray, cost: float, outside: np.ndarray,
              ) -> tuple[np.ndarray, AdversaryPolicy, int]:
     sc, rows = sc0.copy(), row0.copy()
     kw = {"maximize": maximize, "allowed_rows": allowed_rows, "allowed_sc": allowed_sc}
+    stacked: list[Any] = []  # the F states' rows stacked on first use (see _sweeps)
     v: np.ndarray | None = None
     if mix is not None:
         v = evaluate.solve(mix, None, keep=False)
@@ -325,8 +353,7 @@ def _pi_loop(ind: InducedModel, F: np.ndarray, cost: float, outside: np.ndarray,
             # a banded evaluation costs a few sweeps (measured on corridors): sweep less.  (On
             # small grids fewer sweeps cost more policy iterations than they save: measured.)
             k = min(sweeps, _CHEAP_SWEEPS) if evaluate.backend == "banded" else sweeps
-            for _ in range(k):
-                w = np.where(F, cost + sweep(ind, w, **kw), outside)  # type: ignore[arg-type]
+            w = _sweeps(ind, w, F, cost, outside, k, stacked, kw)
             sw_row, best_row, sw_sc, best_sc = _gains(ind, w, F, sc, rows, **kw)  # type: ignore[arg-type]
             if pol is not None and not sw_row.any() and not sw_sc.any():
                 # Improvement on the swept value leaves the evaluated policy unchanged: its gains
