@@ -112,8 +112,8 @@ def test_compiled_system_equals_scipy_assembly(seed: int) -> None:
         _, ch = B._bellman(im, v, maximize=bool(seed % 2))
         F = ~im.goal & (rng.random(n) < 0.8)
         arr = B._kernel_arrays(im)
-        indptr, indices, data, to_goal, leave = K.system(arr, F, im.goal, ch.sc, ch.rows,
-                                                         ch.probs)
+        indptr, indices, data, to_goal, leaves = K.system(arr, F, im.goal, ch.sc, ch.rows,
+                                                          ch.probs)
         k = int(F.sum())
         A = sp.csr_array((data, indices, indptr), shape=(k, k))
         want = _system_numpy(im, ch, F, np.flatnonzero(F), outside_ok=True,
@@ -123,8 +123,11 @@ def test_compiled_system_equals_scipy_assembly(seed: int) -> None:
         # the masses: into the goal, and out of F and the goal
         P = csr_rows(im.ambiguity.row_ptr, im.ambiguity.succ, ch.probs, ch.rows, n)
         full = (im.induced.W[ch.sc] @ P).toarray()[F]
-        np.testing.assert_allclose(to_goal, full[:, im.goal].sum(axis=1), atol=1e-15)
-        np.testing.assert_allclose(leave, full[:, ~F & ~im.goal].sum(axis=1), atol=1e-15)
+        out = full[:, ~F & ~im.goal].sum(axis=1) > 0
+        np.testing.assert_allclose(to_goal[~out], full[~out][:, im.goal].sum(axis=1),
+                                   atol=1e-15)
+        assert (to_goal[out] > 2.0).all()
+        assert leaves == bool(out.any())
         assert len(indices) == len(set(zip(np.repeat(np.arange(k), np.diff(indptr)).tolist(),
                                            indices.tolist(), strict=True)))  # no duplicates
 

@@ -178,14 +178,14 @@ def _evaluate(im: IntervalModel, ch: _Choice | sp.csr_array, F: np.ndarray, *,
     k = len(idx)
     if arr is not None:
         assert isinstance(ch, _Choice)
-        indptr, indices, data, to_goal, leave = _ki.system(arr, F, im.goal, ch.sc, ch.rows,
-                                                           ch.probs)
-        if (leave > 0).any():
+        indptr, indices, data, to_goal, leaves = _ki.system(arr, F, im.goal, ch.sc, ch.rows,
+                                                            ch.probs)
+        if leaves:
             return None
         if check_proper:  # every F state reaches the goal in the chain's graph
             src = np.repeat(np.arange(k), np.diff(indptr))
-            if not np.isfinite(_ki.reverse_bfs(k, src, indices, indices != src,
-                                               to_goal > 0)).all():
+            edge = (indices != src) & (data != 0)
+            if not np.isfinite(_ki.reverse_bfs(k, src, indices, edge, to_goal > 0)).all():
                 return None
         A = sp.csr_array((data, indices, indptr), shape=(k, k))
     else:

@@ -178,72 +178,35 @@ def reverse_bfs(n: int, src: np.ndarray, dst: np.ndarray, keep: np.ndarray,
                         _w(target, np.bool_))
 
 
-@_njit(cache=True, nogil=True, error_model="numpy")
-def _system(idx: np.ndarray, pos: np.ndarray, goal: np.ndarray, sc: np.ndarray,
-            rows: np.ndarray, probs: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray,
-            w_val: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray
-            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``I - P_FF`` of the chain of a fixed choice as CSR (diagonal first in each row,
-    duplicates summed), with each F state's mass into the goal and out of F and the goal."""
-    k = len(idx)
-    cap = k
-    for i in range(k):
-        c = sc[idx[i]]
-        for e in range(w_ptr[c], w_ptr[c + 1]):
-            r = rows[w_idx[e]]
-            cap += row_ptr[r + 1] - row_ptr[r]
-    indptr = np.zeros(k + 1, dtype=np.int64)
-    indices = np.empty(cap, dtype=np.int64)
-    data = np.empty(cap)
-    acc = np.zeros(k)
-    mark = np.full(k, -1, dtype=np.int64)
-    to_goal = np.zeros(k)
-    out = np.zeros(k)
-    z = 0
-    for i in range(k):
-        c = sc[idx[i]]
-        start = z
-        mark[i] = i
-        acc[i] = 1.0
-        indices[z] = i
-        z += 1
-        for e in range(w_ptr[c], w_ptr[c + 1]):
-            wt = w_val[e]
-            r = rows[w_idx[e]]
-            for q in range(row_ptr[r], row_ptr[r + 1]):
-                p = wt * probs[q]
-                if p == 0.0:
-                    continue
-                t = succ[q]
-                j = pos[t]
-                if j >= 0:
-                    if mark[j] != i:
-                        mark[j] = i
-                        acc[j] = 0.0
-                        indices[z] = j
-                        z += 1
-                    acc[j] -= p
-                elif goal[t]:
-                    to_goal[i] += p
-                else:
-                    out[i] += p
-        for q in range(start, z):
-            data[q] = acc[indices[q]]
-        indptr[i + 1] = z
-    return indptr, indices[:z], data[:z], to_goal, out
-
-
 def system(arr: IntervalArrays, F: np.ndarray, goal: np.ndarray, sc: np.ndarray,
            rows: np.ndarray, probs: np.ndarray
-           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`_system` for the states of the mask ``F`` (in index order): ``(indptr, indices,
-    data, to_goal, out)``."""
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+    """``I - P_FF`` of the chain of a fixed choice (``probs`` the members) for the states of the
+    mask ``F`` (in index order), as CSR with the diagonal first in each row and duplicates
+    summed: ``(indptr, indices, data, to_goal, leaves)``, ``to_goal`` each F state's mass into
+    the goal, ``leaves`` whether any mass leaves F and the goal.
+
+    The point engine's component matrix (:func:`jostle.analysis._kernels_pi._policy_matrix`),
+    whose right-hand side ``cost + P_out v`` gives both masses at once with ``cost = 0``,
+    ``v = 1`` on the goal and ``2^100`` off F and the goal: ``rhs <= 1`` (up to rounding) unless
+    some mass leaves, and then ``rhs >= 2^100`` times that mass, far above 2 for any mass above
+    ``2^-99``; a zero-probability entry adds nothing."""
+    from jostle.analysis._kernels_pi import _policy_matrix
+
+    n = len(F)
     idx = np.flatnonzero(F)
-    pos = np.full(len(F), -1, dtype=np.int64)
+    pos = np.full(n, -1, dtype=np.int64)
     pos[idx] = np.arange(len(idx))
+    v = np.where(goal, 1.0, np.where(F, 0.0, _LEAVE))
     M = arr.model
-    return _system(idx, pos, _w(goal, np.bool_), _w(sc, np.int64), _w(rows, np.int64),
-                   _w(probs, np.float64), M[1], M[2], M[3], M[5], M[6])
+    indptr, indices, data, rhs = _policy_matrix(idx, pos, v, np.zeros(n), _w(sc, np.int64),
+                                                _w(rows, np.int64), M[1], M[2], M[3], M[5],
+                                                M[6], ro(probs, np.float64))
+    return indptr, indices, data, rhs, bool((rhs > 2.0).any())
+
+
+#: the value off F and the goal in :func:`system` (a power of two: exact products)
+_LEAVE = 2.0 ** 100
 
 
 class IntervalArrays:
