@@ -387,20 +387,21 @@ def interval_expected_steps(im: IntervalModel, *, adversary: str = "worst", tol:
 
 def _solver_cache(im: IntervalModel, F: np.ndarray) -> dict[str, Any]:
     """The evaluations' solver state: a PARDISO pattern solver (analysis of the union of every
-    choice's pattern on ``F``, done once) when ``F`` is large and pypardiso is installed."""
+    choice's pattern on ``F``, done once) when ``F`` is large, pypardiso is installed and the
+    union pattern is not banded (banded chains go to LAPACK's banded LU)."""
     cache: dict[str, Any] = {}
     k = int(F.sum())
     if k < _PARDISO_MIN:
+        return cache
+    from jostle.analysis import _pardiso
+
+    if not _pardiso.available():
         return cache
     idx = np.flatnonzero(F)
     adj = _adjacency(im, np.ones(im.ambiguity.nnz, dtype=bool))
     pat = sp.eye_array(k, format="csr") + sp.csr_array(adj[idx][:, idx])
     if sum(bandwidth(pat)) <= _BANDED:
         return cache  # every chain is banded: LAPACK's banded LU is linear
-    from jostle.analysis import _pardiso
-
-    if not _pardiso.available():
-        return cache
     try:
         cache["pardiso"] = _pardiso.PatternSolver(pat)
     except Exception:  # any PARDISO failure: SuperLU serves instead (as in _policy)
