@@ -122,6 +122,12 @@ def main() -> None:
                     help="also compare on larger models (grid, walk), point and wide intervals")
     ap.add_argument("--repeat", type=int, default=5, help="timing rounds (best kept)")
     args = ap.parse_args()
+    # numba's compiled kernels loaded before timing, for both sides (as bench_models does):
+    # otherwise whether a small model takes the compiled or the NumPy paths depends on whether
+    # a larger model loaded them earlier in the process (jostle.analysis._topo.use_kernels_for)
+    from jostle.analysis import _kernels
+
+    _kernels.warm()
     rng = np.random.default_rng(args.seed)
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "log.csv"

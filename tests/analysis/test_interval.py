@@ -137,6 +137,8 @@ def _paths(monkeypatch: pytest.MonkeyPatch, path: str) -> None:
     with the compiled system assembly and searches, or no compiled kernel at all."""
     from jostle.analysis import _interval_bellman, _kernels_interval
 
+    # the compiled paths serve small models only once the kernels are loaded (as here, by the
+    # import above: jostle.analysis._topo.use_kernels_for)
     if path == "numpy-steps":
         monkeypatch.setattr(_interval_bellman, "KERNEL_NNZ", -1)
     elif path == "no-numba":

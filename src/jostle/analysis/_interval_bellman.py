@@ -8,8 +8,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from jostle.analysis import _kernels_interval as _ki
-from jostle.analysis._interval_model import IntervalModel
+from jostle.analysis._interval_model import IntervalModel, _kernels_module
 from jostle.analysis._linalg import StackedRows
 from jostle.model.ambiguity import IntervalSet, L1BallSet
 
@@ -178,7 +177,7 @@ def _inner(im: IntervalModel) -> _Inner:
 KERNEL_NNZ = 3_000
 
 
-def _compiled(im: IntervalModel) -> _ki.IntervalArrays | None:
+def _compiled(im: IntervalModel) -> Any | None:
     """The compiled Bellman steps' arrays: :func:`_kernel_arrays` up to :data:`KERNEL_NNZ` set
     entries, else None."""
     if im.ambiguity.nnz > KERNEL_NNZ:
@@ -186,16 +185,18 @@ def _compiled(im: IntervalModel) -> _ki.IntervalArrays | None:
     return _kernel_arrays(im)
 
 
-def _kernel_arrays(im: IntervalModel) -> _ki.IntervalArrays | None:
-    """The compiled kernels' arrays (:mod:`jostle.analysis._kernels_interval`), built once per
-    model from the inner problem's; None without numba."""
-    if not _ki.available():
-        return None
+def _kernel_arrays(im: IntervalModel) -> Any | None:
+    """The compiled kernels' arrays (:class:`jostle.analysis._kernels_interval.IntervalArrays`),
+    built once per model from the inner problem's; None without numba, or when the kernels are
+    not loaded and the model is too small to pay for loading them (:func:`_kernels_module`)."""
     arr = im.__dict__.get("_kernel_cache")
     if arr is None:
+        ki = _kernels_module(im.ambiguity.nnz)
+        if ki is None:
+            return None
         base, slack, budget, free = _row_params(im.ambiguity)
-        arr = _ki.IntervalArrays(im, base, slack, budget, free,
-                                 isinstance(im.ambiguity, IntervalSet))
+        arr = ki.IntervalArrays(im, base, slack, budget, free,
+                                isinstance(im.ambiguity, IntervalSet))
         object.__setattr__(im, "_kernel_cache", arr)
     return arr
 
@@ -318,7 +319,7 @@ def _sweep(im: IntervalModel, v: np.ndarray, *, maximize: bool, cost: float = 1.
     choices only: a point model's step)."""
     arr = _compiled(im)
     if arr is not None:
-        return _ki.sweep(arr, v, im.goal, maximize=maximize, cost=cost, fixed=fixed, probs=probs)
+        return arr.sweep(v, im.goal, maximize=maximize, cost=cost, fixed=fixed, probs=probs)
     _, _, pm = _pair_values(im, v, maximize=maximize, copy=False, probs=probs)
     _, y = _state_values(im, pm, maximize=maximize)
     out = cost + y
@@ -333,7 +334,7 @@ def _bellman(im: IntervalModel, v: np.ndarray, *, maximize: bool, cost: float = 
     """One robot step: ``cost + ext_sc W ext_rows ext_{p in set} p . v``; goal states 0."""
     arr = _compiled(im)
     if arr is not None:
-        out, sc, rows, probs = _ki.bellman(arr, v, im.goal, maximize=maximize, cost=cost,
+        out, sc, rows, probs = arr.bellman(v, im.goal, maximize=maximize, cost=cost,
                                            fixed=fixed)
         return out, _Choice(sc=sc, rows=rows, probs=probs)
     ind, m = im.induced, im.induced.model

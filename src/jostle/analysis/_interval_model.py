@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -58,6 +59,22 @@ class IntervalModel:
 
     def __repr__(self) -> str:
         return f"IntervalModel(n_states={self.n_states}, ambiguity={self.ambiguity!r})"
+
+
+def _kernels_module(n_entries: int) -> Any | None:
+    """:mod:`jostle.analysis._kernels_interval` when the engine's rule says to use compiled
+    kernels on a model of ``n_entries`` set entries, else None, without importing numba.
+
+    The rule is the point engine's (:func:`jostle.analysis._topo.use_kernels_for`): numba
+    installed, and either the kernels loaded already or the model large enough to pay for
+    loading them (importing numba costs about half a second in a fresh process)."""
+    from jostle.analysis._topo import use_kernels_for
+
+    if not use_kernels_for(n_entries):
+        return None
+    from jostle.analysis import _kernels_interval
+
+    return _kernels_interval if _kernels_interval.available() else None
 
 
 # -- layout helpers ------------------------------------------------------------------------------

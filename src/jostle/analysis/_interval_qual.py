@@ -10,10 +10,10 @@ import scipy.sparse as sp
 import scipy.sparse.csgraph as csg
 
 from jostle._segments import ranges
-from jostle.analysis import _kernels_interval as _ki
 from jostle.analysis._interval_model import (
     IntervalModel,
     _adjacency,
+    _kernels_module,
     _pair_of_row,
     _reach_back,
     _rows_to_pairs_any,
@@ -108,8 +108,9 @@ class _Graph:
         ``scipy.sparse.csgraph`` from a super-source joined to the targets."""
         n = self.n
         keep = edge_ok & self.live
-        if _ki.available():
-            return _ki.reverse_bfs(n, self.src, self.dst, keep, target)
+        ki = _kernels_module(len(self.src))
+        if ki is not None:
+            return ki.reverse_bfs(n, self.src, self.dst, keep, target)
         ts = np.flatnonzero(target)
         G = sp.csr_array((np.ones(int(keep.sum()) + len(ts)),
                           (np.concatenate([self.dst[keep], np.full(len(ts), n)]),

@@ -10,7 +10,6 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from jostle._validate import check_choice, check_int, check_real
-from jostle.analysis import _kernels_interval as _ki
 from jostle.analysis._interval_bellman import (
     _bellman,
     _Choice,
@@ -178,14 +177,16 @@ def _evaluate(im: IntervalModel, ch: _Choice | sp.csr_array, F: np.ndarray, *,
     k = len(idx)
     if arr is not None:
         assert isinstance(ch, _Choice)
-        indptr, indices, data, to_goal, leaves = _ki.system(arr, F, im.goal, ch.sc, ch.rows,
+        indptr, indices, data, to_goal, leaves = arr.system(F, im.goal, ch.sc, ch.rows,
                                                             ch.probs)
         if leaves:
             return None
         if check_proper:  # every F state reaches the goal in the chain's graph
             src = np.repeat(np.arange(k), np.diff(indptr))
             edge = (indices != src) & (data != 0)
-            if not np.isfinite(_ki.reverse_bfs(k, src, indices, edge, to_goal > 0)).all():
+            from jostle.analysis._kernels_interval import reverse_bfs
+
+            if not np.isfinite(reverse_bfs(k, src, indices, edge, to_goal > 0)).all():
                 return None
         A = sp.csr_array((data, indices, indptr), shape=(k, k))
     else:

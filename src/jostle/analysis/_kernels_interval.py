@@ -233,6 +233,20 @@ class IntervalArrays:
         self.order: dict[bool, np.ndarray] = {}
         self.probs: dict[bool, np.ndarray] = {}
 
+    def sweep(self, v: np.ndarray, goal: np.ndarray, **kw: Any) -> np.ndarray:
+        """:func:`sweep` on these arrays."""
+        return sweep(self, v, goal, **kw)
+
+    def bellman(self, v: np.ndarray, goal: np.ndarray, **kw: Any
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`bellman` on these arrays."""
+        return bellman(self, v, goal, **kw)
+
+    def system(self, F: np.ndarray, goal: np.ndarray, sc: np.ndarray, rows: np.ndarray,
+               probs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+        """:func:`system` on these arrays."""
+        return system(self, F, goal, sc, rows, probs)
+
     def _state(self, maximize: bool) -> tuple[np.ndarray, np.ndarray]:
         if maximize not in self.order:
             self.order[maximize] = np.arange(self.nnz, dtype=np.int64)

@@ -139,11 +139,14 @@ class PatternSolver:
 
     def embed(self, A: Any) -> Any | None:
         """``A`` written into the pattern, or None when it does not fit (a compiled pass over
-        the rows when numba is installed: 0.3 against 4 ms for 2.2·10^5 entries, G(150))."""
-        from jostle.analysis import _kernels, _kernels_layout
+        the rows when the engine uses its compiled kernels, :func:`jostle.analysis._topo.
+        use_kernels_for`: 0.3 against 4 ms for 2.2·10^5 entries, G(150))."""
+        from jostle.analysis._topo import use_kernels_for
 
         A = sp.csr_matrix(A, dtype=np.float64)
-        if _kernels.available():
+        if use_kernels_for(A.nnz):
+            from jostle.analysis import _kernels_layout
+
             if self._ptr64 is None or self._idx64 is None:
                 self._ptr64 = self.indptr.astype(np.int64)
                 self._idx64 = self.indices.astype(np.int64)
