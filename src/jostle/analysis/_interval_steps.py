@@ -177,17 +177,11 @@ def _evaluate(im: IntervalModel, ch: _Choice | sp.csr_array, F: np.ndarray, *,
     k = len(idx)
     if arr is not None:
         assert isinstance(ch, _Choice)
-        indptr, indices, data, to_goal, leaves = arr.system(F, im.goal, ch.sc, ch.rows,
-                                                            ch.probs)
+        indptr, indices, data, _, leaves = arr.system(F, im.goal, ch.sc, ch.rows, ch.probs)
         if leaves:
             return None
-        if check_proper:  # every F state reaches the goal in the chain's graph
-            src = np.repeat(np.arange(k), np.diff(indptr))
-            edge = (indices != src) & (data != 0)
-            from jostle.analysis._kernels_interval import reverse_bfs
-
-            if not np.isfinite(reverse_bfs(k, src, indices, edge, to_goal > 0)).all():
-                return None
+        if check_proper and not arr.proper(F, ch.sc, ch.rows, ch.probs):
+            return None  # some F state does not reach the goal in the chain's graph
         A = sp.csr_array((data, indices, indptr), shape=(k, k))
     else:
         A_or_none = _system_numpy(im, ch, F, idx, outside_ok=outside_ok,

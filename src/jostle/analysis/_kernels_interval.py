@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from jostle.analysis._kernels import _njit, _w, available, ro
+from jostle.analysis._kernels_qual import _transpose
 
 __all__ = ["IntervalArrays", "available", "bellman", "reverse_bfs", "sweep", "system", "warm"]
 
@@ -136,19 +137,17 @@ def _pass(v: np.ndarray, out: np.ndarray, active: np.ndarray, cost: float, maxim
 def _reverse_bfs(n: int, src: np.ndarray, dst: np.ndarray, keep: np.ndarray,
                  target: np.ndarray) -> np.ndarray:
     """Breadth-first distance to ``target`` along the ``keep`` edges ``src -> dst`` (``inf``
-    where no path): the reversed edges by a counting sort, then one queue."""
-    cnt = np.zeros(n + 1, dtype=np.int64)
+    where no path): the kept edges grouped by head with the counting-sort transpose (each edge
+    a row of its own), then one queue."""
+    heads = np.empty(len(src), dtype=np.int64)
+    tails = np.empty(len(src), dtype=np.int64)
+    z = 0
     for e in range(len(src)):
         if keep[e]:
-            cnt[dst[e] + 1] += 1
-    for i in range(n):
-        cnt[i + 1] += cnt[i]
-    fill = cnt[:-1].copy()
-    back = np.empty(cnt[n], dtype=np.int64)
-    for e in range(len(src)):
-        if keep[e]:
-            back[fill[dst[e]]] = src[e]
-            fill[dst[e]] += 1
+            heads[z] = dst[e]
+            tails[z] = src[e]
+            z += 1
+    cnt, edge = _transpose(n, np.arange(z + 1), heads[:z])
     dist = np.full(n, np.inf)
     queue = np.empty(n, dtype=np.int64)
     tail = 0
@@ -163,7 +162,7 @@ def _reverse_bfs(n: int, src: np.ndarray, dst: np.ndarray, keep: np.ndarray,
         head += 1
         d = dist[t] + 1.0
         for j in range(cnt[t], cnt[t + 1]):
-            s = back[j]
+            s = tails[edge[j]]
             if dist[s] == np.inf:
                 dist[s] = d
                 queue[tail] = s
@@ -194,15 +193,22 @@ def system(arr: IntervalArrays, F: np.ndarray, goal: np.ndarray, sc: np.ndarray,
     from jostle.analysis._kernels_pi import _policy_matrix
 
     n = len(F)
-    idx = np.flatnonzero(F)
-    pos = np.full(n, -1, dtype=np.int64)
-    pos[idx] = np.arange(len(idx))
+    idx, pos = _positions(F)
     v = np.where(goal, 1.0, np.where(F, 0.0, _LEAVE))
     M = arr.model
     indptr, indices, data, rhs = _policy_matrix(idx, pos, v, np.zeros(n), _w(sc, np.int64),
                                                 _w(rows, np.int64), M[1], M[2], M[3], M[5],
                                                 M[6], ro(probs, np.float64))
     return indptr, indices, data, rhs, bool((rhs > 2.0).any())
+
+
+def _positions(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The states of the mask ``F`` in index order, and each state's position among them (-1
+    off F)."""
+    idx = np.flatnonzero(F)
+    pos = np.full(len(F), -1, dtype=np.int64)
+    pos[idx] = np.arange(len(idx))
+    return idx, pos
 
 
 #: the value off F and the goal in :func:`system` (a power of two: exact products)
@@ -246,6 +252,18 @@ class IntervalArrays:
                probs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
         """:func:`system` on these arrays."""
         return system(self, F, goal, sc, rows, probs)
+
+    def proper(self, F: np.ndarray, sc: np.ndarray, rows: np.ndarray, probs: np.ndarray
+               ) -> bool:
+        """Whether every state of ``F`` reaches a state off F through positive-probability
+        moves of the choice: the point engine's test
+        (:func:`jostle.analysis._kernels_pi._proper`) with the members as the rows."""
+        from jostle.analysis._kernels_pi import _proper
+
+        idx, pos = _positions(F)
+        M = self.model
+        return bool(_proper(idx, pos, _w(sc, np.int64), _w(rows, np.int64), M[1], M[2], M[3],
+                            M[5], M[6], ro(probs, np.float64)))
 
     def _state(self, maximize: bool) -> tuple[np.ndarray, np.ndarray]:
         if maximize not in self.order:
@@ -332,4 +350,5 @@ def warm() -> None:
             sweep(arr, v, goal, maximize=maximize)
             sweep(arr, v, goal, maximize=maximize, cost=0.0, fixed=goal, probs=probs)
         system(arr, ~goal, goal, sc, rows, probs)
+        arr.proper(~goal, sc, rows, probs)
     reverse_bfs(2, np.array([0]), np.array([1]), np.array([True]), goal)
