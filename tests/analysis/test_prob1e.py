@@ -97,6 +97,6 @@ def test_compiled_rounds_equal_numpy_rounds_set_and_witness(
             with monkeypatch.context() as m:
                 m.setattr(qualitative_mod, "_use_kernels", lambda ind, k=kernels: k)
                 q = qualitative_mod.qualitative(ind)
-                got[kernels] = (q.almost_sure_some.copy(), *q.prob1e_witness)
+                got[kernels] = (q.almost_sure_some.copy(), *q.prob1e_witness, *q.prob1e_safe)
         for a, b in zip(got[True], got[False]):
             np.testing.assert_array_equal(a, b, err_msg=str(i))

@@ -532,3 +532,63 @@ def test_simple_attractor_matches_the_generic_levels(seed: int) -> None:
             assert joined.any()
             jp = ind.W.indices[ind.sc_ptr[:-1][joined]]  # the pair each joined state executes
             np.testing.assert_array_equal(a[3][jp], b[3][jp])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_simple_sweeps_give_the_generic_sweeps_bits(monkeypatch: pytest.MonkeyPatch,
+                                                    seed: int) -> None:
+    # on a model with one sensor choice per state executing one pair with weight 1 (a DRN
+    # file's adversary, the planner's pooled actions) the sweeps skip the two outer levels
+    # (_kernels._value_local_simple): the same operations in the same order, so the same
+    # values bit for bit, stiff hand-offs included; both numberings (the layout copy too)
+    import scipy.sparse as sp
+
+    from jostle.analysis import _kernels, _kernels_layout
+    from jostle.induced import InducedModel
+
+    pytest.importorskip("numba")
+    task = _chain_task(seed, n=300)
+    m = task.model
+    n = task.n_states
+    F = ~task.goal
+    out = np.zeros(n)
+
+    def pooled() -> InducedModel:
+        return InducedModel(task, "pooled", m.rows_pooled(),
+                            sp.csr_array((np.ones(n), np.arange(n), np.arange(n + 1)),
+                                         shape=(n, n)),
+                            np.arange(n + 1, dtype=np.int64), task.goal, task.start)
+
+    assert _kernels.is_simple(*(_kernels._cached_arrays(pooled())[i] for i in (0, 1, 3)))
+    assert not _kernels.is_simple(*(_kernels._cached_arrays(induce(task, uniform(task)))[i]
+                                    for i in (0, 1, 3)))
+    runs = []
+    for simple in (True, False):
+        got = []
+        with monkeypatch.context() as mp:
+            if not simple:
+                mp.setattr(_kernels, "is_simple", lambda *a: False)
+            for min_entries in (10**12, 0):
+                mp.setattr(_kernels_layout, "MIN_ENTRIES", min_entries)
+                for cost, mx, budget in ((1.0, True, 10**6), (1.0, False, 10**6),
+                                         (0.0, False, 10**6), (1.0, False, 500)):
+                    seen: list[np.ndarray] = []
+
+                    def stiff(states: np.ndarray, v: np.ndarray, seen: list = seen
+                              ) -> np.ndarray:
+                        seen.append(np.sort(states))
+                        v = v.copy()
+                        v[states] = 7.0
+                        return v
+
+                    v, info = _kernels.topological_solve(pooled(), F, cost, out, maximize=mx,
+                                                         stop=1e-12, budget=budget,
+                                                         stiff=stiff)
+                    got.append((v, info, seen))
+        runs.append(got)
+    for (v1, i1, s1), (v2, i2, s2) in zip(*runs):
+        np.testing.assert_array_equal(v1, v2)
+        assert i1 == i2
+        assert len(s1) == len(s2) and all(np.array_equal(a, b) for a, b in zip(s1, s2))
+    assert any(i["stiff"] for _, i, _ in runs[0])
+    assert all(i["sweeps"] > 0 for _, i, _ in runs[0])

@@ -231,8 +231,8 @@ def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np
             rt_idx: np.ndarray, row_pair: np.ndarray, wt_ptr: np.ndarray, wt_idx: np.ndarray,
             sc_state: np.ndarray, pair_st: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
             pair_ptr: np.ndarray,
-            w_ptr: np.ndarray, w_idx: np.ndarray, sc_ptr: np.ndarray, pair_state: np.ndarray
-            ) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+            w_ptr: np.ndarray, w_idx: np.ndarray, sc_ptr: np.ndarray, pair_state: np.ndarray,
+            rank0: np.ndarray) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Rounds of Prob1E from ``u`` (at most ``max_rounds``; -1: until the set is stable).
 
     Each round, as :attr:`jostle.analysis.qualitative.Qualitative._prob1e` in NumPy: the states
@@ -241,11 +241,31 @@ def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np
     then the rows that stay in ``u`` are safe, a pair is safe with a safe row, a sensor choice
     with every pair it executes safe, and ``u`` becomes the attractor of the goal within ``u``
     through safe choices (every level "any").  Returns ``(stable, u, rank, safe rows, safe
-    sensor choices)`` with the last attractor's ranks.
+    sensor choices)`` with the last attractor's ranks.  ``rank0`` (when not empty) says that
+    ``u`` is the Pmax > 0 attractor with these ranks: a set no row leaves is then stable with
+    no round (elevators.a-11-9, every state in it: 1.1 ms of two attractors saved).
     """
     n_rows = len(row_ptr) - 1
     n_pairs = len(pair_ptr) - 1
     n_sc = len(w_ptr) - 1
+    if len(rank0) > 0:
+        # ``u`` is the Pmax > 0 set and ``rank0`` its attractor's ranks: when no row of its
+        # states outside the goal leaves it, the first round removes nothing and its attractor
+        # through the (then all safe) choices is that same attractor: stable at once
+        safe_row = np.zeros(n_rows, dtype=np.bool_)
+        sc_safe = np.zeros(n_sc, dtype=np.bool_)
+        _safe_choices(u, row_ptr, succ, pair_ptr, w_ptr, w_idx, safe_row, sc_safe)
+        closed = True
+        for p in range(n_pairs):
+            if u[pair_state[p]] and not goal[pair_state[p]]:
+                for r in range(pair_ptr[p], pair_ptr[p + 1]):
+                    if not safe_row[r]:
+                        closed = False
+                        break
+            if not closed:
+                break
+        if closed:
+            return True, u, rank0.copy(), safe_row, sc_safe
     ones_rows = np.ones(n_rows, dtype=np.int64)
     ones_pairs = np.ones(n_pairs, dtype=np.int64)
     ones_sc = np.ones(n_sc, dtype=np.int64)
@@ -268,27 +288,8 @@ def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np
         for s in range(n):
             if out[s]:
                 u[s] = False
-        for r in range(n_rows):
-            ok = True
-            for k in range(row_ptr[r], row_ptr[r + 1]):
-                if not u[succ[k]]:
-                    ok = False
-                    break
-            safe_row[r] = ok
+        _safe_choices(u, row_ptr, succ, pair_ptr, w_ptr, w_idx, safe_row, sc_safe)
         row_need = np.where(safe_row, 1, _BIG)
-        pair_safe = np.zeros(n_pairs, dtype=np.bool_)
-        for p in range(n_pairs):
-            for r in range(pair_ptr[p], pair_ptr[p + 1]):
-                if safe_row[r]:
-                    pair_safe[p] = True
-                    break
-        for c in range(n_sc):
-            ok = True
-            for e in range(w_ptr[c], w_ptr[c + 1]):
-                if not pair_safe[w_idx[e]]:
-                    ok = False
-                    break
-            sc_safe[c] = ok
         sc_need = np.where(sc_safe, 1, _BIG)
         inside, rank, _, _ = _attractor(n, goal.copy(), u.copy(), rt_ptr, rt_idx, row_pair,
                                         wt_ptr, wt_idx, sc_state, pair_st, row_need,
@@ -302,6 +303,35 @@ def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np
             return True, u, rank, safe_row, sc_safe
         u = inside
     return False, u, rank, safe_row, sc_safe
+
+
+@_njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _safe_choices(u: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray, pair_ptr: np.ndarray,
+                  w_ptr: np.ndarray, w_idx: np.ndarray, safe_row: np.ndarray,
+                  sc_safe: np.ndarray) -> None:
+    """In place: the rows whose successors all lie in ``u``, and the sensor choices every
+    pair of which has such a row."""
+    n_pairs = len(pair_ptr) - 1
+    for r in range(len(row_ptr) - 1):
+        ok = True
+        for k in range(row_ptr[r], row_ptr[r + 1]):
+            if not u[succ[k]]:
+                ok = False
+                break
+        safe_row[r] = ok
+    pair_safe = np.zeros(n_pairs, dtype=np.bool_)
+    for p in range(n_pairs):
+        for r in range(pair_ptr[p], pair_ptr[p + 1]):
+            if safe_row[r]:
+                pair_safe[p] = True
+                break
+    for c in range(len(w_ptr) - 1):
+        ok = True
+        for e in range(w_ptr[c], w_ptr[c + 1]):
+            if not pair_safe[w_idx[e]]:
+                ok = False
+                break
+        sc_safe[c] = ok
 
 
 @_njit(cache=True, nogil=True, error_model="numpy")
@@ -348,21 +378,25 @@ def _witness(n: int, rank: np.ndarray, safe_row: np.ndarray, sc_safe: np.ndarray
     return sc_w, pair_w
 
 
-def prob1e(ind: Any, u: np.ndarray, *, max_rounds: int
-           ) -> tuple[bool, np.ndarray, tuple[np.ndarray, np.ndarray] | None]:
-    """``(stable, u, witness)``: rounds of Prob1E from ``u`` (the caller's possible set, or
-    the set it narrowed), the witness (sensor choice per state, row per pair) once stable."""
+def prob1e(ind: Any, u: np.ndarray, *, max_rounds: int, rank: np.ndarray | None = None
+           ) -> tuple[bool, np.ndarray, tuple[np.ndarray, np.ndarray] | None,
+                      tuple[np.ndarray, np.ndarray]]:
+    """``(stable, u, witness, (safe rows, safe sensor choices))``: rounds of Prob1E from ``u``
+    (the caller's possible set, or the set it narrowed), the witness (sensor choice per state,
+    row per pair) once stable.  ``rank``: the ranks of ``u`` as the Pmax > 0 attractor
+    (:func:`_prob1e`'s shortcut)."""
     arr = _cached_arrays(ind)
     rev = _reverse(ind)
     ps = _pair_state(ind)
-    stable, u2, rank, safe_row, sc_safe = _prob1e(
+    r0 = np.zeros(0, np.int64) if rank is None else _w(rank, np.int64)
+    stable, u2, rank2, safe_row, sc_safe = _prob1e(
         ind.n_states, _w(ind.goal, np.bool_), _w(u, np.bool_), int(max_rounds), *rev,
-        arr[5], arr[6], arr[4], arr[1], arr[2], arr[0], ps)
+        arr[5], arr[6], arr[4], arr[1], arr[2], arr[0], ps, r0)
     if not stable:
-        return False, u2, None
-    wit = _witness(ind.n_states, rank, safe_row, sc_safe, arr[5], arr[6], rev[2], ps, arr[4],
+        return False, u2, None, (safe_row, sc_safe)
+    wit = _witness(ind.n_states, rank2, safe_row, sc_safe, arr[5], arr[6], rev[2], ps, arr[4],
                    arr[1], arr[2], arr[0])
-    return True, u2, wit
+    return True, u2, wit, (safe_row, sc_safe)
 
 
 @_njit(cache=True, nogil=True, error_model="numpy")
@@ -419,8 +453,10 @@ def warm(sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, pair_ptr: np.
     _attractor_levels(2, goal.copy(), np.ones(2, np.bool_), *rev, row_ptr, pair_ptr, w_ptr,
                       sc_ptr, True, False, True, False)
     ps = ro([0, 1], i64)
-    _, _, rank, safe_row, sc_safe = _prob1e(2, goal.copy(), np.ones(2, np.bool_), -1, *rev,
-                                            row_ptr, succ, pair_ptr, w_ptr, w_idx, sc_ptr, ps)
+    for r0 in (np.zeros(0, i64), np.array([1, 0], i64)):
+        _, _, rank, safe_row, sc_safe = _prob1e(2, goal.copy(), np.ones(2, np.bool_), -1,
+                                                *rev, row_ptr, succ, pair_ptr, w_ptr, w_idx,
+                                                sc_ptr, ps, r0)
     _witness(2, rank, safe_row, sc_safe, row_ptr, succ, rev[2], ps, pair_ptr, w_ptr, w_idx,
              sc_ptr)
     _first_safe(goal.copy(), pair_ptr, row_ptr, succ)

@@ -227,12 +227,9 @@ def expected_steps(
     allowed_rows = allowed_sc = None
     if not maximize and F.any():
         scw, pw = q.prob1e_witness
-        allowed_rows = ~((ind.model.rows @ (~finite).astype(np.float64)) > 0)
+        # the rows staying in the Pmax = 1 set, the sensor choices all of whose pairs have one
+        allowed_rows, allowed_sc = q.prob1e_safe
         first_safe = first_safe_rows(ind, finite)
-        pair_safe = np.maximum.reduceat(allowed_rows.astype(np.float64), ind.model.pair_ptr[:-1])
-        wpos = ind.W.copy()
-        wpos.data[:] = 1.0
-        allowed_sc = (wpos @ (pair_safe < 0.5).astype(np.float64)) == 0
         sc0 = np.where(F & (scw >= 0), scw, sc0)
         row0 = np.where(pw >= 0, pw, first_safe)
     if not F.any():  # every value decided by the qualitative sets: 0 at the goal, else inf

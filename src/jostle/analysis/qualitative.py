@@ -316,10 +316,14 @@ class Qualitative:
                          state="all").inside
 
     @cached_property
+    def _possible(self) -> _Attractor:
+        return attractor(self._ind, self._ind.goal, row="any", pair="any", sc="any",
+                         state="any")
+
+    @property
     def possible(self) -> np.ndarray:
         """Pmax > 0: positive probability for some adversary."""
-        return attractor(self._ind, self._ind.goal, row="any", pair="any", sc="any",
-                         state="any").inside
+        return self._possible.inside
 
     @cached_property
     def almost_sure(self) -> np.ndarray:
@@ -329,7 +333,8 @@ class Qualitative:
         return ~bad
 
     @cached_property
-    def _prob1e(self) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
+    def _prob1e(self) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray],
+                               tuple[np.ndarray, np.ndarray]]:
         # Pmax = 1: the greatest fixpoint of "reach the goal while staying safe inside U"
         # (de Alfaro's Prob1E; Baier & Katoen, Principles of Model Checking, alg. 45), each
         # round accelerated by a cascade (ours): the states that cannot avoid leaving U with
@@ -338,19 +343,24 @@ class Qualitative:
         # is a trap loses all its states in one round instead of one state per round (issue 11:
         # 1.3/5/20/80 s for 175/350/700/1400 states before).  Both attractors take the
         # guess-and-verify fast path; the witness comes from the final ranks.
+        # The rounds also give the safe rows and sensor choices of the final set (every
+        # successor in it; every pair executed has such a row): the best case's allowed
+        # choices, returned too so that the analysis does not recompute them.
         ind = self._ind
         if _use_kernels(ind):  # the same rounds and witness in one compiled call
             from jostle.analysis import _kernels_qual
 
-            stable, u, wit = _kernels_qual.prob1e(ind, self.possible,
-                                                  max_rounds=_PROB1E_ROUNDS - 1)
+            poss = self._possible
+            stable, u, wit, safe = _kernels_qual.prob1e(ind, poss.inside,
+                                                        max_rounds=_PROB1E_ROUNDS - 1,
+                                                        rank=poss.rank)
             if not stable:
                 from jostle.analysis._prob1e import prob1e_by_components
 
-                stable, u, wit = _kernels_qual.prob1e(ind, u & prob1e_by_components(ind),
-                                                      max_rounds=-1)
+                stable, u, wit, safe = _kernels_qual.prob1e(
+                    ind, u & prob1e_by_components(ind), max_rounds=-1)
             assert wit is not None
-            return u, wit
+            return u, wit, safe
         goal = ind.goal
         u = self.possible.copy()
         wpos = ind.W.copy()
@@ -378,7 +388,7 @@ class Qualitative:
             if np.array_equal(att.inside, u):
                 break
             u = att.inside
-        return u, _witness(ind, att.rank, safe_row, sc_safe, wpos)
+        return u, _witness(ind, att.rank, safe_row, sc_safe, wpos), (safe_row, sc_safe)
 
     @property
     def almost_sure_some(self) -> np.ndarray:
@@ -389,6 +399,13 @@ class Qualitative:
     def prob1e_witness(self) -> tuple[np.ndarray, np.ndarray]:
         """(sensor choice per state, row per pair) of a proper adversary on the Pmax = 1 set."""
         return self._prob1e[1]
+
+    @property
+    def prob1e_safe(self) -> tuple[np.ndarray, np.ndarray]:
+        """(safe rows, safe sensor choices) of the Pmax = 1 set: the rows whose successors all
+        lie in it, and the sensor choices every pair of which (with positive weight) has a
+        safe row."""
+        return self._prob1e[2]
 
     @property
     def trap(self) -> np.ndarray:
