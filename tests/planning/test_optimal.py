@@ -18,6 +18,7 @@ from jostle.io.convert import task_from_dict
 from jostle.planning import DistributionRow, make_plan
 from jostle.planning.optimal import almost_sure_region, plan_max_within, plan_min_expected
 from jostle.strategy import uniform
+from jostle.strategy.tabular import StationaryStrategy
 
 
 def test_probabilistic_three_state() -> None:
@@ -159,6 +160,16 @@ def test_one_row_per_action_is_solved_as_a_best_case() -> None:
         own = expected_steps(induce(task, r.strategy)).values
         np.testing.assert_allclose(own[fin], r.values[fin], rtol=1e-8, atol=1e-8)
         assert r.residual <= 1e-8 * max(1.0, float(np.max(r.values[fin], initial=0.0)))
+        # the table is built canonical and not validated (StationaryStrategy.canonical): the
+        # constructor's checks must pass and change nothing
+        T = r.strategy.table
+        checked_table = StationaryStrategy("again", "state", T.copy()).table
+        for a, b in ((T.data, checked_table.data), (T.indices, checked_table.indices),
+                     (T.indptr, checked_table.indptr)):
+            np.testing.assert_array_equal(a, b)
+        # the residual, compiled or not, is the same NumPy formula's
+        safe = _pair_real(task) & W[ps] & ~((m.rows @ (~W).astype(np.float64)) > 0)
+        assert r.residual == optimal._residual(m, r.values, fin & ~task.goal, safe)
         checked += 1
     assert checked == 40
 

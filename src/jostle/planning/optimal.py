@@ -159,26 +159,22 @@ def plan_min_expected(task: Task, *, tol: float = 1e-9, max_iter: int = 200) -> 
     goal = np.asarray(task.goal, bool)
     real, ps = _pair_tables(task)
     if m.n_rows == m.n_pairs:  # one row per action: the certified best case of its choices
-        v, strat, safe = _plan_one_level(task, tol)
-        it = 0
+        v, strat, res = _plan_one_level(task, tol, real)
+        sensor = task.sensor
+        return MinExpected(v, strat, 0, res, sensor is None or sensor.kind != "perfect")
     else:
         W, safe = almost_sure_region(task)
         use = np.where(W[ps], safe, real)
         v, strat, it = _improve(task, W, safe, use, _uniform_weights(ps, use, n), tol=tol,
                                 max_iter=max_iter)
-    fin = np.isfinite(v) & ~goal
-    vv = np.where(np.isfinite(v), v, 0.0)
-    q = m.rows @ vv
-    pv = np.where(safe, np.maximum.reduceat(q, m.pair_ptr[:-1].astype(np.int64)), np.inf)
-    bestv = np.minimum.reduceat(pv, m.state_ptr[:-1])  # pairs lie state by state, >= 1 each
-    res = float(np.max(v[fin] - (1.0 + bestv[fin]))) if fin.any() else 0.0
+    res = _residual(m, v, np.isfinite(v) & ~goal, safe)
     sensor = task.sensor
     relax = sensor is None or sensor.kind != "perfect"
     return MinExpected(v, strat, it, res, relax)
 
 
-def _plan_one_level(task: Task, tol: float
-                    ) -> tuple[np.ndarray, StationaryStrategy, np.ndarray]:
+def _plan_one_level(task: Task, tol: float, real: np.ndarray
+                    ) -> tuple[np.ndarray, StationaryStrategy, float]:
     """The optimum when every action has one row: the certified best case of a model whose
     choices are the robot's actions.
 
@@ -192,32 +188,58 @@ def _plan_one_level(task: Task, tol: float
     planner solved the game uncertified as a warm start, then evaluated the greedy strategy as
     a chain: about twice the best case's time.  (The actions as sensor choices instead, one
     pair each, gave the same values more slowly: elevators.a-11-9 63 against 35 ms.)
-    The almost-sure region W is where the value is finite (the Pmax = 1 set); returns the
-    values, the strategy and the safe pairs.
+    The almost-sure region W is where the value is finite (the Pmax = 1 set).  Returns the
+    values, the strategy and the largest Bellman residual ``v - (1 + min_a E[v])`` on W off
+    the goal, over the safe actions (those whose row stays in W).
+
+    The strategy's table is built here, canonical by construction (one entry per state of W
+    off the goal, weight 1; elsewhere uniform over the state's real actions, in action
+    order), and so is not validated again; the residual is one compiled greedy pass where the
+    kernels run.  Both were a tenth of the plan's time (firewire_dl.3-200: 1.2 of 3.7 ms).
     """
+    from jostle.analysis import _kernels, _topo
+
     m = task.model
     n = m.n_states
     goal = np.asarray(task.goal, bool)
     ps = m.pair_state
-    res = expected_steps(_pooled(task), adversary="best", tol=tol)
+    pooled = _pooled(task)
+    res = expected_steps(pooled, adversary="best", tol=tol)
     v = res.values
     W = np.isfinite(v)
     F = W & ~goal
-    real, _ = _pair_tables(task)
-    safe = real & W[ps] & ~((m.rows @ (~W).astype(np.float64)) > 0)  # one row per pair
-    use = np.where(W[ps], safe, real)
-    w = _uniform_weights(ps, use, n)
     act = m.pair_action.astype(np.int64)
-    # the chosen pair at F (a pooled row is a pair: one row per action); off W, and at the
-    # goal, uniform among the actions as before.  Pairs lie state by state in increasing
-    # action order, so the kept ones are the table's CSR entries as they stand
-    keep = use & ~F[ps]
+    # at F the chosen pair (a pooled row is a pair: one row per action), weight 1; off W
+    # uniform among the real actions (outside the goal, where none is real); no entry at the
+    # goal (its pairs are not real) nor at any state of W off F (none: W \ F is the goal)
+    off = ~W[ps]
+    keep = real & off
     keep[res.policy.row_choice[F]] = True
-    wk = np.where(F[ps], 1.0, w)[keep]
-    strat = StationaryStrategy("optimal", "state", sp.csr_array(
-        (wk, act[keep], np.concatenate([[0], np.cumsum(np.bincount(ps[keep], minlength=n))])),
-        shape=(n, m.n_actions)))
-    return v, strat, safe
+    ps_k = ps[keep]
+    cnt = np.bincount(ps_k, minlength=n)
+    wk = np.ones(len(ps_k))
+    off_k = off[keep]
+    if off_k.any():
+        wk[off_k] = 1.0 / cnt[ps_k[off_k]]
+    strat = StationaryStrategy.canonical(
+        "optimal", "state", sp.csr_array((wk, act[keep], np.concatenate([[0], np.cumsum(cnt)])),
+                                         shape=(n, m.n_actions)))
+    if not F.any():
+        return v, strat, 0.0
+    if _topo.use_kernels(pooled):  # v - (1 + best) = -(1 + best - v): the greedy residuals
+        _, _, _, _, _, r, _ = _kernels.greedy_residuals(pooled, F, v, 1.0, maximize=False)
+        return v, strat, float(np.max(-r[F]))
+    safe = real & W[ps] & ~((m.rows @ (~W).astype(np.float64)) > 0)  # one row per pair
+    return v, strat, _residual(m, v, F, safe)
+
+
+def _residual(m: Any, v: np.ndarray, fin: np.ndarray, safe: np.ndarray) -> float:
+    """The largest ``v - (1 + min over safe pairs of max over rows of E[v])`` on ``fin``."""
+    vv = np.where(np.isfinite(v), v, 0.0)
+    q = m.rows @ vv
+    pv = np.where(safe, np.maximum.reduceat(q, m.pair_ptr[:-1].astype(np.int64)), np.inf)
+    bestv = np.minimum.reduceat(pv, m.state_ptr[:-1])  # pairs lie state by state, >= 1 each
+    return float(np.max(v[fin] - (1.0 + bestv[fin]))) if fin.any() else 0.0
 
 
 def _pooled(task: Task) -> InducedModel:

@@ -63,6 +63,22 @@ class StationaryStrategy:
                 f"{float(sums[i])!r}; expected 1")
         object.__setattr__(self, "table", t)
 
+    @classmethod
+    def canonical(cls, name: str, information: str, table: sp.csr_array) -> StationaryStrategy:
+        """A strategy from a table its maker built valid: float64 CSR in canonical form (sorted
+        indices, no duplicates, no zeros), each non-empty row summing to 1.
+
+        For tables built inside jostle (the planner's), where the checks of the constructor
+        would cost more than building the table (a tenth of a plan on 1.5·10^4 states); every
+        table from outside goes through the constructor.
+        """
+        check_choice("information", information, INFORMATION_KINDS)
+        out = object.__new__(cls)
+        for k, val in (("name", name), ("information", information), ("table", table),
+                       ("table_exact", None)):
+            object.__setattr__(out, k, val)
+        return out
+
     @property
     def n_info(self) -> int:
         """Number of information values (rows of the table)."""
