@@ -592,3 +592,28 @@ def test_simple_sweeps_give_the_generic_sweeps_bits(monkeypatch: pytest.MonkeyPa
         assert len(s1) == len(s2) and all(np.array_equal(a, b) for a, b in zip(s1, s2))
     assert any(i["stiff"] for _, i, _ in runs[0])
     assert all(i["sweeps"] > 0 for _, i, _ in runs[0])
+
+
+@pytest.mark.parametrize("maximize", [True, False])
+def test_component_improvement_switches_sensor_choices(maximize: bool) -> None:
+    # _kernels_pi._improve skips states with one sensor choice (nothing to switch to); a state
+    # with two must still switch to the better one: state 0 chooses between a move to state 1
+    # (value 1) and one to state 2 (value 5), starting from the worse for the direction
+    from jostle.analysis._kernels_pi import _improve
+
+    i64 = np.int64
+    ro = lambda a, t=i64: np.array(a, dtype=t)  # noqa: E731
+    v = np.array([0.0, 1.0, 5.0])
+    sc_choice = ro([0 if maximize else 1, 2, 3])
+    row_choice = ro([0, 1, 2, 3])
+    n = _improve(ro([0]), v, maximize, sc_choice, row_choice, ro([0, 2, 3, 4]),
+                 ro([0, 1, 2, 3, 4]), ro([0, 1, 2, 3]), ro([1.0] * 4, np.float64),
+                 ro([0, 1, 2, 3, 4]), ro([0, 1, 2, 3, 4]), ro([1, 2, 1, 2]),
+                 ro([1.0] * 4, np.float64))
+    assert n == 1
+    assert sc_choice[0] == (1 if maximize else 0)
+    # and from the better one nothing switches
+    assert _improve(ro([0]), v, maximize, sc_choice, row_choice, ro([0, 2, 3, 4]),
+                    ro([0, 1, 2, 3, 4]), ro([0, 1, 2, 3]), ro([1.0] * 4, np.float64),
+                    ro([0, 1, 2, 3, 4]), ro([0, 1, 2, 3, 4]), ro([1, 2, 1, 2]),
+                    ro([1.0] * 4, np.float64)) == 0

@@ -134,6 +134,8 @@ def _improve(states: np.ndarray, v: np.ndarray, maximize: bool, sc_choice: np.nd
                     if not np.isfinite(cur) or sign * (best - cur) > 1e-13 + 4 * eps * fin:
                         row_choice[p] = br
                         switched += 1
+        if sc_ptr[s + 1] - sc_ptr[s] <= 1:
+            continue  # one sensor choice (every DRN model): nothing to switch to
         cur_c = sc_choice[s]
         zc = 0.0
         bz = 0.0
