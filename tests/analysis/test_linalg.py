@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 import jostle.tasks
 from jostle.analysis._linalg import StackedRows
@@ -44,3 +45,33 @@ def test_stacked_rows_decline_pairs_of_many_rows() -> None:
     ind = induce(task, uniform(task))
     assert StackedRows(ind, ind.model.row_ptr, ind.model.succ, ind.model.prob,
                        np.array([0])).S is None
+
+
+@pytest.mark.parametrize("spec", ["NATURAL", "MMD_AT_PLUS_A", "COLAMD"])
+def test_superlu_without_scipys_checks_is_splu(spec: str) -> None:
+    # _linalg.superlu_csc hands canonical CSC arrays to SciPy's SuperLU entry point directly:
+    # the factors and solves must be splu's bit for bit, and a singular matrix must raise as
+    # splu does
+    import scipy.sparse.linalg as spla
+
+    from jostle.analysis._linalg import superlu_csc
+
+    rng = np.random.default_rng(3)
+    for n in (1, 5, 40, 200):
+        P = sp.random_array((n, n), density=min(1.0, 4 / n), rng=rng, format="csr")
+        P = P.multiply(1.0 / np.maximum(P.sum(axis=1), 1e-300)[:, None] * 0.9)
+        A = sp.csc_array(sp.eye_array(n) - P)
+        A.sum_duplicates()
+        A.sort_indices()
+        b = rng.random(n)
+        got = superlu_csc(n, A.data, A.indices.astype(np.int64), A.indptr.astype(np.int64),
+                          spec)
+        want = spla.splu(A, permc_spec=spec)
+        assert got.nnz == want.nnz
+        for trans in ("N", "T"):
+            np.testing.assert_array_equal(got.solve(b, trans=trans), want.solve(b, trans=trans))
+    Z = sp.csc_array(np.array([[1.0, 1.0], [1.0, 1.0]]))
+    with pytest.raises(RuntimeError):
+        spla.splu(Z, permc_spec=spec)
+    with pytest.raises(RuntimeError):
+        superlu_csc(2, Z.data, Z.indices.astype(np.int64), Z.indptr.astype(np.int64), spec)

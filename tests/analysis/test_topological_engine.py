@@ -453,17 +453,15 @@ def test_component_lu_orders_after_heavy_fill(monkeypatch: pytest.MonkeyPatch) -
     # a component's first LU takes Tarjan's order as it is (FIRST_ORDERING); a 2-D grid fills
     # in heavily in that order, so its later factorisations are ordered by MMD; the values are
     # those of MMD throughout
-    import scipy.sparse.linalg as spla
-
-    from jostle.analysis import _kernels_pi
+    from jostle.analysis import _kernels_pi, _linalg
 
     task = _grid_task(30)
     specs: list[str] = []
-    real = spla.splu
+    real = _linalg.superlu_csc
 
-    def spy(A: Any, **kw: Any) -> Any:
-        specs.append(kw.get("permc_spec", ""))
-        return real(A, **kw)
+    def spy(n: int, data: Any, indices: Any, indptr: Any, spec: str) -> Any:
+        specs.append(spec)
+        return real(n, data, indices, indptr, spec)
 
     def solve() -> np.ndarray:
         ind = induce(task, uniform(task))
@@ -471,7 +469,7 @@ def test_component_lu_orders_after_heavy_fill(monkeypatch: pytest.MonkeyPatch) -
 
     with monkeypatch.context() as m:
         m.setattr(_topo, "use_kernels", lambda ind: True)
-        m.setattr(spla, "splu", spy)
+        m.setattr(_linalg, "superlu_csc", spy)
         v = solve()
         got = list(specs)
         m.setattr(_kernels_pi, "FIRST_ORDERING", "MMD_AT_PLUS_A")

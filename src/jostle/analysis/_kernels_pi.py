@@ -35,8 +35,8 @@ def _policy_matrix(states: np.ndarray, local: np.ndarray, v: np.ndarray, cost: n
                    w_idx: np.ndarray, w_val: np.ndarray, row_ptr: np.ndarray,
                    succ: np.ndarray, prob: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``I - P`` of a component under a policy in CSR (duplicates summed, diagonal first), and
-    the right-hand side.
+    """``I - P`` of a component under a policy in canonical CSR (duplicates summed, columns
+    increasing in each row), and the right-hand side.
 
     ``local[t]`` is the position of state ``t`` in ``states`` (-1 outside the component); mass
     to outside states goes into ``rhs = cost + P_out v``.  Built here rather than by SciPy
@@ -80,6 +80,19 @@ def _policy_matrix(states: np.ndarray, local: np.ndarray, v: np.ndarray, cost: n
                         z += 1
                 else:
                     rhs[j] += w * prob[k] * v[t]
+        # the row's entries in increasing column order (insertion sort: rows are short), the
+        # canonical form SuperLU is handed without SciPy's checks (_linalg.superlu_csc), as
+        # SciPy's own splu sorted them (in place, in these arrays) before
+        for a in range(row_start + 1, z):
+            ci = indices[a]
+            cd = data[a]
+            b = a - 1
+            while b >= row_start and indices[b] > ci:
+                indices[b + 1] = indices[b]
+                data[b + 1] = data[b]
+                b -= 1
+            indices[b + 1] = ci
+            data[b + 1] = cd
         indptr[j + 1] = z
     return indptr, indices[:z].copy(), data[:z].copy(), rhs
 
@@ -240,8 +253,7 @@ def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray,
     witness, elevators.a-11-9's best case took 2-7 evaluations on each of ten 234-state
     components.
     """
-    import scipy.sparse as sp
-    import scipy.sparse.linalg as spla
+    from jostle.analysis._linalg import superlu_csc
 
     arr = _cached_arrays(ind)
     states = np.asarray(states, dtype=np.int64)
@@ -263,8 +275,7 @@ def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray,
                                                     arr[1], arr[2], arr[3], arr[5], arr[6],
                                                     arr[7])
         # the CSR arrays of I - P read as CSC are its transpose: factor that, solve with trans
-        At = sp.csc_array((data, indices, indptr), shape=(k, k))
-        lu = spla.splu(At, permc_spec=spec)
+        lu = superlu_csc(k, data, indices, indptr, spec)
         if lu.nnz > NATURAL_FILL * len(data):  # much fill: order the next ones
             spec = "MMD_AT_PLUS_A"
         y = lu.solve(rhs, trans="T")

@@ -14,7 +14,40 @@ from jostle.induced import InducedModel
 
 __all__ = ["BandedLU", "StackedRows", "banded_lu", "chain_matrix", "csr_rows", "factorize",
            "segment_argbest", "solve_exact", "solve_exact_sparse", "solve_transient",
-           "triangular_lu"]
+           "superlu_csc", "triangular_lu"]
+
+
+try:  # SciPy's SuperLU entry point, under its public splu (checks and conversions around it)
+    from scipy.sparse.linalg._dsolve._superlu import gstrf as _gstrf
+except ImportError:  # pragma: no cover - another SciPy layout: the public function
+    _gstrf = None
+
+
+def superlu_csc(n: int, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray,
+                permc_spec: str) -> Any:
+    """SuperLU of the ``n x n`` CSC matrix ``(data, indices, indptr)``, already canonical
+    (float64, sorted indices, no duplicates), as ``scipy.sparse.linalg.splu`` gives it.
+
+    The factorisation itself is SciPy's (its private ``gstrf``, with the options ``splu``
+    passes); skipped are the checks and conversions ``splu`` makes around it (a sparse
+    array's construction and format check, the duplicate sum, the index casts' checks):
+    about 0.13 ms per call, measured against a 0.06 ms factorisation of a 58-state
+    component, and consensus.4-2's best case factors 65 such components.  Falls back to
+    ``splu`` where that entry point is missing or refuses the call.
+    """
+    if _gstrf is not None:
+        opts: dict[str, Any] = {"DiagPivotThresh": None, "ColPerm": permc_spec,
+                                "PanelSize": None, "Relax": None}
+        if permc_spec == "NATURAL":
+            opts["SymmetricMode"] = True  # as splu: no column permutation
+        try:
+            return _gstrf(n, len(data), np.ascontiguousarray(data, dtype=np.float64),
+                          indices.astype(np.intc), indptr.astype(np.intc),
+                          csc_construct_func=sp.csc_array, ilu=False, options=opts)
+        except TypeError:  # pragma: no cover - a changed private signature
+            pass
+    return spla.splu(sp.csc_array((data, indices, indptr), shape=(n, n)),
+                     permc_spec=permc_spec)
 
 
 def csr_rows(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray, sel: np.ndarray,
