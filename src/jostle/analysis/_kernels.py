@@ -750,6 +750,11 @@ def warm() -> None:
              w_val, pair_ptr, row_ptr, succ, prob)
     _proper(first, np.array([0, -1], i64), sc_ptr[:-1].copy(), pair_ptr[:-1].copy(), w_ptr,
             w_idx, w_val, row_ptr, succ, prob)
+    from jostle.analysis._kernels_pi import _greedy_if_proper
+
+    _greedy_if_proper(first, np.array([0, -1], i64), v, True, sc_ptr[:-1].copy(),
+                      pair_ptr[:-1].copy(), sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr,
+                      succ, prob)
     _greedy(2, F, v, one_c, True, True, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ,
             prob, sc_ptr[:-1].copy(), pair_ptr[:-1].copy(), np.zeros(2), np.zeros(2))
     from jostle.analysis._kernels_layout import warm as warm_layout

@@ -232,6 +232,80 @@ def _proper(states: np.ndarray, local: np.ndarray, sc_choice: np.ndarray,
     return tail == m
 
 
+@_njit(cache=True, nogil=True, error_model="numpy")
+def _greedy_if_proper(states: np.ndarray, local: np.ndarray, v: np.ndarray, maximize: bool,
+                      sc_choice: np.ndarray, row_choice: np.ndarray, sc_ptr: np.ndarray,
+                      w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray,
+                      pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
+                      prob: np.ndarray) -> bool:
+    """The greedy policy w.r.t. ``v`` on the component, kept where it leaves the component
+    almost surely (:func:`_proper`), else the given one restored; True when kept.
+
+    In place on the component's entries only (its states' sensor choices, the pairs they
+    execute), so no copy of the model-sized choice arrays is made: two copies and two writes
+    back cost 40 us per component on consensus.4-2 (22 656 states, 65 components).
+    """
+    m = len(states)
+    n_p = 0
+    for j in range(m):
+        s = states[j]
+        for c in range(sc_ptr[s], sc_ptr[s + 1]):
+            n_p += w_ptr[c + 1] - w_ptr[c]
+    sc_old = np.empty(m, dtype=np.int64)
+    p_at = np.empty(n_p, dtype=np.int64)
+    p_old = np.empty(n_p, dtype=np.int64)
+    z = 0
+    for j in range(m):
+        s = states[j]
+        sc_old[j] = sc_choice[s]
+        for c in range(sc_ptr[s], sc_ptr[s + 1]):
+            for e in range(w_ptr[c], w_ptr[c + 1]):
+                p_at[z] = w_idx[e]
+                p_old[z] = row_choice[w_idx[e]]
+                z += 1
+    _improve(states, v, maximize, sc_choice, row_choice, sc_ptr, w_ptr, w_idx, w_val, pair_ptr,
+             row_ptr, succ, prob)
+    if _proper(states, local, sc_choice, row_choice, w_ptr, w_idx, w_val, row_ptr, succ, prob):
+        return True
+    for j in range(m):
+        sc_choice[states[j]] = sc_old[j]
+    for q in range(n_p - 1, -1, -1):
+        row_choice[p_at[q]] = p_old[q]
+    return False
+
+
+def _scratch_local(ind: Any) -> np.ndarray:
+    """A model-sized position array, all -1, kept on the model: a component sets its states'
+    positions and clears them when done (its allocation cost 16 us per component)."""
+    got = getattr(ind, "_kernel_local", None)
+    if got is None or len(got) != ind.n_states:
+        got = np.full(ind.n_states, -1, dtype=np.int64)
+        try:
+            object.__setattr__(ind, "_kernel_local", got)
+        except (AttributeError, TypeError):  # pragma: no cover - slotted models
+            pass
+    return got
+
+
+def _cost_vector(ind: Any, cost: float | np.ndarray) -> np.ndarray:
+    """:func:`jostle.analysis._kernels._cost`, a scalar's vector kept on the model (the kernels
+    never write it)."""
+    if np.ndim(cost) != 0:
+        return _cost(cost, ind.n_states)
+    key = float(cost)
+    got = getattr(ind, "_kernel_costs", None)
+    if got is None:
+        got = {}
+        try:
+            object.__setattr__(ind, "_kernel_costs", got)
+        except (AttributeError, TypeError):  # pragma: no cover - slotted models
+            return _cost(cost, ind.n_states)
+    vec = got.get(key)
+    if vec is None:
+        vec = got[key] = _cost(key, ind.n_states)
+    return vec
+
+
 def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray,
                                cost: float | np.ndarray, *,
                                maximize: bool, sc_choice: np.ndarray, row_choice: np.ndarray,
@@ -253,22 +327,32 @@ def component_policy_iteration(ind: Any, states: np.ndarray, v: np.ndarray,
     witness, elevators.a-11-9's best case took 2-7 evaluations on each of ten 234-state
     components.
     """
-    from jostle.analysis._linalg import superlu_csc
-
     arr = _cached_arrays(ind)
     states = np.asarray(states, dtype=np.int64)
+    local = _scratch_local(ind)
+    local[states] = np.arange(len(states))
+    try:
+        return _component_pi(ind, arr, states, local, v, _cost_vector(ind, cost),
+                             maximize=maximize, sc_choice=sc_choice, row_choice=row_choice,
+                             max_iter=max_iter, greedy_start=greedy_start,
+                             residual_below=residual_below, greedy_if_proper=greedy_if_proper)
+    finally:
+        local[states] = -1
+
+
+def _component_pi(ind: Any, arr: tuple[np.ndarray, ...], states: np.ndarray,
+                  local: np.ndarray, v: np.ndarray, cv: np.ndarray, *, maximize: bool,
+                  sc_choice: np.ndarray, row_choice: np.ndarray, max_iter: int,
+                  greedy_start: bool, residual_below: float | None, greedy_if_proper: bool
+                  ) -> tuple[np.ndarray, int]:
+    """:func:`component_policy_iteration` with the component's positions set in ``local``."""
+    from jostle.analysis._linalg import superlu_csc
+
     k = len(states)
-    local = np.full(ind.n_states, -1, dtype=np.int64)
-    local[states] = np.arange(k)
     if greedy_start:  # greedy w.r.t. the values the sweeps reached (every policy proper here)
         _improve(states, v, bool(maximize), sc_choice, row_choice, *arr)
     elif greedy_if_proper:
-        sc_g, rows_g = sc_choice.copy(), row_choice.copy()
-        _improve(states, v, bool(maximize), sc_g, rows_g, *arr)
-        if _proper(states, local, sc_g, rows_g, arr[1], arr[2], arr[3], arr[5], arr[6], arr[7]):
-            sc_choice[:] = sc_g
-            row_choice[:] = rows_g
-    cv = _cost(cost, ind.n_states)
+        _greedy_if_proper(states, local, v, bool(maximize), sc_choice, row_choice, *arr)
     spec = FIRST_ORDERING
     for it in range(1, max_iter + 1):
         indptr, indices, data, rhs = _policy_matrix(states, local, v, cv, sc_choice, row_choice,
