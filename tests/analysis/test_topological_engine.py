@@ -530,6 +530,24 @@ def test_simple_attractor_matches_the_generic_levels(seed: int) -> None:
             assert joined.any()
             jp = ind.W.indices[ind.sc_ptr[:-1][joined]]  # the pair each joined state executes
             np.testing.assert_array_equal(a[3][jp], b[3][jp])
+        # the levels given as flags (_attractor_levels -> _simple_attractor on these models):
+        # every combination against the generic levels with the counts made from the flags
+        arr = _kernels_qual._cached_arrays(ind)
+        for flags in np.ndindex(2, 2, 2, 2):
+            fl = tuple(bool(f) for f in flags)
+            target = rng.random(n) < 0.05
+            target[0] = True
+            ok = rng.random(n) < 0.9
+            needs = [_kernels_qual._need(x, f) for x, f in zip((arr[5], arr[4], arr[1], arr[0]),
+                                                               fl)]
+            a = _kernels_qual._attractor_levels(n, target.copy(), ok, *rev, arr[5], arr[4],
+                                                arr[1], arr[0], *fl)
+            b = _kernels_qual._attractor(n, target.copy(), ok, *generic, *needs)
+            for x, y in zip(a[:3], b[:3]):
+                np.testing.assert_array_equal(x, y, err_msg=str(fl))
+            joined = b[1] > 0
+            jp = ind.W.indices[ind.sc_ptr[:-1][joined]]
+            np.testing.assert_array_equal(a[3][jp], b[3][jp], err_msg=str(fl))
 
 
 @pytest.mark.parametrize("seed", range(4))

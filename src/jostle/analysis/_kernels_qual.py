@@ -55,7 +55,8 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
     n_pairs = len(pair_need)
     simple = len(pair_st) > 0
     # every row and pair needs one (reachability, "any"): no counters (see above)
-    reach = simple and (row_need == 1).all() and (pair_need == 1).all()
+    rows_one = (row_need == 1).all()  # a row holds at its first successor in the set
+    reach = simple and rows_one and (pair_need == 1).all()
     # ... and each state's pair is the state itself (a DRN file's adversary): one lookup per
     # edge (the pair witness is then kept only for the states that join)
     ident = reach and n_pairs == n
@@ -64,7 +65,8 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
             if pair_st[p] != p:
                 ident = False
                 break
-    row_cnt = np.zeros(0 if reach else n_rows, dtype=np.int64)
+    row_cnt = np.zeros(0 if reach or rows_one else n_rows, dtype=np.int64)
+    row_hit = np.zeros(n_rows if rows_one and not reach else 0, dtype=np.bool_)
     pair_cnt = np.zeros(0 if reach else n_pairs, dtype=np.int64)
     sc_cnt = np.zeros(0 if simple else len(sc_need), dtype=np.int64)
     st_cnt = np.zeros(0 if simple else n, dtype=np.int64)
@@ -72,6 +74,10 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
     pair_w = np.full(n_pairs, -1, dtype=np.int64)
     sc_w = np.full(n, -1, dtype=np.int64)
     queue = np.empty(n, dtype=np.int64)
+    # simple: whether a state may still join once its pair completes, in one array (one
+    # random access per edge instead of four: the possible set of wlan.2-0, 57 164 reverse
+    # edges, 1.4-1.6x faster on five QVBS models, measured)
+    avail = np.empty(n if simple else 0, dtype=np.bool_)
     head = 0
     tail = 0
     for s in range(n):
@@ -79,6 +85,8 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
             rank[s] = 0
             queue[tail] = s
             tail += 1
+        if simple:
+            avail[s] = (ok[s] and not inside[s] and sc_need[s] == 1 and st_need[s] == 1)
     while head < tail:
         x = queue[head]
         head += 1
@@ -86,8 +94,9 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
             for e in range(rt_ptr[x], rt_ptr[x + 1]):
                 r = rt_idx[e]
                 s = row_pair[r]
-                if inside[s] or not ok[s] or sc_need[s] != 1 or st_need[s] != 1:
+                if not avail[s]:
                     continue
+                avail[s] = False
                 pair_w[s] = r
                 tail = _join(s, s, x, inside, rank, sc_w, queue, tail)
             continue
@@ -99,9 +108,14 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
                     continue
                 pair_w[p] = r
             else:
-                row_cnt[r] += 1
-                if row_cnt[r] != row_need[r]:
-                    continue
+                if rows_one:  # a flag per row, not a count (8x less memory to miss in)
+                    if row_hit[r]:
+                        continue
+                    row_hit[r] = True
+                else:
+                    row_cnt[r] += 1
+                    if row_cnt[r] != row_need[r]:
+                        continue
                 p = row_pair[r]
                 if pair_w[p] < 0:
                     pair_w[p] = r
@@ -110,8 +124,8 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
                     continue
             if simple:
                 s = pair_st[p]
-                if (s >= 0 and sc_need[s] == 1 and st_need[s] == 1 and ok[s]
-                        and not inside[s]):
+                if s >= 0 and avail[s]:
+                    avail[s] = False
                     tail = _join(s, s, x, inside, rank, sc_w, queue, tail)
                 continue
             for f in range(wt_ptr[p], wt_ptr[p + 1]):
@@ -155,9 +169,78 @@ def _attractor_levels(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.nda
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_attractor` with each level's count ("all": its size, "any": 1) made here from the
     structure (no allowed-choice masks): one call instead of NumPy's four count arrays."""
+    if len(pair_st) > 0:
+        return _simple_attractor(n, inside, ok, rt_ptr, rt_idx, row_pair, pair_st, row_ptr,
+                                 pair_ptr, row_all, pair_all)
     return _attractor(n, inside, ok, rt_ptr, rt_idx, row_pair, wt_ptr, wt_idx, sc_state,
                       pair_st, _need(row_ptr, row_all), _need(pair_ptr, pair_all),
                       _need(w_ptr, sc_all), _need(sc_ptr, st_all))
+
+
+@_njit(cache=True, nogil=True, error_model="numpy")
+def _simple_attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
+                      rt_idx: np.ndarray, row_pair: np.ndarray, pair_st: np.ndarray,
+                      row_ptr: np.ndarray, pair_ptr: np.ndarray, row_all: bool, pair_all: bool
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_attractor` on a simple model (``pair_st``: one sensor choice per state executing
+    one pair), the levels' counts given as flags: a sensor choice and a state then hold with
+    their one pair whatever their flags, so only rows and pairs count, each by a flag ("any")
+    or a countdown ("all"), and a state may join while ``avail`` (one array: in ``ok``, not
+    in yet).  The same events in the same order as :func:`_attractor`, so the same set, ranks
+    and witnesses (tests), with fewer arrays to allocate and miss in: the Pmin > 0 set of
+    wlan.2-0 (57 164 reverse edges) 1.26 -> 0.65 ms, measured.
+    """
+    n_rows = len(row_ptr) - 1
+    n_pairs = len(pair_ptr) - 1
+    row_left = np.empty(n_rows if row_all else 0, dtype=np.int64)
+    for r in range(len(row_left)):
+        row_left[r] = row_ptr[r + 1] - row_ptr[r]
+    row_hit = np.zeros(0 if row_all else n_rows, dtype=np.bool_)
+    pair_left = np.empty(n_pairs if pair_all else 0, dtype=np.int64)
+    for p in range(len(pair_left)):
+        pair_left[p] = pair_ptr[p + 1] - pair_ptr[p]
+    rank = np.full(n, -1, dtype=np.int64)
+    pair_w = np.full(n_pairs, -1, dtype=np.int64)
+    sc_w = np.full(n, -1, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int64)
+    avail = np.empty(n, dtype=np.bool_)
+    tail = 0
+    for s in range(n):
+        avail[s] = ok[s] and not inside[s]
+        if inside[s]:
+            rank[s] = 0
+            queue[tail] = s
+            tail += 1
+    head = 0
+    while head < tail:
+        x = queue[head]
+        head += 1
+        for e in range(rt_ptr[x], rt_ptr[x + 1]):
+            r = rt_idx[e]
+            if row_all:
+                row_left[r] -= 1
+                if row_left[r] != 0:
+                    continue
+            else:
+                if row_hit[r]:
+                    continue
+                row_hit[r] = True
+            p = row_pair[r]
+            if pair_all:
+                if pair_w[p] < 0:
+                    pair_w[p] = r
+                pair_left[p] -= 1
+                if pair_left[p] != 0:
+                    continue
+            else:
+                if pair_w[p] >= 0:
+                    continue
+                pair_w[p] = r
+            s = pair_st[p]
+            if s >= 0 and avail[s]:
+                avail[s] = False
+                tail = _join(s, s, x, inside, rank, sc_w, queue, tail)
+    return inside, rank, sc_w, pair_w
 
 
 @_njit(cache=True, nogil=True, error_model="numpy", inline="always")
