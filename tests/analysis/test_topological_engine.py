@@ -633,3 +633,43 @@ def test_component_improvement_switches_sensor_choices(maximize: bool) -> None:
                     ro([0, 1, 2, 3, 4]), ro([0, 1, 2, 3]), ro([1.0] * 4, np.float64),
                     ro([0, 1, 2, 3, 4]), ro([0, 1, 2, 3, 4]), ro([1, 2, 1, 2]),
                     ro([1.0] * 4, np.float64)) == 0
+
+
+def test_reverse_arrays_detect_simple_models_and_their_pairs() -> None:
+    # _kernels_qual._reverse_arrays: the two transposes (SciPy's), and pair_st (per pair the
+    # state whose one sensor choice executes it with weight 1) exactly on simple models
+    import scipy.sparse as sp
+
+    from jostle.analysis import _kernels_qual
+    from jostle.induced import InducedModel
+    from jostle.strategy.tabular import StationaryStrategy
+
+    pytest.importorskip("numba")
+    for seed in range(4):
+        task = _chain_task(seed, n=120)
+        m = task.model
+        n = task.n_states
+        rows = np.flatnonzero(~task.goal)
+        first = induce(task, StationaryStrategy("first", "state", sp.csr_array(
+            (np.ones(len(rows)), (rows, np.zeros(len(rows)))), shape=(n, m.n_actions))))
+        pooled = InducedModel(task, "pooled", m.rows_pooled(),
+                              sp.csr_array((np.ones(n), np.arange(n), np.arange(n + 1)),
+                                           shape=(n, n)),
+                              np.arange(n + 1, dtype=np.int64), task.goal, task.start)
+        mixed = induce(task, uniform(task))  # two actions at some states: weights 1/2
+        for ind, simple in ((first, True), (pooled, True), (mixed, False)):
+            rev = _kernels_qual._reverse(ind)
+            mm = ind.model
+            R = sp.csr_array((np.ones(len(mm.succ)), mm.succ, mm.row_ptr),
+                             shape=(mm.n_rows, n)).T.tocsr()
+            np.testing.assert_array_equal(rev[0], R.indptr)
+            np.testing.assert_array_equal(rev[1], R.indices)
+            WT = sp.csr_array(ind.W).T.tocsr()
+            np.testing.assert_array_equal(rev[3], WT.indptr)
+            np.testing.assert_array_equal(rev[4], WT.indices)
+            if simple:
+                want = np.full(mm.n_pairs, -1)
+                want[ind.W.indices] = np.arange(n)
+                np.testing.assert_array_equal(rev[6], want)
+            else:
+                assert len(rev[6]) == 0

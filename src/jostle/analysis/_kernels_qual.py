@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from jostle.analysis._kernels import _cached_arrays, _njit, _w, ro
+from jostle.analysis._kernels import _cached_arrays, _njit, _w, is_simple, ro
 
 __all__ = ["attractor", "attractor_levels", "first_safe_rows", "prob1e", "warm"]
 
@@ -252,37 +252,42 @@ def _need(ptr: np.ndarray, every: bool) -> np.ndarray:
 
 
 
+@_njit(cache=True, nogil=True, error_model="numpy")
+def _reverse_arrays(n: int, n_pairs: int, row_ptr: np.ndarray, succ: np.ndarray,
+                    sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray,
+                    w_val: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(rows by successor, sensor choices by pair, ``pair_st``) in one call: the two
+    transposes of :func:`_transpose`, and ``pair_st`` when the model is simple (one sensor choice
+    per state, its index the state's, executing one pair with weight 1; else empty), which
+    took three NumPy comparisons and a scatter."""
+    rt_ptr, rt_idx = _transpose(n, row_ptr, succ)
+    wt_ptr, wt_idx = _transpose(n_pairs, w_ptr, w_idx)
+    simple = is_simple(sc_ptr, w_ptr, w_val)
+    pair_st = np.full(n_pairs if simple else 0, -1, dtype=np.int64)
+    if simple:
+        for s in range(n):
+            pair_st[w_idx[s]] = s
+    return rt_ptr, rt_idx, wt_ptr, wt_idx, pair_st
+
+
 def _reverse(ind: Any) -> tuple[np.ndarray, ...]:
     """The attractor's reverse arrays (states -> rows having them as successor, row -> pair,
-    pairs -> sensor choices executing them, sensor choice -> state), kept on the model: the
-    transposes by :func:`_transpose` (about 10 us against SciPy's 100 us each on 10^3 states)."""
+    pairs -> sensor choices executing them, sensor choice -> state, and ``pair_st`` of
+    :func:`_attractor`), kept on the model: :func:`_reverse_arrays` (transposes by counting
+    sort, about 10 us against SciPy's 100 us each on 10^3 states)."""
     got = getattr(ind, "_kernel_reverse", None)
     if got is None:
         m = ind.model
         arr = _cached_arrays(ind)
-        rt_ptr, rt_idx = _transpose(ind.n_states, arr[5], arr[6])
-        wt_ptr, wt_idx = _transpose(m.n_pairs, arr[1], arr[2])
+        rt_ptr, rt_idx, wt_ptr, wt_idx, pair_st = _reverse_arrays(
+            ind.n_states, m.n_pairs, arr[5], arr[6], arr[0], arr[1], arr[2], arr[3])
         got = (ro(rt_ptr), ro(rt_idx), ro(m.row_pair, np.int64), ro(wt_ptr), ro(wt_idx),
-               ro(ind.sc_state, np.int64), ro(_simple_pairs(ind, arr), np.int64))
+               ro(ind.sc_state, np.int64), ro(pair_st))
         try:
             object.__setattr__(ind, "_kernel_reverse", got)
         except (AttributeError, TypeError):  # pragma: no cover - slotted models
             pass
     return got
-
-
-def _simple_pairs(ind: Any, arr: tuple[np.ndarray, ...]) -> np.ndarray:
-    """``pair_st`` of :func:`_attractor`: per pair the state whose one sensor choice executes
-    it with weight 1 (-1: none), when every state has one such choice; else empty."""
-    sc_ptr, w_ptr, w_idx, w_val = arr[0], arr[1], arr[2], arr[3]
-    n = ind.n_states
-    if not (len(sc_ptr) == n + 1 and len(w_ptr) == n + 1 and len(w_idx) == n
-            and (sc_ptr == np.arange(n + 1)).all() and (w_ptr == np.arange(n + 1)).all()
-            and (w_val == 1.0).all()):
-        return np.zeros(0, dtype=np.int64)
-    out = np.full(ind.model.n_pairs, -1, dtype=np.int64)
-    out[w_idx] = np.arange(n)
-    return out
 
 
 def attractor(ind: Any, target: np.ndarray, ok: np.ndarray, row_need: np.ndarray,
@@ -529,6 +534,7 @@ def warm(sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, pair_ptr: np.
     one = np.ones(2, i64)
     rt_ptr, rt_idx = _transpose(2, row_ptr, succ)
     wt_ptr, wt_idx = _transpose(2, w_ptr, w_idx)
+    _reverse_arrays(2, 2, row_ptr, succ, sc_ptr, w_ptr, w_idx, ro([1.0, 1.0], np.float64))
     rev = (ro(rt_ptr), ro(rt_idx), ro([0, 1], i64), ro(wt_ptr), ro(wt_idx), ro([0, 1], i64),
            ro(np.zeros(0, i64)))
     goal = np.array([False, True])
