@@ -541,10 +541,18 @@ def test_simple_attractor_matches_the_generic_levels(seed: int) -> None:
             needs = [_kernels_qual._need(x, f) for x, f in zip((arr[5], arr[4], arr[1], arr[0]),
                                                                fl)]
             a = _kernels_qual._attractor_levels(n, target.copy(), ok, *rev, arr[5], arr[4],
-                                                arr[1], arr[0], *fl)
+                                                arr[1], arr[0], *fl, False, arr[6], arr[2])
             b = _kernels_qual._attractor(n, target.copy(), ok, *generic, *needs)
             for x, y in zip(a[:3], b[:3]):
                 np.testing.assert_array_equal(x, y, err_msg=str(fl))
+            # seeded from the states that may join (the complement of a small set as target):
+            # the same set; ranks 0 exactly on the target, positive on the rest of the set
+            for tgt in (target, ~target):
+                c = _kernels_qual._attractor_levels(n, tgt.copy(), ok, *rev, arr[5], arr[4],
+                                                    arr[1], arr[0], *fl, True, arr[6], arr[2])
+                d = _kernels_qual._attractor(n, tgt.copy(), ok, *generic, *needs)
+                np.testing.assert_array_equal(c[0], d[0], err_msg=str(fl))
+                assert ((c[1] == 0) == tgt).all() and (c[1][c[0] & ~tgt] > 0).all()
             joined = b[1] > 0
             jp = ind.W.indices[ind.sc_ptr[:-1][joined]]
             np.testing.assert_array_equal(a[3][jp], b[3][jp], err_msg=str(fl))

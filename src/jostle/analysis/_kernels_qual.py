@@ -165,13 +165,15 @@ def _attractor_levels(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.nda
                       wt_idx: np.ndarray, sc_state: np.ndarray, pair_st: np.ndarray,
                       row_ptr: np.ndarray,
                       pair_ptr: np.ndarray, w_ptr: np.ndarray, sc_ptr: np.ndarray,
-                      row_all: bool, pair_all: bool, sc_all: bool, st_all: bool
+                      row_all: bool, pair_all: bool, sc_all: bool, st_all: bool,
+                      may_seed: bool, succ: np.ndarray, w_idx: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_attractor` with each level's count ("all": its size, "any": 1) made here from the
-    structure (no allowed-choice masks): one call instead of NumPy's four count arrays."""
+    structure (no allowed-choice masks): one call instead of NumPy's four count arrays.
+    ``may_seed``: see :func:`_simple_attractor` (simple models only)."""
     if len(pair_st) > 0:
         return _simple_attractor(n, inside, ok, rt_ptr, rt_idx, row_pair, pair_st, row_ptr,
-                                 pair_ptr, row_all, pair_all)
+                                 pair_ptr, row_all, pair_all, may_seed, succ, w_idx)
     return _attractor(n, inside, ok, rt_ptr, rt_idx, row_pair, wt_ptr, wt_idx, sc_state,
                       pair_st, _need(row_ptr, row_all), _need(pair_ptr, pair_all),
                       _need(w_ptr, sc_all), _need(sc_ptr, st_all))
@@ -180,7 +182,8 @@ def _attractor_levels(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.nda
 @_njit(cache=True, nogil=True, error_model="numpy")
 def _simple_attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
                       rt_idx: np.ndarray, row_pair: np.ndarray, pair_st: np.ndarray,
-                      row_ptr: np.ndarray, pair_ptr: np.ndarray, row_all: bool, pair_all: bool
+                      row_ptr: np.ndarray, pair_ptr: np.ndarray, row_all: bool, pair_all: bool,
+                      may_seed: bool, succ: np.ndarray, w_idx: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_attractor` on a simple model (``pair_st``: one sensor choice per state executing
     one pair), the levels' counts given as flags: a sensor choice and a state then hold with
@@ -189,6 +192,15 @@ def _simple_attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.nda
     in yet).  The same events in the same order as :func:`_attractor`, so the same set, ranks
     and witnesses (tests), with fewer arrays to allocate and miss in: the Pmin > 0 set of
     wlan.2-0 (57 164 reverse edges) 1.26 -> 0.65 ms, measured.
+
+    With ``may_seed`` (the caller reads the set only, not the ranks; ``succ`` and ``w_idx``
+    given) and fewer states that may join than targets, the targets are not expanded one by
+    one: each state that may join counts its rows' successors in the target (a forward pass
+    over its own rows), which gives every counter the value the targets' reverse edges would,
+    and the work list starts from the states that join there.  The set is the same least
+    fixpoint; the ranks are then layers from those states, not from the target.  On
+    complements of small sets (the states leaving Prob1E's candidate set, an end-component
+    test of the maybe states) this scans the few states' rows instead of the whole model's.
     """
     n_rows = len(row_ptr) - 1
     n_pairs = len(pair_ptr) - 1
@@ -204,43 +216,77 @@ def _simple_attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.nda
     sc_w = np.full(n, -1, dtype=np.int64)
     queue = np.empty(n, dtype=np.int64)
     avail = np.empty(n, dtype=np.bool_)
-    tail = 0
+    n_avail = 0
     for s in range(n):
         avail[s] = ok[s] and not inside[s]
+        if avail[s]:
+            n_avail += 1
         if inside[s]:
             rank[s] = 0
-            queue[tail] = s
-            tail += 1
+    tail = 0
+    if may_seed and n_avail < n - n_avail and len(w_idx) == n:
+        target = inside.copy()
+        for s in range(n):
+            if not avail[s]:
+                continue
+            p = w_idx[s]
+            for r in range(pair_ptr[p], pair_ptr[p + 1]):
+                hits = 0
+                for k in range(row_ptr[r], row_ptr[r + 1]):
+                    if target[succ[k]]:
+                        hits += 1
+                if hits > 0 and _row_event(r, p, hits, row_all, pair_all, row_left, row_hit,
+                                           pair_left, pair_w) and avail[s]:
+                    avail[s] = False
+                    inside[s] = True
+                    rank[s] = 1
+                    sc_w[s] = s
+                    queue[tail] = s
+                    tail += 1
+    else:
+        for s in range(n):
+            if inside[s]:
+                queue[tail] = s
+                tail += 1
     head = 0
     while head < tail:
         x = queue[head]
         head += 1
         for e in range(rt_ptr[x], rt_ptr[x + 1]):
             r = rt_idx[e]
-            if row_all:
-                row_left[r] -= 1
-                if row_left[r] != 0:
-                    continue
-            else:
-                if row_hit[r]:
-                    continue
-                row_hit[r] = True
             p = row_pair[r]
-            if pair_all:
-                if pair_w[p] < 0:
-                    pair_w[p] = r
-                pair_left[p] -= 1
-                if pair_left[p] != 0:
-                    continue
-            else:
-                if pair_w[p] >= 0:
-                    continue
-                pair_w[p] = r
+            if not _row_event(r, p, 1, row_all, pair_all, row_left, row_hit, pair_left, pair_w):
+                continue
             s = pair_st[p]
             if s >= 0 and avail[s]:
                 avail[s] = False
                 tail = _join(s, s, x, inside, rank, sc_w, queue, tail)
     return inside, rank, sc_w, pair_w
+
+
+@_njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _row_event(r: int, p: int, hits: int, row_all: bool, pair_all: bool,
+               row_left: np.ndarray, row_hit: np.ndarray, pair_left: np.ndarray,
+               pair_w: np.ndarray) -> bool:
+    """``hits`` successors of row ``r`` (of pair ``p``) joined the set: whether the pair holds
+    now, for the first time (:func:`_simple_attractor`'s counters)."""
+    if row_all:
+        row_left[r] -= hits
+        if row_left[r] != 0:
+            return False
+    else:
+        if row_hit[r]:
+            return False
+        row_hit[r] = True
+    if pair_all:
+        if pair_w[p] < 0:
+            pair_w[p] = r
+        pair_left[p] -= 1
+        return pair_left[p] == 0
+    if pair_w[p] >= 0:
+        return False
+    pair_w[p] = r
+    return True
 
 
 @_njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -300,13 +346,16 @@ def attractor(ind: Any, target: np.ndarray, ok: np.ndarray, row_need: np.ndarray
 
 
 def attractor_levels(ind: Any, target: np.ndarray, ok: np.ndarray, *, row_all: bool,
-                     pair_all: bool, sc_all: bool, st_all: bool
+                     pair_all: bool, sc_all: bool, st_all: bool, ranks: bool = True
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`attractor` with the levels' counts given as "all" (True) or "any" (False)."""
+    """:func:`attractor` with the levels' counts given as "all" (True) or "any" (False);
+    ``ranks`` False when the caller reads only the set (the ranks may then not be
+    breadth-first from the target: :func:`_simple_attractor`)."""
     arr = _cached_arrays(ind)
     return _attractor_levels(ind.n_states, _w(target, np.bool_), _w(ok, np.bool_),
                              *_reverse(ind), arr[5], arr[4], arr[1], arr[0], bool(row_all),
-                             bool(pair_all), bool(sc_all), bool(st_all))
+                             bool(pair_all), bool(sc_all), bool(st_all), not ranks, arr[6],
+                             arr[2])
 
 
 
@@ -371,8 +420,13 @@ def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np
     rounds = 0
     while max_rounds < 0 or rounds < max_rounds:
         rounds += 1
-        out, _, _, _ = _attractor(n, ~u, not_goal, rt_ptr, rt_idx, row_pair, wt_ptr, wt_idx,
-                                  sc_state, pair_st, ones_rows, pair_all, ones_sc, st_all)
+        if len(pair_st) > 0:  # the complement's attractor from the few states it may take
+            out, _, _, _ = _simple_attractor(n, ~u, not_goal, rt_ptr, rt_idx, row_pair, pair_st,
+                                             row_ptr, pair_ptr, False, True, True, succ, w_idx)
+        else:
+            out, _, _, _ = _attractor(n, ~u, not_goal, rt_ptr, rt_idx, row_pair, wt_ptr,
+                                      wt_idx, sc_state, pair_st, ones_rows, pair_all, ones_sc,
+                                      st_all)
         for s in range(n):
             if out[s]:
                 u[s] = False
@@ -539,8 +593,9 @@ def warm(sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, pair_ptr: np.
            ro(np.zeros(0, i64)))
     goal = np.array([False, True])
     _attractor(2, goal.copy(), np.ones(2, np.bool_), *rev, one, one, one, one)
-    _attractor_levels(2, goal.copy(), np.ones(2, np.bool_), *rev, row_ptr, pair_ptr, w_ptr,
-                      sc_ptr, True, False, True, False)
+    for seed in (False, True):
+        _attractor_levels(2, goal.copy(), np.ones(2, np.bool_), *rev, row_ptr, pair_ptr, w_ptr,
+                          sc_ptr, True, False, True, False, seed, succ, w_idx)
     ps = ro([0, 1], i64)
     for r0 in (np.zeros(0, i64), np.array([1, 0], i64)):
         _, _, rank, safe_row, sc_safe = _prob1e(2, goal.copy(), np.ones(2, np.bool_), -1,

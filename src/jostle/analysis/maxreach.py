@@ -358,7 +358,8 @@ def _end_component_free(ind: InducedModel, M: np.ndarray) -> bool:
     """
     from jostle.analysis.qualitative import attractor
 
-    att = attractor(ind, ~M, row="any", pair="all", sc="any", state="all", within=M)
+    att = attractor(ind, ~M, row="any", pair="all", sc="any", state="all", within=M,
+                    ranks=False)
     return bool(att.inside[M].all())
 
 

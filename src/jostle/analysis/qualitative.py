@@ -72,6 +72,7 @@ def attractor(
     allowed_rows: np.ndarray | None = None,
     allowed_sc: np.ndarray | None = None,
     witness: bool = False,
+    ranks: bool = True,
 ) -> _Attractor:
     """Least fixpoint X ⊇ target of the level conditions ("any"/"all" at each level).
 
@@ -80,12 +81,14 @@ def attractor(
     hold (and it is allowed); a state joins X (if ``within``) when any/all of its sensor choices
     hold.  ``rank`` ranks X (0 for the target, -1 outside): every state of X meets the conditions
     through states of smaller rank (the layer at which it joined, or, on the fast path, its
-    support-graph distance).
+    support-graph distance).  With ``ranks`` False the caller reads only the set, and the
+    compiled path may compute it from the states that may join rather than from the target
+    (:func:`jostle.analysis._kernels_qual._simple_attractor`); the ranks are then not these.
     """
     if _use_kernels(ind):
         return _attractor_compiled(ind, target, row=row, pair=pair, sc=sc, state=state,
                                    within=within, allowed_rows=allowed_rows,
-                                   allowed_sc=allowed_sc)
+                                   allowed_sc=allowed_sc, ranks=ranks)
     if row == "any" and not witness:
         fast = _attractor_guess(ind, target, pair=pair, sc=sc, state=state, within=within,
                                 allowed_rows=allowed_rows, allowed_sc=allowed_sc)
@@ -140,7 +143,7 @@ def _needs(ind: InducedModel, *, row: str, pair: str, sc: str, state: str,
 
 def _attractor_compiled(ind: InducedModel, target: np.ndarray, *, row: str, pair: str, sc: str,
                         state: str, within: np.ndarray | None, allowed_rows: np.ndarray | None,
-                        allowed_sc: np.ndarray | None) -> _Attractor:
+                        allowed_sc: np.ndarray | None, ranks: bool = True) -> _Attractor:
     """The attractor by the compiled work-list kernel (linear time; breadth-first ranks)."""
     from jostle.analysis import _kernels_qual
 
@@ -149,7 +152,7 @@ def _attractor_compiled(ind: InducedModel, target: np.ndarray, *, row: str, pair
     if allowed_rows is None and allowed_sc is None:  # the counts made inside the kernel
         inside, rank, sc_w, pair_w = _kernels_qual.attractor_levels(
             ind, tgt, ok, row_all=row == "all", pair_all=pair == "all", sc_all=sc == "all",
-            st_all=state == "all")
+            st_all=state == "all", ranks=ranks)
     else:
         needs = _needs(ind, row=row, pair=pair, sc=sc, state=state, allowed_rows=allowed_rows,
                        allowed_sc=allowed_sc)
@@ -329,7 +332,7 @@ class Qualitative:
     def almost_sure(self) -> np.ndarray:
         """Pmin = 1: no adversary reaches a Pmin = 0 state with positive probability."""
         bad = attractor(self._ind, ~self.positive, row="any", pair="any", sc="any",
-                        state="any", within=~self._ind.goal).inside
+                        state="any", within=~self._ind.goal, ranks=False).inside
         return ~bad
 
     @cached_property
