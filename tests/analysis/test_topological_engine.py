@@ -9,6 +9,7 @@ model's size; without numba the module is skipped.
 
 from __future__ import annotations
 
+import itertools
 from typing import Any
 
 import numpy as np
@@ -467,9 +468,14 @@ def test_component_lu_orders_after_heavy_fill(monkeypatch: pytest.MonkeyPatch) -
         ind = induce(task, uniform(task))
         return expected_steps(ind, adversary="best", tol=1e-9).values
 
+    from jostle.analysis.qualitative import Qualitative
+
     with monkeypatch.context() as m:
         m.setattr(_topo, "use_kernels", lambda ind: True)
         m.setattr(_linalg, "superlu_csc", spy)
+        # Tarjan's order as it is: the best case's sweeps otherwise go by the distance to the
+        # goal (_topo.steps), a level order that fills in far less on the grid
+        m.setattr(Qualitative, "possible_distance", property(lambda self: None))
         v = solve()
         got = list(specs)
         m.setattr(_kernels_pi, "FIRST_ORDERING", "MMD_AT_PLUS_A")
@@ -681,3 +687,51 @@ def test_reverse_arrays_detect_simple_models_and_their_pairs() -> None:
                 np.testing.assert_array_equal(rev[6], want)
             else:
                 assert len(rev[6]) == 0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_distance_start_and_order_change_no_value(seed: int) -> None:
+    # the best case's sweeps start from the support-graph distance to the goal and go through
+    # each component by increasing distance (_topo.steps, topological_solve(initial, key)):
+    # the distance is breadth-first (exact on every edge), a sub-solution, and the certified
+    # values are those of the zero start in Tarjan's order
+    from jostle.analysis import _kernels
+    from jostle.analysis.qualitative import qualitative
+
+    pytest.importorskip("numba")
+    task = _chain_task(seed, n=300)
+    ind = induce(task, uniform(task))
+    q = qualitative(ind)
+    d = q.possible_distance
+    m = ind.model
+    src = np.repeat(m.pair_state[m.row_pair], np.diff(m.row_ptr))  # each entry's state
+    inside = d >= 0
+    assert ((d == 0) == (inside & ind.goal)).all()
+    ok = inside[src] & inside[m.succ]
+    assert (d[src][ok] <= 1 + d[m.succ][ok]).all()  # no edge shortens the distance by > 1
+    nearest = np.full(ind.n_states, np.iinfo(np.int64).max)
+    np.minimum.at(nearest, src[ok], d[m.succ][ok])
+    inner = inside & ~ind.goal
+    np.testing.assert_array_equal(d[inner], 1 + nearest[inner])  # and some edge attains it
+    F = q.almost_sure_some & ~ind.goal
+    if True:  # the best case (the worst case's sweeps give up on these chains: stiff)
+        FF, mx = F, False
+        out = np.where(ind.goal, 0.0, np.inf)
+        out[FF] = 0.0
+        base, i0 = _kernels.topological_solve(induce(task, uniform(task)), FF, 1.0, out,
+                                              maximize=mx, stop=1e-10, budget=10**7,
+                                              max_sweeps=10**6)
+        got, i1 = _kernels.topological_solve(induce(task, uniform(task)), FF, 1.0, out,
+                                             maximize=mx, stop=1e-10, budget=10**7,
+                                             max_sweeps=10**6,
+                                             initial=np.maximum(d, 0).astype(float), key=d)
+        assert i0["stiff"] == i1["stiff"] == 0  # (fewer sweeps on these chains or not)
+        np.testing.assert_allclose(got[FF], base[FF], rtol=1e-9)
+    _, order, cp = _kernels._components(ind, F.copy(), _kernels._cached_arrays(ind), d)
+    _, plain, cp2 = _kernels._components(induce(task, uniform(task)), F.copy(),
+                                         _kernels._cached_arrays(ind))
+    np.testing.assert_array_equal(cp, cp2)
+    for a, b in itertools.pairwise(cp):
+        seg, ref = order[a:b], plain[a:b]
+        assert sorted(seg) == sorted(ref)
+        np.testing.assert_array_equal(seg, ref[np.argsort(d[ref], kind="stable")])

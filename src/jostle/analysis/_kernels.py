@@ -573,9 +573,20 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
                       max_sweeps: int = 20_000, budget: int | None = None,
                       big_budget: int = BIG_SWEEP_BUDGET, big: str = "half", stiff: Any = None,
                       row_max: bool | None = None,
-                      arrays: tuple[np.ndarray, ...] | None = None
+                      arrays: tuple[np.ndarray, ...] | None = None,
+                      initial: np.ndarray | None = None, key: np.ndarray | None = None
                       ) -> tuple[np.ndarray, dict[str, int]]:
     """Values on F, component by component in topological order (module docstring).
+
+    ``initial`` (values on F, default 0) is where the sweeps start; it must be a sub-solution
+    (``cost + T v >= v``, as 0 is for costs >= 0) so that they rise monotonically to the
+    value.  It is not used when a component goes to a whole-set engine (``big``), which tells
+    the states not reached yet by their value 0.  ``key`` (an integer per state) orders each
+    component's sweeps, increasing and stably: the distance to the goal sweeps the states
+    near it first, so that a value travels down a chain of near-certain moves in one sweep
+    instead of one state per sweep (the best cases of the QVBS models: 893 sweeps against
+    1 482 on elevators.a-11-9, 4 094 against 8 679 on resource-gathering.200-15-15,
+    measured with ``initial`` the same distance).
 
     ``maximize`` is the direction of the sensor-choice level and ``row_max`` (default: the
     same) that of the row level: a robot minimising over actions against an adversary
@@ -595,13 +606,17 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
     rmax = maximize if row_max is None else row_max
     n = len(arr[0]) - 1
     Fm = _w(F, np.bool_)
-    loop, order, comp_ptr = _components(ind, Fm, arr)
-    v = np.where(Fm, 0.0, outside).astype(np.float64)
+    loop, order, comp_ptr = _components(ind, Fm, arr, key)
+    if initial is not None and big != "none" and len(comp_ptr) > 1:
+        largest = int(np.diff(comp_ptr).max())
+        if big == "all" or (2 * largest >= len(order) and largest >= BIG_MIN):
+            initial = None  # a whole-set engine may take a component: it needs the zeros
+    v = np.where(Fm, 0.0 if initial is None else initial, outside).astype(np.float64)
     cv = _cost(cost, n)
     info = {"components": len(comp_ptr) - 1, "sweeps": 0, "stiff": 0,
             "largest": int(np.diff(comp_ptr).max()) if len(comp_ptr) > 1 else 0}
     # large sets: sweep a copy renumbered in component order (cache-friendly; same values)
-    lay = _layout(ind, Fm, arr, order)
+    lay = _layout(ind, Fm, arr, order, key)
     if lay is None:
         karr, korder, kloop, kF, kv, kc = arr, order, loop, Fm, v, cv
     else:
@@ -642,7 +657,8 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
         start = i + 1
 
 
-def _layout(ind: Any, Fm: np.ndarray, arr: tuple[np.ndarray, ...], order: np.ndarray
+def _layout(ind: Any, Fm: np.ndarray, arr: tuple[np.ndarray, ...], order: np.ndarray,
+            key: np.ndarray | None = None
             ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]] | None:
     """The arrays renumbered in component order (:mod:`._kernels_layout`), or None when F's
     transitions fit the caches (or are too many to copy); kept on the model for the last F, as
@@ -654,12 +670,14 @@ def _layout(ind: Any, Fm: np.ndarray, arr: tuple[np.ndarray, ...], order: np.nda
     if not _kernels_layout.MIN_ENTRIES <= entries <= _kernels_layout.MAX_ENTRIES:
         return None
     return _kept(ind, "_kernel_layout", Fm, arr,
-                 lambda: _kernels_layout.renumbered(arr, order, Fm))
+                 lambda: _kernels_layout.renumbered(arr, order, Fm), key)
 
 
-def _kept(ind: Any, attr: str, Fm: np.ndarray, arr: tuple[np.ndarray, ...], make: Any) -> Any:
-    """``make()``, kept on the model under ``attr`` for the last (F, arrays) it was made for."""
-    key = Fm.tobytes()
+def _kept(ind: Any, attr: str, Fm: np.ndarray, arr: tuple[np.ndarray, ...], make: Any,
+          order_key: np.ndarray | None = None) -> Any:
+    """``make()``, kept on the model under ``attr`` for the last (F, arrays, ordering key) it
+    was made for."""
+    key = Fm.tobytes() + (b"" if order_key is None else b"|" + order_key.tobytes())
     got = getattr(ind, attr, None) if ind is not None else None
     if got is not None and got[0] == key and got[1] is arr:
         return got[2]
@@ -672,20 +690,40 @@ def _kept(ind: Any, attr: str, Fm: np.ndarray, arr: tuple[np.ndarray, ...], make
     return out
 
 
-def _components(ind: Any, Fm: np.ndarray, arr: tuple[np.ndarray, ...]
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(self-loop flags, states in component order, component pointers) of the graph on F.
+def _components(ind: Any, Fm: np.ndarray, arr: tuple[np.ndarray, ...],
+                key: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(self-loop flags, states in component order, component pointers) of the graph on F,
+    each component's states in increasing ``key`` (stably) when given.
 
-    Kept on the model for the last F (Pmin solves its time bound and its value on the same F:
-    the graph and its components are built once, not twice).
+    Kept on the model for the last F and key (Pmin solves its time bound and its value on the
+    same F: the graph and its components are built once, not twice).
     """
     def make() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         n = len(arr[0]) - 1
         ptr, adj, loop = _adjacency(n, Fm, arr[0], arr[1], arr[2], arr[4], arr[5], arr[6])
         order, comp_ptr = _tarjan(n, Fm, ptr, adj)
+        if key is not None:
+            order = _sort_within(order, comp_ptr, key)
         return loop, order, comp_ptr
 
-    return _kept(ind, "_kernel_components", Fm, arr, make)
+    if key is not None:
+        key = _w(key, np.int64)
+    return _kept(ind, "_kernel_components", Fm, arr, make, key)
+
+
+@_njit(cache=True, nogil=True, error_model="numpy")
+def _sort_within(order: np.ndarray, comp_ptr: np.ndarray, key: np.ndarray) -> np.ndarray:
+    """``order`` with each component's states sorted by ``key`` (stable: ties keep Tarjan's
+    order)."""
+    out = order.copy()
+    for i in range(len(comp_ptr) - 1):
+        a, b = comp_ptr[i], comp_ptr[i + 1]
+        if b - a > 1:
+            seg = out[a:b].copy()
+            idx = np.argsort(key[seg], kind="mergesort")
+            for j in range(b - a):
+                out[a + j] = seg[idx[j]]
+    return out
 
 
 def greedy_residual(ind: Any, F: np.ndarray, v: np.ndarray, cost: float | np.ndarray, *,
@@ -734,6 +772,7 @@ def warm() -> None:
     F = np.array([True, False])
     ptr, adj, loop = _adjacency(2, F, sc_ptr, w_ptr, w_idx, pair_ptr, row_ptr, succ)
     order, comp_ptr = _tarjan(2, F, ptr, adj)
+    _sort_within(order, comp_ptr, np.zeros(2, i64))
     v = np.zeros(2)
     one_c = np.ones(2)
     is_simple(sc_ptr, w_ptr, w_val)

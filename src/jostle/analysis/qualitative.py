@@ -328,6 +328,14 @@ class Qualitative:
         """Pmax > 0: positive probability for some adversary."""
         return self._possible.inside
 
+    @property
+    def possible_distance(self) -> np.ndarray:
+        """Per state, the fewest steps to the goal in the support graph (0 on the goal, -1
+        where the goal cannot be reached): the ranks of the Pmax > 0 attractor, breadth-first
+        on every path (the layered attractor, the guess-and-verify support-graph distance and
+        the compiled work list all rank this way)."""
+        return self._possible.rank
+
     @cached_property
     def almost_sure(self) -> np.ndarray:
         """Pmin = 1: no adversary reaches a Pmin = 0 state with positive probability."""
