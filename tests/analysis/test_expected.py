@@ -258,3 +258,28 @@ def test_adding_goal_states_never_increases_worst_steps(doc: dict[str, Any],
     p1 = reach_probability(induce(task, strat)).values
     p2 = reach_probability(induce(bigger, strat)).values
     assert (p2 >= p1 - 1e-9).all()
+
+
+@pytest.mark.parametrize("adversary", ["worst", "best"])
+def test_qualitative_relative_reach_is_the_rounds_result(adversary: str,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    # a relative Pmin/Pmax whose every state the qualitative sets decide is returned at once
+    # (expected._qualitative_reach): values, bracket, policy, method and tolerance must be
+    # what the absolute rounds returned before, on every catalogue model and the traps
+    from catalogue import cases
+    from jostle.analysis import expected as expected_mod
+
+    seen = 0
+    for entry, strat in cases():
+        ind = induced(entry, strat)
+        got = reach_probability(ind, adversary=adversary, tol=1e-6, relative=True)
+        with monkeypatch.context() as m:
+            m.setattr(expected_mod, "_qualitative_reach", lambda *a, **k: None)
+            want = reach_probability(ind, adversary=adversary, tol=1e-6, relative=True)
+        assert got.method == want.method and got.tol == want.tol
+        for a, b in ((got.values, want.values), (got.lower, want.lower),
+                     (got.upper, want.upper), (got.policy.sc_choice, want.policy.sc_choice),
+                     (got.policy.row_choice, want.policy.row_choice)):
+            np.testing.assert_array_equal(a, b)
+        seen += got.method.startswith("qualitative")
+    assert seen > 0

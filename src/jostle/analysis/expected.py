@@ -352,6 +352,8 @@ def reach_probability(
     F = q.positive & ~one
     outside = np.where(one, 1.0, 0.0)
     sc0, row0 = default_policy(ind)
+    if not F.any() and not exact:
+        return _qualitative_pmin(ind, outside, sc0, row0, tol)
     it = 0
     v = outside.copy()
     pol = AdversaryPolicy(sc0, row0)
@@ -383,6 +385,29 @@ def reach_probability(
                              "exact=True (CLI: --exact) computes exactly")
     return ReachProbability(v, lower, upper, "worst", pol, method, it, True, tol, ind.start,
                             ind.state_names, None)
+
+
+def _qualitative_pmin(ind: InducedModel, outside: np.ndarray, sc0: np.ndarray,
+                      row0: np.ndarray, tol: float) -> ReachProbability:
+    """Pmin where the qualitative sets decide every state (1 on Pmin = 1, else 0)."""
+    return ReachProbability(outside, outside.copy(), outside.copy(), "worst",
+                            AdversaryPolicy(sc0, row0), "qualitative", 0, True, tol, ind.start,
+                            ind.state_names, None)
+
+
+def _qualitative_reach(ind: InducedModel, q: Qualitative, *, adversary: str, tol: float
+                       ) -> ReachProbability | None:
+    """Pmin or Pmax where the qualitative sets decide every state, as the absolute paths
+    return it; None where something is left to solve."""
+    if adversary == "best":
+        from jostle.analysis.maxreach import qualitative_max_reach
+
+        return qualitative_max_reach(ind, q, tol=tol)
+    one = q.almost_sure
+    if (q.positive & ~one).any():
+        return None
+    sc0, row0 = default_policy(ind)
+    return _qualitative_pmin(ind, np.where(one, 1.0, 0.0), sc0, row0, tol)
 
 
 def _kernel_reach(ind: InducedModel, q: Qualitative, *, adversary: str, tol: float,
@@ -440,6 +465,11 @@ def _relative_reach(ind: InducedModel, *, adversary: str, tol: float, max_iter: 
                     qual: Qualitative | None) -> ReachProbability:
     """:func:`reach_probability` to a relative gap, by rounds of absolute gaps (its docstring)."""
     q = qual if qual is not None else qualitative(ind)
+    r0 = _qualitative_reach(ind, q, adversary=adversary, tol=tol)
+    if r0 is not None:  # nothing to solve: as the rounds below would return it, at once
+        if not (r0.upper > 0).any():
+            return r0
+        return replace(r0, tol=tol, method=r0.method + f" (relative gap {tol:g})")
     if max_iter > 0:  # the compiled engine certifies it directly, where it runs
         fast = _kernel_reach(ind, q, adversary=adversary, tol=tol, relative=True)
         if fast is not None:

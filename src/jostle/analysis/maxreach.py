@@ -62,7 +62,7 @@ from jostle.analysis.qualitative import Qualitative, first_safe_rows, qualitativ
 from jostle.errors import ConvergenceError
 from jostle.induced import InducedModel
 
-__all__ = ["fast_max_reach", "max_reach_probability", "upper_violation"]
+__all__ = ["fast_max_reach", "max_reach_probability", "qualitative_max_reach", "upper_violation"]
 
 _EPS = float(np.finfo(np.float64).eps)
 #: value-iteration sweeps before the first policy of the quotient is chosen: 30 on small
@@ -299,14 +299,13 @@ def max_reach_probability(ind: InducedModel, *, tol: float = 1e-9, max_iter: int
     check_real("tol", tol, positive=True)
     check_int("max_iter", max_iter, minimum=0)
     q = qual if qual is not None else qualitative(ind)
+    done = qualitative_max_reach(ind, q, tol=tol)
+    if done is not None:
+        return done
     one = np.asarray(q.almost_sure_some, dtype=bool)
     zero = ~np.asarray(q.possible, dtype=bool)
     M = ~one & ~zero
     sc, rows = _policy_on_targets(ind, q)
-    base = one.astype(np.float64)
-    if not M.any():
-        return ReachProbability(base, base.copy(), base.copy(), "best", AdversaryPolicy(sc, rows),
-                                "qualitative", 0, True, tol, ind.start, ind.state_names, None)
     if max_iter > 0:
         fast = fast_max_reach(ind, q, tol=tol)
         if fast is not None:
@@ -321,6 +320,19 @@ def max_reach_probability(ind: InducedModel, *, tol: float = 1e-9, max_iter: int
     v = np.clip(v, lower, upper)
     return ReachProbability(v, lower, upper, "best", pol, method, it, True, tol, ind.start,
                             ind.state_names, None)
+
+
+def qualitative_max_reach(ind: InducedModel, q: Qualitative, *, tol: float
+                          ) -> ReachProbability | None:
+    """Pmax where the qualitative sets decide every state (the maybe set is empty: 1 on
+    Pmax = 1, else 0), with the proper adversary on the Pmax = 1 set; else None."""
+    one = np.asarray(q.almost_sure_some, dtype=bool)
+    if (~one & np.asarray(q.possible, dtype=bool)).any():
+        return None
+    sc, rows = _policy_on_targets(ind, q)
+    base = one.astype(np.float64)
+    return ReachProbability(base, base.copy(), base.copy(), "best", AdversaryPolicy(sc, rows),
+                            "qualitative", 0, True, tol, ind.start, ind.state_names, None)
 
 
 def fast_max_reach(ind: InducedModel, q: Qualitative, *, tol: float, relative: bool = False
