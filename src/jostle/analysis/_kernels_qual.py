@@ -173,7 +173,8 @@ def _attractor_levels(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.nda
     ``may_seed``: see :func:`_simple_attractor` (simple models only)."""
     if len(pair_st) > 0:
         return _simple_attractor(n, inside, ok, rt_ptr, rt_idx, row_pair, pair_st, row_ptr,
-                                 pair_ptr, row_all, pair_all, may_seed, succ, w_idx)
+                                 pair_ptr, row_all, pair_all, may_seed, succ, w_idx,
+                                 np.zeros(0, dtype=np.bool_))
     return _attractor(n, inside, ok, rt_ptr, rt_idx, row_pair, wt_ptr, wt_idx, sc_state,
                       pair_st, _need(row_ptr, row_all), _need(pair_ptr, pair_all),
                       _need(w_ptr, sc_all), _need(sc_ptr, st_all))
@@ -183,7 +184,8 @@ def _attractor_levels(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.nda
 def _simple_attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
                       rt_idx: np.ndarray, row_pair: np.ndarray, pair_st: np.ndarray,
                       row_ptr: np.ndarray, pair_ptr: np.ndarray, row_all: bool, pair_all: bool,
-                      may_seed: bool, succ: np.ndarray, w_idx: np.ndarray
+                      may_seed: bool, succ: np.ndarray, w_idx: np.ndarray,
+                      row_ok: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_attractor` on a simple model (``pair_st``: one sensor choice per state executing
     one pair), the levels' counts given as flags: a sensor choice and a state then hold with
@@ -201,7 +203,11 @@ def _simple_attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.nda
     fixpoint; the ranks are then layers from those states, not from the target.  On
     complements of small sets (the states leaving Prob1E's candidate set, an end-component
     test of the maybe states) this scans the few states' rows instead of the whole model's.
+    ``row_ok`` (when not empty) holds the rows that may count at all (the safe rows of
+    Prob1E's rounds; the generic levels' need "never"); a state's own sensor choice that may
+    not count is the caller's ``ok``.
     """
+    masked = len(row_ok) > 0
     n_rows = len(row_ptr) - 1
     n_pairs = len(pair_ptr) - 1
     row_left = np.empty(n_rows if row_all else 0, dtype=np.int64)
@@ -231,6 +237,8 @@ def _simple_attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.nda
                 continue
             p = w_idx[s]
             for r in range(pair_ptr[p], pair_ptr[p + 1]):
+                if masked and not row_ok[r]:
+                    continue
                 hits = 0
                 for k in range(row_ptr[r], row_ptr[r + 1]):
                     if target[succ[k]]:
@@ -254,6 +262,8 @@ def _simple_attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.nda
         head += 1
         for e in range(rt_ptr[x], rt_ptr[x + 1]):
             r = rt_idx[e]
+            if masked and not row_ok[r]:
+                continue
             p = row_pair[r]
             if not _row_event(r, p, 1, row_all, pair_all, row_left, row_hit, pair_left, pair_w):
                 continue
@@ -403,16 +413,15 @@ def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np
                 break
         if closed:
             return True, u, rank0.copy(), safe_row, sc_safe
-    ones_rows = np.ones(n_rows, dtype=np.int64)
-    ones_pairs = np.ones(n_pairs, dtype=np.int64)
-    ones_sc = np.ones(n_sc, dtype=np.int64)
-    ones_st = np.ones(n, dtype=np.int64)
-    pair_all = np.empty(n_pairs, dtype=np.int64)
-    for p in range(n_pairs):
-        pair_all[p] = pair_ptr[p + 1] - pair_ptr[p]
-    st_all = np.empty(n, dtype=np.int64)
-    for s in range(n):
-        st_all[s] = sc_ptr[s + 1] - sc_ptr[s]
+    simple = len(pair_st) > 0  # both attractors by _simple_attractor: no count arrays
+    gen = 0 if simple else 1
+    ones_rows = np.ones(gen * n_rows, dtype=np.int64)
+    ones_pairs = np.ones(gen * n_pairs, dtype=np.int64)
+    ones_sc = np.ones(gen * n_sc, dtype=np.int64)
+    ones_st = np.ones(gen * n, dtype=np.int64)
+    pair_all = _need(pair_ptr[:gen * n_pairs + 1], True)
+    st_all = _need(sc_ptr[:gen * n + 1], True)
+    no_mask = np.zeros(0, dtype=np.bool_)
     not_goal = ~goal
     safe_row = np.zeros(n_rows, dtype=np.bool_)
     sc_safe = np.zeros(n_sc, dtype=np.bool_)
@@ -420,9 +429,10 @@ def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np
     rounds = 0
     while max_rounds < 0 or rounds < max_rounds:
         rounds += 1
-        if len(pair_st) > 0:  # the complement's attractor from the few states it may take
+        if simple:  # the complement's attractor from the few states it may take
             out, _, _, _ = _simple_attractor(n, ~u, not_goal, rt_ptr, rt_idx, row_pair, pair_st,
-                                             row_ptr, pair_ptr, False, True, True, succ, w_idx)
+                                             row_ptr, pair_ptr, False, True, True, succ, w_idx,
+                                             no_mask)
         else:
             out, _, _, _ = _attractor(n, ~u, not_goal, rt_ptr, rt_idx, row_pair, wt_ptr,
                                       wt_idx, sc_state, pair_st, ones_rows, pair_all, ones_sc,
@@ -431,11 +441,15 @@ def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np
             if out[s]:
                 u[s] = False
         _safe_choices(u, row_ptr, succ, pair_ptr, w_ptr, w_idx, safe_row, sc_safe)
-        row_need = np.where(safe_row, 1, _BIG)
-        sc_need = np.where(sc_safe, 1, _BIG)
-        inside, rank, _, _ = _attractor(n, goal.copy(), u.copy(), rt_ptr, rt_idx, row_pair,
-                                        wt_ptr, wt_idx, sc_state, pair_st, row_need,
-                                        ones_pairs, sc_need, ones_st)
+        if simple:  # the goal's attractor in u through the safe rows (and choices) alone
+            inside, rank, _, _ = _simple_attractor(n, goal.copy(), u & sc_safe, rt_ptr, rt_idx,
+                                                   row_pair, pair_st, row_ptr, pair_ptr, False,
+                                                   False, False, succ, w_idx, safe_row)
+        else:
+            inside, rank, _, _ = _attractor(n, goal.copy(), u.copy(), rt_ptr, rt_idx, row_pair,
+                                            wt_ptr, wt_idx, sc_state, pair_st,
+                                            np.where(safe_row, 1, _BIG), ones_pairs,
+                                            np.where(sc_safe, 1, _BIG), ones_st)
         same = True
         for s in range(n):
             if inside[s] != u[s]:
