@@ -220,6 +220,7 @@ def test_warm_up_compiles_every_signature_a_solve_uses(monkeypatch: pytest.Monke
     from jostle.analysis import (
         _kernels,
         _kernels_cert,
+        _kernels_graph,
         _kernels_layout,
         _kernels_pi,
         _kernels_qual,
@@ -227,7 +228,8 @@ def test_warm_up_compiles_every_signature_a_solve_uses(monkeypatch: pytest.Monke
 
     def signatures() -> set[tuple[str, str]]:
         return {(f"{mod.__name__}.{k}", str(sig))
-                for mod in (_kernels, _kernels_pi, _kernels_layout, _kernels_qual, _kernels_cert)
+                for mod in (_kernels, _kernels_pi, _kernels_layout, _kernels_qual, _kernels_cert,
+                            _kernels_graph)
                 for k, f in vars(mod).items() if hasattr(f, "signatures")
                 for sig in f.signatures}
 
@@ -727,8 +729,10 @@ def test_distance_start_and_order_change_no_value(seed: int) -> None:
                                              initial=np.maximum(d, 0).astype(float), key=d)
         assert i0["stiff"] == i1["stiff"] == 0  # (fewer sweeps on these chains or not)
         np.testing.assert_allclose(got[FF], base[FF], rtol=1e-9)
-    _, order, cp = _kernels._components(ind, F.copy(), _kernels._cached_arrays(ind), d)
-    _, plain, cp2 = _kernels._components(induce(task, uniform(task)), F.copy(),
+    from jostle.analysis._kernels_graph import _components
+
+    _, order, cp = _components(ind, F.copy(), _kernels._cached_arrays(ind), d)
+    _, plain, cp2 = _components(induce(task, uniform(task)), F.copy(),
                                          _kernels._cached_arrays(ind))
     np.testing.assert_array_equal(cp, cp2)
     for a, b in itertools.pairwise(cp):
