@@ -159,32 +159,10 @@ def _value_local(s: int, v: np.ndarray, cost: np.ndarray, maximize: bool, row_ma
         z = 0.0
         S = 0.0
         for e in range(w_ptr[c], w_ptr[c + 1]):
-            p = w_idx[e]
-            bq = -inf if row_max else inf
-            bs = 0.0
-            brest = bq  # every row infinite (the best case's min over them): the pair is too
-            for r in range(pair_ptr[p], pair_ptr[p + 1]):
-                q = 0.0
-                selfp = 0.0
-                for k in range(row_ptr[r], row_ptr[r + 1]):
-                    t = succ[k]
-                    if t == s:
-                        selfp += prob[k]
-                    else:
-                        q += prob[k] * v[t]
-                full = q + selfp * v[s]
-                if (row_max and full > bq) or (not row_max and full < bq):
-                    bq = full
-                    bs = selfp
-                    brest = q
+            brest, bs = _pair_local(s, w_idx[e], v, row_max, pair_ptr, row_ptr, succ, prob)
             z += w_val[e] * brest
             S += w_val[e] * bs
-        if S >= 1.0 - 1e-15:
-            # the chosen rows stay put: no self-loop to solve, so one plain Bellman step (a
-            # stale low value must still rise, or a cheaper row elsewhere is never found)
-            val = cost[s] + z + S * v[s]
-        else:
-            val = (cost[s] + z) / (1.0 - S)
+        val = _self_loop_solved(cost[s], z, S, v[s])
         found = True
         if (maximize and val > best) or (not maximize and val < best):
             best = val
@@ -201,8 +179,16 @@ def _value_local_simple(s: int, p: int, v: np.ndarray, cost: np.ndarray, row_max
     choice executing one pair ``p`` with weight 1), the two outer levels skipped: the same
     operations in the same order, so the same bits (a DRN file's adversary; sweeps 1.45-1.7x
     faster on the QVBS models of 1.5-3·10^4 states, measured)."""
-    inf = np.inf
-    bq = -inf if row_max else inf
+    brest, bs = _pair_local(s, p, v, row_max, pair_ptr, row_ptr, succ, prob)
+    return _self_loop_solved(cost[s], 1.0 * brest, 1.0 * bs, v[s])
+
+
+@_njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _pair_local(s: int, p: int, v: np.ndarray, row_max: bool, pair_ptr: np.ndarray,
+                row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray) -> tuple[float, float]:
+    """Pair ``p``'s greedy row at state ``s``: ``(R, S)``, its expectation off ``s`` and its
+    self-loop mass (``R`` infinite when every row is: the best case's min over them)."""
+    bq = -np.inf if row_max else np.inf
     bs = 0.0
     brest = bq
     for r in range(pair_ptr[p], pair_ptr[p + 1]):
@@ -219,11 +205,17 @@ def _value_local_simple(s: int, p: int, v: np.ndarray, cost: np.ndarray, row_max
             bq = full
             bs = selfp
             brest = q
-    z = 1.0 * brest
-    S = 1.0 * bs
+    return brest, bs
+
+
+@_njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _self_loop_solved(cost: float, z: float, S: float, vs: float) -> float:
+    """``(cost + z) / (1 - S)``; where the chosen rows stay put (``S = 1``) one plain Bellman
+    step, ``cost + z + S v`` (a stale low value must still rise, or a cheaper row elsewhere is
+    never found)."""
     if S >= 1.0 - 1e-15:
-        return cost[s] + z + S * v[s]
-    return (cost[s] + z) / (1.0 - S)
+        return cost + z + S * vs
+    return (cost + z) / (1.0 - S)
 
 
 @_njit(cache=True, nogil=True, error_model="numpy")
