@@ -91,36 +91,6 @@ BIG_MIN = 5_000
 
 
 @_njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _value(s: int, v: np.ndarray, maximize: bool, row_max: bool, sc_ptr: np.ndarray, w_ptr: np.ndarray,
-           w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray, row_ptr: np.ndarray,
-           succ: np.ndarray, prob: np.ndarray) -> float:
-    """Bellman value (without cost) of state ``s``: best sensor choice of weighted best rows."""
-    inf = np.inf
-    best = -inf if maximize else inf
-    for c in range(sc_ptr[s], sc_ptr[s + 1]):
-        z = 0.0
-        for e in range(w_ptr[c], w_ptr[c + 1]):
-            p = w_idx[e]
-            bq = -inf if row_max else inf
-            for r in range(pair_ptr[p], pair_ptr[p + 1]):
-                q = 0.0
-                for k in range(row_ptr[r], row_ptr[r + 1]):
-                    q += prob[k] * v[succ[k]]
-                if row_max:
-                    if q > bq:
-                        bq = q
-                elif q < bq:
-                    bq = q
-            z += w_val[e] * bq
-        if maximize:
-            if z > best:
-                best = z
-        elif z < best:
-            best = z
-    return best
-
-
-@_njit(cache=True, nogil=True, inline="always", error_model="numpy")
 def _rows_value(p: int, v: np.ndarray, row_max: bool, pair_ptr: np.ndarray, row_ptr: np.ndarray,
                 succ: np.ndarray, prob: np.ndarray) -> float:
     """The best row's expectation of pair ``p``: :func:`_value`'s inner levels."""
@@ -135,6 +105,25 @@ def _rows_value(p: int, v: np.ndarray, row_max: bool, pair_ptr: np.ndarray, row_
         elif q < bq:
             bq = q
     return bq
+
+
+@_njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _value(s: int, v: np.ndarray, maximize: bool, row_max: bool, sc_ptr: np.ndarray, w_ptr: np.ndarray,
+           w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray, row_ptr: np.ndarray,
+           succ: np.ndarray, prob: np.ndarray) -> float:
+    """Bellman value (without cost) of state ``s``: best sensor choice of weighted best rows."""
+    inf = np.inf
+    best = -inf if maximize else inf
+    for c in range(sc_ptr[s], sc_ptr[s + 1]):
+        z = 0.0
+        for e in range(w_ptr[c], w_ptr[c + 1]):
+            z += w_val[e] * _rows_value(w_idx[e], v, row_max, pair_ptr, row_ptr, succ, prob)
+        if maximize:
+            if z > best:
+                best = z
+        elif z < best:
+            best = z
+    return best
 
 
 @_njit(cache=True, nogil=True, inline="always", error_model="numpy")
