@@ -160,7 +160,7 @@ def test_one_row_per_action_is_solved_as_a_best_case() -> None:
         own = expected_steps(induce(task, r.strategy)).values
         np.testing.assert_allclose(own[fin], r.values[fin], rtol=1e-8, atol=1e-8)
         assert r.residual <= 1e-8 * max(1.0, float(np.max(r.values[fin], initial=0.0)))
-        # the table is built canonical and not validated (StationaryStrategy.canonical): the
+        # the table is built canonical and not validated (StationaryStrategy._canonical): the
         # constructor's checks must pass and change nothing
         T = r.strategy.table
         checked_table = StationaryStrategy("again", "state", T.copy()).table

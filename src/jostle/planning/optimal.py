@@ -221,7 +221,7 @@ def _plan_one_level(task: Task, tol: float, real: np.ndarray
     off_k = off[keep]
     if off_k.any():
         wk[off_k] = 1.0 / cnt[ps_k[off_k]]
-    strat = StationaryStrategy.canonical(
+    strat = StationaryStrategy._canonical(
         "optimal", "state", sp.csr_array((wk, act[keep], np.concatenate([[0], np.cumsum(cnt)])),
                                          shape=(n, m.n_actions)))
     if not F.any():

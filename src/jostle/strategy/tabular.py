@@ -64,7 +64,7 @@ class StationaryStrategy:
         object.__setattr__(self, "table", t)
 
     @classmethod
-    def canonical(cls, name: str, information: str, table: sp.csr_array) -> StationaryStrategy:
+    def _canonical(cls, name: str, information: str, table: sp.csr_array) -> StationaryStrategy:
         """A strategy from a table its maker built valid: float64 CSR in canonical form (sorted
         indices, no duplicates, no zeros), each non-empty row summing to 1.
 
