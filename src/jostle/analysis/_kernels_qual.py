@@ -55,8 +55,7 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
     n_pairs = len(pair_need)
     simple = len(pair_st) > 0
     # every row and pair needs one (reachability, "any"): no counters (see above)
-    rows_one = (row_need == 1).all()  # a row holds at its first successor in the set
-    reach = simple and rows_one and (pair_need == 1).all()
+    reach = simple and (row_need == 1).all() and (pair_need == 1).all()
     # ... and each state's pair is the state itself (a DRN file's adversary): one lookup per
     # edge (the pair witness is then kept only for the states that join)
     ident = reach and n_pairs == n
@@ -65,8 +64,7 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
             if pair_st[p] != p:
                 ident = False
                 break
-    row_cnt = np.zeros(0 if reach or rows_one else n_rows, dtype=np.int64)
-    row_hit = np.zeros(n_rows if rows_one and not reach else 0, dtype=np.bool_)
+    row_cnt = np.zeros(0 if reach else n_rows, dtype=np.int64)
     pair_cnt = np.zeros(0 if reach else n_pairs, dtype=np.int64)
     sc_cnt = np.zeros(0 if simple else len(sc_need), dtype=np.int64)
     st_cnt = np.zeros(0 if simple else n, dtype=np.int64)
@@ -74,10 +72,6 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
     pair_w = np.full(n_pairs, -1, dtype=np.int64)
     sc_w = np.full(n, -1, dtype=np.int64)
     queue = np.empty(n, dtype=np.int64)
-    # simple: whether a state may still join once its pair completes, in one array (one
-    # random access per edge instead of four: the possible set of wlan.2-0, 57 164 reverse
-    # edges, 1.4-1.6x faster on five QVBS models, measured)
-    avail = np.empty(n if simple else 0, dtype=np.bool_)
     head = 0
     tail = 0
     for s in range(n):
@@ -85,8 +79,6 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
             rank[s] = 0
             queue[tail] = s
             tail += 1
-        if simple:
-            avail[s] = (ok[s] and not inside[s] and sc_need[s] == 1 and st_need[s] == 1)
     while head < tail:
         x = queue[head]
         head += 1
@@ -94,9 +86,8 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
             for e in range(rt_ptr[x], rt_ptr[x + 1]):
                 r = rt_idx[e]
                 s = row_pair[r]
-                if not avail[s]:
+                if inside[s] or not ok[s] or sc_need[s] != 1 or st_need[s] != 1:
                     continue
-                avail[s] = False
                 pair_w[s] = r
                 tail = _join(s, s, x, inside, rank, sc_w, queue, tail)
             continue
@@ -108,14 +99,9 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
                     continue
                 pair_w[p] = r
             else:
-                if rows_one:  # a flag per row, not a count (8x less memory to miss in)
-                    if row_hit[r]:
-                        continue
-                    row_hit[r] = True
-                else:
-                    row_cnt[r] += 1
-                    if row_cnt[r] != row_need[r]:
-                        continue
+                row_cnt[r] += 1
+                if row_cnt[r] != row_need[r]:
+                    continue
                 p = row_pair[r]
                 if pair_w[p] < 0:
                     pair_w[p] = r
@@ -124,8 +110,8 @@ def _attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.ndarray,
                     continue
             if simple:
                 s = pair_st[p]
-                if s >= 0 and avail[s]:
-                    avail[s] = False
+                if (s >= 0 and sc_need[s] == 1 and st_need[s] == 1 and ok[s]
+                        and not inside[s]):
                     tail = _join(s, s, x, inside, rank, sc_w, queue, tail)
                 continue
             for f in range(wt_ptr[p], wt_ptr[p + 1]):
@@ -414,13 +400,6 @@ def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np
         if closed:
             return True, u, rank0.copy(), safe_row, sc_safe
     simple = len(pair_st) > 0  # both attractors by _simple_attractor: no count arrays
-    gen = 0 if simple else 1
-    ones_rows = np.ones(gen * n_rows, dtype=np.int64)
-    ones_pairs = np.ones(gen * n_pairs, dtype=np.int64)
-    ones_sc = np.ones(gen * n_sc, dtype=np.int64)
-    ones_st = np.ones(gen * n, dtype=np.int64)
-    pair_all = _need(pair_ptr[:gen * n_pairs + 1], True)
-    st_all = _need(sc_ptr[:gen * n + 1], True)
     no_mask = np.zeros(0, dtype=np.bool_)
     not_goal = ~goal
     safe_row = np.zeros(n_rows, dtype=np.bool_)
@@ -435,8 +414,9 @@ def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np
                                              no_mask)
         else:
             out, _, _, _ = _attractor(n, ~u, not_goal, rt_ptr, rt_idx, row_pair, wt_ptr,
-                                      wt_idx, sc_state, pair_st, ones_rows, pair_all, ones_sc,
-                                      st_all)
+                                      wt_idx, sc_state, pair_st, _need(row_ptr, False),
+                                      _need(pair_ptr, True), _need(w_ptr, False),
+                                      _need(sc_ptr, True))
         for s in range(n):
             if out[s]:
                 u[s] = False
@@ -448,8 +428,9 @@ def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np
         else:
             inside, rank, _, _ = _attractor(n, goal.copy(), u.copy(), rt_ptr, rt_idx, row_pair,
                                             wt_ptr, wt_idx, sc_state, pair_st,
-                                            np.where(safe_row, 1, _BIG), ones_pairs,
-                                            np.where(sc_safe, 1, _BIG), ones_st)
+                                            np.where(safe_row, 1, _BIG),
+                                            _need(pair_ptr, False), np.where(sc_safe, 1, _BIG),
+                                            _need(sc_ptr, False))
         same = True
         for s in range(n):
             if inside[s] != u[s]:
