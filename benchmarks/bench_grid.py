@@ -107,7 +107,7 @@ def _run_child(fn: Callable[[], dict[str, Any]], timeout: float) -> dict[str, An
     return out
 
 
-def _jostle(task: Any, repeat: int = 1) -> dict[str, Any]:
+def _jostle(task: Any, repeat: int = 1, tol: float = 1e-9) -> dict[str, Any]:
     from jostle.analysis import _pardiso
     from jostle.analysis.expected import expected_steps
     from jostle.induced import induce
@@ -130,7 +130,7 @@ def _jostle(task: Any, repeat: int = 1) -> dict[str, Any]:
         # the file before it is timed; bench_models does the same); fresh each run
         ind = induce(task, uniform(task))
         t0 = time.perf_counter()
-        res = expected_steps(ind, adversary="worst")
+        res = expected_steps(ind, adversary="worst", tol=tol)
         times.append(time.perf_counter() - t0)
     dt = min(times)
     s = task.n_states - 1  # (N-1, N-1) is index x*N + y = N*N - 1
@@ -167,7 +167,8 @@ def _fmt(x: float) -> str:
     return f"{x:.12g}"
 
 
-def bench(N: int, *, timeout: float, precision: float, methods: Sequence[tuple[str, str]],
+def bench(N: int, *, timeout: float, precision: float, tol: float,
+          methods: Sequence[tuple[str, str]],
           workdir: Path, repeat: int = 1, rounds: int = 1,
           storm_inputs: Sequence[str] = ("drn", "prism")) -> dict[str, Any]:
     """Run the benchmark for one N; print and return the figures."""
@@ -186,11 +187,11 @@ def bench(N: int, *, timeout: float, precision: float, methods: Sequence[tuple[s
 
     print(f"timing: best of {repeat} run(s) per side and round, each side in its own child "
           f"process; {rounds} round(s)", flush=True)
-    jo = _run_child(lambda: _jostle(task, repeat), timeout * repeat)
+    jo = _run_child(lambda: _jostle(task, repeat, tol), timeout * repeat)
     if "error" in jo:
         print(f"jostle expected_steps: {jo['error']}", flush=True)
     else:
-        print(f"jostle expected_steps(induce(task, uniform(task)), adversary='worst'): "
+        print(f"jostle expected_steps(induce(task, uniform(task)), adversary='worst', tol={tol:g}): "
               f"{_fmt(jo['value'])} [certified {_fmt(jo['lower'])}, {_fmt(jo['upper'])}] "
               f"in {jo['time']:.3f} s ({jo['n_iter']} iterations, {jo['method']})", flush=True)
 
@@ -270,7 +271,7 @@ def bench(N: int, *, timeout: float, precision: float, methods: Sequence[tuple[s
         contenders = [r for r in ok if r["time"] <= 3.0 * fastest]
         round_ratios.append(min(r["time"] for r in ok) / jo["time"])
         for k in range(2, rounds + 1):
-            jr = _run_child(lambda: _jostle(task, repeat), timeout * repeat)
+            jr = _run_child(lambda: _jostle(task, repeat, tol), timeout * repeat)
             if "error" in jr:
                 print(f"round {k}: jostle {jr['error']}", flush=True)
                 continue
@@ -331,6 +332,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="seconds per method (and for jostle) before the child is stopped")
     ap.add_argument("--precision", type=float, default=1e-6,
                     help="Storm's min-max precision (relative; Storm's default 1e-6)")
+    ap.add_argument("--tol", type=float, default=None,
+                    help="jostle's certified relative gap (default: --precision, the relative "
+                    "precision Storm's sound methods guarantee; as bench_models.py)")
     ap.add_argument("--methods", nargs="+", default=None,
                     help="subset of Storm methods, e.g. INTERVAL_ITERATION TOPOLOGICAL")
     ap.add_argument("--storm-input", nargs="+", choices=("drn", "prism", "prism-drn"),
@@ -358,10 +362,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         work = args.workdir or Path(tmp)
         work.mkdir(parents=True, exist_ok=True)
         print(f"python {sys.version.split()[0]}, pid {os.getpid()}, Storm methods: "
-              f"{', '.join(m for m, _ in methods)}; per-method timeout {args.timeout:g} s",
+              f"{', '.join(m for m, _ in methods)}; per-method timeout {args.timeout:g} s; "
+              f"Storm precision {args.precision:g} (relative), jostle tol "
+              f"{args.tol if args.tol is not None else args.precision:g} (certified)",
               flush=True)
         for N in args.sizes:
-            bench(N, timeout=args.timeout, precision=args.precision, methods=methods,
+            bench(N, timeout=args.timeout, precision=args.precision,
+                  tol=args.tol if args.tol is not None else args.precision, methods=methods,
                   repeat=args.repeat if args.repeat is not None else (3 if N <= 300 else 1),
                   rounds=args.rounds if args.rounds is not None else (3 if N <= 300 else 1),
                   workdir=work, storm_inputs=args.storm_input)

@@ -101,11 +101,25 @@ def test_no_segfault_under_rlimit_as() -> None:
         ind = induce(t, uniform(t))
         resource.setrlimit(resource.RLIMIT_AS, (int(1.5 * 2**30), resource.RLIM_INFINITY))
         try:
-            expected_steps(ind, adversary="worst", linear_solver="pardiso")
+            r = expected_steps(ind, adversary="worst", linear_solver="pardiso")
+            print(r.method.split(" ")[0], round(r.start, 3))
         except Exception as exc:
             print(type(exc).__name__)
     """)
+    import os
+
+    # the NumPy engine's policy iteration factorises with PARDISO: refused before MKL can fail
+    env = dict(os.environ, JOSTLE_NO_JIT="1")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=600)
+                         timeout=600, env=env)
     assert res.returncode == 0, (res.returncode, res.stderr[-500:])
     assert res.stdout.strip() == "StateLimitError"
+    from jostle.analysis import _kernels
+
+    if _kernels.available():
+        # the compiled engine's over-relaxed sweeps need no factorisation: the value, within
+        # the limit (3601.926 by policy iteration with PARDISO, no limit; docs/models.md)
+        res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             timeout=600)
+        assert res.returncode == 0, (res.returncode, res.stderr[-500:])
+        assert res.stdout.strip() == "topological 3601.926"

@@ -32,6 +32,7 @@ sweeps (``inline="always"``: a sweep of 1 319 states 185 -> 95 us).
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -83,6 +84,27 @@ SWEEP_PER_STATE = 45
 #: :func:`topological_solve`), whose mixing warm start and sweeps cost far more
 BIG_SWEEP_BUDGET = 1_000_000
 _BIG_MODES = {"none": 0, "half": 1, "all": 2}
+#: Over-relaxed sweeps (successive over-relaxation, ``v <- v + om (T v - v)`` per state, issue
+#: 11) on the components a whole-set engine would take, when the caller asks (``relax``): in
+#: the flat part of a value (a biased walk far from its goal), each Gauss-Seidel sweep adds only
+#: about ``1 / (1 - l)`` per state, ``l`` the mass on the states swept before it, and the sweeps
+#: need as many sweeps as the value has such steps (G(300)'s worst case, swept from the goal
+#: outwards: 379 sweeps; 1 076 expected steps).  Over-relaxing by ``om`` adds
+#: ``om / (1 - om l)``; a mode alternating along the order is damped while ``om u < 1`` and
+#: ``om l < 1`` (``u`` the mass swept after), and the flat mode fastest at ``om = 1 / (1 - u)``.
+#: Each state takes ``min((1 - RELAX_MARGIN) / max(l, u), 1 / (1 - u))`` over its rows (at least
+#: 1; :func:`_relaxation`).  G(300): 83 sweeps to the same values (margin 0.05: 119, 0.1: 196);
+#: the certificate, not the sweeps, decides what is returned.
+RELAX_MARGIN = 0.02
+#: the budget of over-relaxed sweeps (per state of the component), against policy iteration's
+#: LU factorisations: the whole-set policy iteration costs about 300 sweeps on G(300) and
+#: 500-700 on G(1000), whose over-relaxed sweeps converge in 262 (their rate improves late:
+#: at sweep 122 it predicts 562 in all)
+RELAX_SWEEPS = 600
+#: over-relaxed sweeps first carry the value out to the far end of the component (a front that
+#: moves by about ``om / (1 - om l)`` per sweep), with changes that hardly shrink: the give-up
+#: tests start after this many sweeps
+RELAX_PATIENCE = 96
 #: the smallest component ``big="half"`` hands to the whole-set engine: below it the component's
 #: own LU wins (firewire.false-3-200's worst case, 2 299 of 4 091 states: 7 ms against 32 ms of
 #: sweeps on the big budget and 52 ms in the whole-set engine), above it the whole-set engine's
@@ -223,19 +245,64 @@ def is_simple(sc_ptr: np.ndarray, w_ptr: np.ndarray, w_val: np.ndarray) -> bool:
 
 
 @_njit(cache=True, nogil=True, error_model="numpy")
+def _relaxation(states: np.ndarray, n: int, sc_ptr: np.ndarray, w_ptr: np.ndarray,
+                w_idx: np.ndarray, pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
+                prob: np.ndarray) -> np.ndarray:
+    """Per state of a component swept in the order ``states``, the over-relaxation factor
+    ``min((1 - RELAX_MARGIN) / max(l, u), 1 / (1 - u))`` (at least 1) over its rows, ``l`` and
+    ``u`` a row's masses on the states swept before and after it, as fractions of its mass
+    off the state itself (:data:`RELAX_MARGIN`)."""
+    m = len(states)
+    pos = np.full(n, -1, dtype=np.int64)
+    for j in range(m):
+        pos[states[j]] = j
+    om = np.ones(m)
+    for j in range(m):
+        s = states[j]
+        best = np.inf
+        for c in range(sc_ptr[s], sc_ptr[s + 1]):
+            for e in range(w_ptr[c], w_ptr[c + 1]):
+                p = w_idx[e]
+                for r in range(pair_ptr[p], pair_ptr[p + 1]):
+                    lo = 0.0
+                    up = 0.0
+                    off = 0.0
+                    for k in range(row_ptr[r], row_ptr[r + 1]):
+                        t = succ[k]
+                        if t != s:
+                            off += prob[k]
+                            if pos[t] >= 0:
+                                if pos[t] < j:
+                                    lo += prob[k]
+                                else:
+                                    up += prob[k]
+                    if off > 0.0 and lo + up > 0.0:
+                        x = min((1.0 - RELAX_MARGIN) * off / max(lo, up), off / (off - up))
+                        if x < best:
+                            best = x
+        if np.isfinite(best):
+            om[j] = max(1.0, best)
+    return om
+
+
+@_njit(cache=True, nogil=True, error_model="numpy")
 def _solve_component(states: np.ndarray, v: np.ndarray, cost: np.ndarray, maximize: bool, row_max: bool,
                      simple: bool, stop: float, rtol: float, max_sweeps: int, budget: int,
-                     sc_ptr: np.ndarray,
+                     om: np.ndarray, patience: int, sc_ptr: np.ndarray,
                      w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray,
                      pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
                      prob: np.ndarray) -> tuple[bool, int]:
     """Gauss-Seidel sweeps on one component until every change is below ``stop + rtol*|v|``.
 
     Gives up (returns False) when the observed contraction predicts more than ``max_sweeps``
-    sweeps in all, or when the changes stop shrinking.
+    sweeps in all, or when the changes stop shrinking.  ``om`` (empty: none) over-relaxes state
+    ``states[j]`` by ``om[j]``: ``v <- v + om (T v - v)`` (successive over-relaxation,
+    :data:`RELAX_MARGIN`); those sweeps are judged only from sweep ``patience`` on, by a rate
+    steady over two windows of 16 sweeps.
     """
     m = len(states)
     last = np.zeros(m)
+    relaxed = len(om) == m and m > 0
     # a sweep budget in state updates (SWEEP_BUDGET): past it a sparse LU wins
     max_sweeps = min(max_sweeps, max(8, budget // max(m, 1)))
     hist = np.empty(max_sweeps + 1)
@@ -252,6 +319,8 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: np.ndarray, maximi
             else:
                 nv = _value_local(s, v, cost, maximize, row_max, sc_ptr, w_ptr, w_idx, w_val,
                                   pair_ptr, row_ptr, succ, prob)
+            if relaxed:
+                nv = v[s] + om[j] * (nv - v[s])
             last[j] = nv - v[s]
             d = abs(nv - v[s]) - rtol * abs(nv)
             if d > delta:
@@ -272,7 +341,7 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: np.ndarray, maximi
             # contraction per sweep over the last 8 sweeps (one noisy ratio decides nothing)
             rho = (hist[sweep] / hist[sweep - 8]) ** 0.125
             rho_old = (hist[sweep - 8] / hist[sweep - 16]) ** 0.125
-            if 0.0 < rho < 1.0 and abs(rho - rho_old) <= 1e-3 * rho and jumps < 4:
+            if 0.0 < rho < 1.0 and abs(rho - rho_old) <= 1e-3 * rho and jumps < 4 and not relaxed:
                 # a steady geometric tail: jump to its limit (Aitken; at most 4 times, so that a
                 # tail the jumps do not shorten still meets the budget test below); the
                 # certificate, not this guess, decides what is returned
@@ -281,6 +350,25 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: np.ndarray, maximi
                     v[states[j]] += f * last[j]
                 k0 = sweep + 1
                 jumps += 1
+                continue
+            if relaxed:
+                # over-relaxed sweeps: their changes first hold steady while the value travels
+                # out (the front) and may rise and fall after it, so the budget test waits
+                # ``patience`` sweeps and then judges only a rate steady over two windows of 16
+                # (no progress, or more than twice the budget predicted);
+                # no jumps (on the front's steady changes, a jump to a geometric limit
+                # overshot G(1000)'s value by 7% and cost the whole budget)
+                if sweep < patience or sweep - k0 < 32:
+                    continue
+                ra = (hist[sweep] / hist[sweep - 16]) ** 0.0625
+                rb = (hist[sweep - 16] / hist[sweep - 32]) ** 0.0625
+                if abs(ra - rb) <= 0.01:
+                    # a rate past the front still improves late (G(1000): 0.95 at sweep 132,
+                    # 649 sweeps predicted, 262 taken), so only one predicting more than twice
+                    # the budget ends them early; the budget itself ends them anyway
+                    if ra >= 1.0 or (sweep + np.log(target / hist[sweep]) / np.log(ra)
+                                     > 2 * max_sweeps):
+                        return False, sweep + 1
                 continue
             if rho >= 1.0:
                 if sweep - k0 >= 64:
@@ -295,7 +383,8 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: np.ndarray, maximi
 @_njit(cache=True, nogil=True, error_model="numpy")
 def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: np.ndarray, maximize: bool, row_max: bool,
                  simple: bool, stop: float, rtol: float, max_sweeps: int, budget: int, per_state: int,
-                 big_budget: int, big_mode: int, big_min: int, start: int, order: np.ndarray,
+                 big_budget: int, big_mode: int, big_min: int, relax: bool, start: int,
+                 order: np.ndarray,
                  comp_ptr: np.ndarray,
                  loop: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray,
                  w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray,
@@ -321,9 +410,16 @@ def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: np.ndarray, maximiz
         big = big_mode == 2 or (big_mode == 1 and 2 * (b - a) >= len(order)
                                 and b - a >= big_min)
         bud = max(big_budget, 16 * (b - a)) if big else budget + per_state * (b - a)
+        om = np.empty(0)
+        patience = 0
+        if big and relax:
+            # over-relaxed sweeps (RELAX_MARGIN) get the budget and patience of RELAX_SWEEPS
+            om = _relaxation(order[a:b], n, sc_ptr, w_ptr, w_idx, pair_ptr, row_ptr, succ, prob)
+            bud = max(bud, RELAX_SWEEPS * (b - a))
+            patience = RELAX_PATIENCE
         ok, k = _solve_component(order[a:b], v, cost, maximize, row_max, simple, stop, rtol,
-                                 max_sweeps,
-                                 bud, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
+                                 max_sweeps, bud, om, patience,
+                                 sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
         sweeps += k
         if not ok:
             return STIFF, i, sweeps
@@ -448,8 +544,9 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
                       big_budget: int = BIG_SWEEP_BUDGET, big: str = "half", stiff: Any = None,
                       row_max: bool | None = None,
                       arrays: tuple[np.ndarray, ...] | None = None,
-                      initial: np.ndarray | None = None, key: np.ndarray | None = None
-                      ) -> tuple[np.ndarray, dict[str, int]]:
+                      initial: np.ndarray | None = None,
+                      key: np.ndarray | Callable[[], np.ndarray] | None = None,
+                      relax: bool = False) -> tuple[np.ndarray, dict[str, int]]:
     """Values on F, component by component in topological order (module docstring).
 
     ``initial`` (values on F, default 0) is where the sweeps start; it must be a sub-solution
@@ -461,6 +558,12 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
     instead of one state per sweep (the best cases of the QVBS models: 893 sweeps against
     1 482 on elevators.a-11-9, 4 094 against 8 679 on resource-gathering.200-15-15,
     measured with ``initial`` the same distance).
+
+    ``relax``: a component ``big`` hands to a whole-set engine is first swept over-relaxed
+    (:data:`RELAX_MARGIN`, with the budget :data:`RELAX_SWEEPS`), and handed over only if
+    those sweeps give up.  ``key`` may then be a function returning the key, called only when
+    such a component exists (the distance to the goal costs an attractor, which the other
+    components' sweeps do not repay: session 10).
 
     ``maximize`` is the direction of the sensor-choice level and ``row_max`` (default: the
     same) that of the row level: a robot minimising over actions against an adversary
@@ -482,11 +585,14 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
     rmax = maximize if row_max is None else row_max
     n = len(arr[0]) - 1
     Fm = _w(F, np.bool_)
-    loop, order, comp_ptr = _components(ind, Fm, arr, key)
-    if initial is not None and big != "none" and len(comp_ptr) > 1:
-        largest = int(np.diff(comp_ptr).max())
-        if big == "all" or (2 * largest >= len(order) and largest >= BIG_MIN):
-            initial = None  # a whole-set engine may take a component: it needs the zeros
+    unsorted = None
+    if callable(key):  # wanted only for an over-relaxed component (``relax``)
+        unsorted = _components(ind, Fm, arr, None)
+        big_any = len(unsorted[2]) > 1 and _has_big(unsorted[2], len(unsorted[1]), big)
+        key = key() if relax and big_any else None
+    loop, order, comp_ptr = _components(ind, Fm, arr, key, unsorted)
+    if initial is not None and len(comp_ptr) > 1 and _has_big(comp_ptr, len(order), big):
+        initial = None  # a whole-set engine may take a component: it needs the zeros
     v = np.where(Fm, 0.0 if initial is None else initial, outside).astype(np.float64)
     cv = _cost(cost, n)
     info = {"components": len(comp_ptr) - 1, "sweeps": 0, "stiff": 0,
@@ -507,7 +613,8 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
                                     float(stop), float(rtol), int(max_sweeps),
                                     SWEEP_BUDGET if budget is None else int(budget),
                                     SWEEP_PER_STATE if budget is None else 0,
-                                    int(big_budget), _BIG_MODES[big], BIG_MIN, start, korder,
+                                    int(big_budget), _BIG_MODES[big], BIG_MIN, bool(relax),
+                                    start, korder,
                                     comp_ptr, kloop, *karr)
         info["sweeps"] += k
         if status == DONE or stiff is None:
@@ -531,6 +638,14 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
                 kv[a:b] = v[perm[a:b]]
             synced = b
         start = i + 1
+
+
+def _has_big(comp_ptr: np.ndarray, n_order: int, big: str) -> bool:
+    """Whether ``big`` hands a component of ``comp_ptr`` to a whole-set engine."""
+    if big == "none":
+        return False
+    largest = int(np.diff(comp_ptr).max())
+    return big == "all" or (2 * largest >= n_order and largest >= BIG_MIN)
 
 
 def greedy_residual(ind: Any, F: np.ndarray, v: np.ndarray, cost: float | np.ndarray, *,
@@ -585,7 +700,8 @@ def warm() -> None:
     v = np.zeros(2)
     one_c = np.ones(2)
     is_simple(sc_ptr, w_ptr, w_val)
-    _topological(2, F, v, one_c, True, True, True, 1e-12, 1e-15, 100, 1000, 1, 1000, 1, 1, 0, order,
+    _topological(2, F, v, one_c, True, True, True, 1e-12, 1e-15, 100, 1000, 1, 1000, 1, 1, True,
+                 0, order,
                  comp_ptr, loop, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
     from jostle.analysis._kernels_pi import _improve, _policy_matrix, _proper, _residual
 

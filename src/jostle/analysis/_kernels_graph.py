@@ -131,13 +131,25 @@ def _layout(ind: Any, Fm: np.ndarray, arr: tuple[np.ndarray, ...], order: np.nda
             ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]] | None:
     """The arrays renumbered in component order (:mod:`._kernels_layout`), or None when F's
     transitions fit the caches (or are too many to copy); kept on the model for the last F, as
-    its components."""
+    its components.
+
+    Above ``MAX_ENTRIES`` only when ``key`` ordered the components (the order then has no
+    locality left in the original numbering: G(1000)'s worst case swept by distance, 137
+    against 24 ms per sweep) and the copy takes at most a quarter of the memory the process may
+    still allocate.
+    """
+    from jostle._validate import available_memory
     from jostle.analysis import _kernels_layout
 
     n = len(arr[0]) - 1
     entries = len(arr[6]) * (len(order) / max(n, 1))
-    if not _kernels_layout.MIN_ENTRIES <= entries <= _kernels_layout.MAX_ENTRIES:
+    if entries < _kernels_layout.MIN_ENTRIES:
         return None
+    if entries > _kernels_layout.MAX_ENTRIES:
+        avail = available_memory()
+        copy = sum(a.nbytes for a in arr) * (len(order) / max(n, 1))
+        if key is None or avail is None or 4 * copy > avail:
+            return None
     return _kept(ind, "_kernel_layout", Fm, arr,
                  lambda: _kernels_layout.renumbered(arr, order, Fm), key)
 
@@ -160,15 +172,21 @@ def _kept(ind: Any, attr: str, Fm: np.ndarray, arr: tuple[np.ndarray, ...], make
 
 
 def _components(ind: Any, Fm: np.ndarray, arr: tuple[np.ndarray, ...],
-                key: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                key: np.ndarray | None = None,
+                unsorted: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(self-loop flags, states in component order, component pointers) of the graph on F,
-    each component's states in increasing ``key`` (stably) when given.
+    each component's states in increasing ``key`` (stably) when given; ``unsorted`` is this
+    without a key, when the caller has it already.
 
     Kept on the model for the last F and key (Pmin solves its time bound and its value on the
     same F: the graph and its components are built once, not twice).
     """
     def make() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         n = len(arr[0]) - 1
+        if unsorted is not None and key is not None:
+            loop, order, comp_ptr = unsorted
+            return loop, _sort_within(order, comp_ptr, key), comp_ptr
         ptr, adj, loop = _adjacency(n, Fm, arr[0], arr[1], arr[2], arr[4], arr[5], arr[6])
         order, comp_ptr = _tarjan(n, Fm, ptr, adj)
         if key is not None:

@@ -23,6 +23,7 @@ widened by ``(K + 4) * eps * (max|v| + 1)``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -154,12 +155,14 @@ def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bo
 def steps(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, maximize: bool, tol: float,
           sc0: np.ndarray, row0: np.ndarray, allowed_rows: np.ndarray | None,
           allowed_sc: np.ndarray | None, linear_solver: str,
-          distance: np.ndarray | None = None
+          distance: np.ndarray | Callable[[], np.ndarray] | None = None
           ) -> tuple[np.ndarray, AdversaryPolicy, np.ndarray, np.ndarray, str] | None:
     """Certified expected steps on F, or None when the certificate misses ``tol``.
 
     ``distance`` (every state of F at a finite distance >= 1 from the goal in the support
-    graph: breadth-first ranks) starts the sweeps and orders them.  It is a sub-solution,
+    graph: breadth-first ranks; or a function returning them) starts the sweeps and orders
+    them; in the worst case (``maximize``) it only orders the over-relaxed sweeps of a
+    component the whole-set engine would take, and is computed only then.  It is a sub-solution,
     ``1 + T d >= d``, since every successor of a state lies at most one step closer to the
     goal (or outside F, where the value is infinite), so the sweeps still rise monotonically
     to the value; a chain of near-certain moves is then close to its value from the start
@@ -170,10 +173,11 @@ def steps(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, maximize: bo
     stiff = _stiff_solver(ind, F, 1.0, maximize=maximize, sc0=sc0, row0=row0,
                           all_proper=maximize, allowed_rows=allowed_rows, allowed_sc=allowed_sc,
                           linear_solver=linear_solver, tol=tol)
-    initial = None if distance is None else np.maximum(distance, 0).astype(np.float64)
+    d = distance() if callable(distance) and not maximize else distance
+    initial = None if d is None or callable(d) else np.maximum(d, 0).astype(np.float64)
     v, info = _kernels.topological_solve(ind, F, 1.0, outside, maximize=maximize,
                                          stop=1e-3 * tol, stiff=stiff,
-                                         big="half", initial=initial, key=distance)
+                                         big="half", initial=initial, key=d, relax=True)
     sc, rows, dp, dm, scale = _kernels.greedy_residual(ind, F, v, 1.0, maximize=maximize)
     sl = _slack(ind, scale)
     res = (dp + sl, dm + sl, dp + sl, dm + sl)  # the greedy adversary attains T v

@@ -238,12 +238,13 @@ def expected_steps(
                              AdversaryPolicy(sc0, row0), "qualitative", 0, True, tol, ind.start,
                              ind.state_names, exact_q)
     if not exact and max_iter > 0 and _topo.use_kernels(ind):
-        # the best case: the Pmax > 0 attractor's breadth-first ranks (computed for the
-        # Pmax = 1 set) start and order the sweeps (_topo.steps)
+        # the Pmax > 0 attractor's breadth-first ranks start and order the best case's sweeps
+        # (computed for the Pmax = 1 set); the Pmin > 0 attractor's (computed for the Pmin = 1
+        # set) order the worst case's over-relaxed ones (_topo.steps)
         got = _topo.steps(ind, F, outside, maximize=maximize, tol=tol, sc0=sc0, row0=row0,
                           allowed_rows=allowed_rows, allowed_sc=allowed_sc,
                           linear_solver=linear_solver,
-                          distance=None if maximize else q.possible_distance)
+                          distance=lambda: q.forced_distance if maximize else q.possible_distance)
         if got is not None:
             v, pol, lower, upper, method = got
             return ExpectedSteps(v, lower, upper, adversary, pol, method, 0, True, tol,

@@ -313,10 +313,21 @@ class Qualitative:
                          state="all").inside
 
     @cached_property
+    def _positive(self) -> _Attractor:
+        return attractor(self._ind, self._ind.goal, row="any", pair="all", sc="any",
+                         state="all")
+
+    @property
     def positive(self) -> np.ndarray:
         """Pmin > 0: positive probability against every adversary."""
-        return attractor(self._ind, self._ind.goal, row="any", pair="all", sc="any",
-                         state="all").inside
+        return self._positive.inside
+
+    @property
+    def forced_distance(self) -> np.ndarray:
+        """Per state, the fewest steps in which every adversary leaves the goal a positive
+        probability (0 on the goal, -1 where some adversary avoids it): the ranks of the
+        Pmin > 0 attractor."""
+        return self._positive.rank
 
     @cached_property
     def _possible(self) -> _Attractor:
