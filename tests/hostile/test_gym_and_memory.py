@@ -74,6 +74,11 @@ def test_pardiso_falls_back_to_superlu_when_memory_is_short(monkeypatch: pytest.
 
     if not _pardiso.available():
         pytest.skip("pypardiso not installed")
+    from jostle.analysis import _topo
+
+    # the NumPy engine's policy iteration (the compiled engine's over-relaxed sweeps answer
+    # the grid without a factorisation: test_relaxed_sweeps)
+    monkeypatch.setattr(_topo, "use_kernels", lambda ind: False)
     t = grid(150)  # 22500 states: above the size at which PARDISO is used
     ind = induce(t, uniform(t))
     ref = expected_steps(ind, adversary="worst", linear_solver="superlu")
