@@ -383,7 +383,8 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: np.ndarray, maximi
 @_njit(cache=True, nogil=True, error_model="numpy")
 def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: np.ndarray, maximize: bool, row_max: bool,
                  simple: bool, stop: float, rtol: float, max_sweeps: int, budget: int, per_state: int,
-                 big_budget: int, big_mode: int, big_min: int, relax: bool, start: int,
+                 big_budget: int, big_mode: int, big_min: int, relax: bool,
+                 relax_stop: float, start: int,
                  order: np.ndarray,
                  comp_ptr: np.ndarray,
                  loop: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray,
@@ -412,12 +413,14 @@ def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: np.ndarray, maximiz
         bud = max(big_budget, 16 * (b - a)) if big else budget + per_state * (b - a)
         om = np.empty(0)
         patience = 0
+        cstop = stop
         if big and relax:
+            cstop = relax_stop
             # over-relaxed sweeps (RELAX_MARGIN) get the budget and patience of RELAX_SWEEPS
             om = _relaxation(order[a:b], n, sc_ptr, w_ptr, w_idx, pair_ptr, row_ptr, succ, prob)
             bud = max(bud, RELAX_SWEEPS * (b - a))
             patience = RELAX_PATIENCE
-        ok, k = _solve_component(order[a:b], v, cost, maximize, row_max, simple, stop, rtol,
+        ok, k = _solve_component(order[a:b], v, cost, maximize, row_max, simple, cstop, rtol,
                                  max_sweeps, bud, om, patience,
                                  sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
         sweeps += k
@@ -546,7 +549,8 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
                       arrays: tuple[np.ndarray, ...] | None = None,
                       initial: np.ndarray | None = None,
                       key: np.ndarray | Callable[[], np.ndarray] | None = None,
-                      relax: bool = False) -> tuple[np.ndarray, dict[str, int]]:
+                      relax: bool = False, relax_stop: float | None = None
+                      ) -> tuple[np.ndarray, dict[str, int]]:
     """Values on F, component by component in topological order (module docstring).
 
     ``initial`` (values on F, default 0) is where the sweeps start; it must be a sub-solution
@@ -561,7 +565,8 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
 
     ``relax``: a component ``big`` hands to a whole-set engine is first swept over-relaxed
     (:data:`RELAX_MARGIN`, with the budget :data:`RELAX_SWEEPS`), and handed over only if
-    those sweeps give up.  ``key`` may then be a function returning the key, called only when
+    those sweeps give up; they stop on changes below ``relax_stop`` (default ``stop``).
+    ``key`` may then be a function returning the key, called only when
     such a component exists (the distance to the goal costs an attractor, which the other
     components' sweeps do not repay: session 10).
 
@@ -614,6 +619,7 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
                                     SWEEP_BUDGET if budget is None else int(budget),
                                     SWEEP_PER_STATE if budget is None else 0,
                                     int(big_budget), _BIG_MODES[big], BIG_MIN, bool(relax),
+                                    float(stop if relax_stop is None else relax_stop),
                                     start, korder,
                                     comp_ptr, kloop, *karr)
         info["sweeps"] += k
@@ -701,7 +707,7 @@ def warm() -> None:
     one_c = np.ones(2)
     is_simple(sc_ptr, w_ptr, w_val)
     _topological(2, F, v, one_c, True, True, True, 1e-12, 1e-15, 100, 1000, 1, 1000, 1, 1, True,
-                 0, order,
+                 1e-12, 0, order,
                  comp_ptr, loop, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
     from jostle.analysis._kernels_pi import _improve, _policy_matrix, _proper, _residual
 

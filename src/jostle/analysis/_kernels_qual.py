@@ -251,8 +251,27 @@ def _simple_attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.nda
             if masked and not row_ok[r]:
                 continue
             p = row_pair[r]
-            if not _row_event(r, p, 1, row_all, pair_all, row_left, row_hit, pair_left, pair_w):
+            # _row_event with one hit, written out: once per reverse edge, the inlined call's
+            # reference counting of its four arrays cost 2.5-3x the loop (G(300)'s Pmin > 0
+            # set: 18-20 against 6-7 ms, measured)
+            if row_all:
+                row_left[r] -= 1
+                if row_left[r] != 0:
+                    continue
+            elif row_hit[r]:
                 continue
+            else:
+                row_hit[r] = True
+            if pair_all:
+                if pair_w[p] < 0:
+                    pair_w[p] = r
+                pair_left[p] -= 1
+                if pair_left[p] != 0:
+                    continue
+            elif pair_w[p] >= 0:
+                continue
+            else:
+                pair_w[p] = r
             s = pair_st[p]
             if s >= 0 and avail[s]:
                 avail[s] = False

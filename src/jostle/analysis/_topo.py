@@ -175,9 +175,13 @@ def steps(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, maximize: bo
                           linear_solver=linear_solver, tol=tol)
     d = distance() if callable(distance) and not maximize else distance
     initial = None if d is None or callable(d) else np.maximum(d, 0).astype(np.float64)
+    # over-relaxed sweeps stop on changes below tol / 10: their residuals then measured a
+    # fifth of that (G(300), margin 30 on the gap), and Gauss-Seidel's 1e-3 cost them 9 of
+    # 83 sweeps; a miss still falls back to policy iteration (the caller)
     v, info = _kernels.topological_solve(ind, F, 1.0, outside, maximize=maximize,
                                          stop=1e-3 * tol, stiff=stiff,
-                                         big="half", initial=initial, key=d, relax=True)
+                                         big="half", initial=initial, key=d, relax=True,
+                                         relax_stop=0.1 * tol)
     sc, rows, dp, dm, scale = _kernels.greedy_residual(ind, F, v, 1.0, maximize=maximize)
     sl = _slack(ind, scale)
     res = (dp + sl, dm + sl, dp + sl, dm + sl)  # the greedy adversary attains T v
