@@ -252,8 +252,8 @@ def _simple_attractor(n: int, inside: np.ndarray, ok: np.ndarray, rt_ptr: np.nda
                 continue
             p = row_pair[r]
             # _row_event with one hit, written out: once per reverse edge, the inlined call's
-            # reference counting of its four arrays cost 2.5-3x the loop (G(300)'s Pmin > 0
-            # set: 18-20 against 6-7 ms, measured)
+            # reference counting of its four arrays cost 2-3x the loop (G(300)'s Pmin > 0
+            # set through attractor_levels: 20 -> 10 ms, measured)
             if row_all:
                 row_left[r] -= 1
                 if row_left[r] != 0:
