@@ -252,8 +252,12 @@ def bench(N: int, *, timeout: float, precision: float, tol: float,
         inside = ""
         if sound and "value" in jo:
             r["contains_jostle"] = r["lower"] <= jo["value"] <= r["upper"]
+            # two certified brackets of one value must intersect (jostle's point value may lie
+            # outside Storm's bracket by up to jostle's own tolerance)
+            r["brackets_intersect"] = r["lower"] <= jo["upper"] and jo["lower"] <= r["upper"]
             inside = (f" bracket [{_fmt(r['lower'])}, {_fmt(r['upper'])}] "
-                      f"{'contains' if r['contains_jostle'] else 'EXCLUDES'} jostle's value")
+                      f"{'contains' if r['contains_jostle'] else 'excludes'} jostle's value"
+                      f"{'' if r['brackets_intersect'] else ' AND MISSES jostle BRACKET!'}")
         print(f"  storm {method:<27} ({env_kind}): {_fmt(r['value'])} in {r['time']:.3f} s; "
               f"{'sound' if sound else 'not certified'}; rel. diff {rel:.2e}"
               f"{'' if r['agrees'] else ' (> 1e-6!)'}{inside}", flush=True)
