@@ -50,7 +50,8 @@ def test_relaxed_sweeps_reach_policy_iterations_value_on_a_grid(
     # took before; the over-relaxed sweeps now answer it alone, certified to the same values
     task = grid(80)
     got = expected_steps(induce(task, uniform(task)), adversary=adversary, tol=1e-9)
-    assert got.method.startswith("topological (1 components, largest 6399)")
+    assert got.method.startswith("topological (1 components, largest 6399, 1 by over-relaxed "
+                                 "sweeps)")
     assert "policy iteration" not in got.method
     with monkeypatch.context() as m:
         m.setattr(_topo, "use_kernels", lambda ind: False)  # the NumPy policy iteration
@@ -68,7 +69,7 @@ def test_slow_relaxed_sweeps_hand_the_component_to_policy_iteration() -> None:
     n, p = 6000, 0.52
     task = corridor(n, p=p, lazy=False)
     got = expected_steps(induce(task, uniform(task)), adversary="worst", tol=1e-9)
-    assert "1 by policy iteration" in got.method
+    assert "1 by policy iteration" in got.method and "over-relaxed" not in got.method
     np.testing.assert_allclose(got.values[1:], corridor_closed_form(n, p)[1:], rtol=1e-8)
 
 

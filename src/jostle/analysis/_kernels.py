@@ -601,7 +601,8 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
     v = np.where(Fm, 0.0 if initial is None else initial, outside).astype(np.float64)
     cv = _cost(cost, n)
     info = {"components": len(comp_ptr) - 1, "sweeps": 0, "stiff": 0,
-            "largest": int(np.diff(comp_ptr).max()) if len(comp_ptr) > 1 else 0}
+            "largest": int(np.diff(comp_ptr).max()) if len(comp_ptr) > 1 else 0,
+            "relaxed": _n_big(comp_ptr, len(order), big) if relax else 0}
     # large sets: sweep a copy renumbered in component order (cache-friendly; same values)
     lay = _layout(ind, Fm, arr, order, key)
     if lay is None:
@@ -629,6 +630,8 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
             return (kv if lay is None else kv[pos]), info
         info["stiff"] += 1
         a, b = comp_ptr[i], comp_ptr[i + 1]
+        if relax and _n_big(comp_ptr[i:i + 2] - a, len(order), big):
+            info["relaxed"] -= 1  # its over-relaxed sweeps gave up
         if lay is None:
             kv = v = np.asarray(stiff(order[a:b], kv), dtype=np.float64)
         else:
@@ -652,6 +655,18 @@ def _has_big(comp_ptr: np.ndarray, n_order: int, big: str) -> bool:
         return False
     largest = int(np.diff(comp_ptr).max())
     return big == "all" or (2 * largest >= n_order and largest >= BIG_MIN)
+
+
+def _n_big(comp_ptr: np.ndarray, n_order: int, big: str) -> int:
+    """How many components of ``comp_ptr`` ``big`` hands to a whole-set engine (for "all",
+    those of more than one state: a single state with a self-loop is one too there, and is
+    not counted)."""
+    if big == "none" or len(comp_ptr) < 2:
+        return 0
+    size = np.diff(comp_ptr)
+    if big == "all":
+        return int((size > 1).sum())
+    return int(((2 * size >= n_order) & (size >= BIG_MIN)).sum())
 
 
 def greedy_residual(ind: Any, F: np.ndarray, v: np.ndarray, cost: float | np.ndarray, *,

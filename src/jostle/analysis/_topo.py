@@ -161,8 +161,9 @@ def steps(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, maximize: bo
 
     ``distance`` (every state of F at a finite distance >= 1 from the goal in the support
     graph: breadth-first ranks; or a function returning them) starts the sweeps and orders
-    them; in the worst case (``maximize``) it only orders the over-relaxed sweeps of a
-    component the whole-set engine would take, and is computed only then.  It is a sub-solution,
+    them; in the worst case (``maximize``; there the Pmin > 0 attractor's ranks) it only
+    orders the over-relaxed sweeps of a component the whole-set engine would take, and is
+    called only then.  It is a sub-solution,
     ``1 + T d >= d``, since every successor of a state lies at most one step closer to the
     goal (or outside F, where the value is infinite), so the sweeps still rise monotonically
     to the value; a chain of near-certain moves is then close to its value from the start
@@ -475,6 +476,8 @@ def _near_optimal(ind: InducedModel, F: np.ndarray, v: np.ndarray, *, maximize: 
 
 def _method(info: dict[str, int]) -> str:
     txt = f"topological ({info['components']} components, largest {info['largest']}"
+    if info.get("relaxed"):
+        txt += f", {info['relaxed']} by over-relaxed sweeps"
     if info["stiff"]:
         txt += f", {info['stiff']} by policy iteration"
     return txt + ")"
