@@ -3,7 +3,8 @@
 Kernels over an induced model's flat arrays (sensor choices ``sc_ptr`` -> weighted pairs
 ``W`` -> rows ``pair_ptr`` -> entries ``row_ptr``/``succ``/``prob``); the attractors and the
 Pmax = 1 set are in :mod:`jostle.analysis._kernels_qual`, the state graph's components and
-their caches in :mod:`jostle.analysis._kernels_graph`:
+their caches in :mod:`jostle.analysis._kernels_graph`, the warm-up in
+:mod:`jostle.analysis._kernels_warm`:
 
 * :func:`topological_solve`: values of a stochastic shortest path / reachability problem on a
   state set ``F``, strongly connected component by component in topological order (Tarjan's
@@ -584,7 +585,7 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
     ``big_budget`` instead.  Sets with many transitions are swept in a copy renumbered in
     component order (:mod:`jostle.analysis._kernels_layout`; same values, cache-friendly).
     """
-    from jostle.analysis._kernels_graph import _components, _layout
+    from jostle.analysis._kernels_graph import _components, _has_big, _layout, _n_big
 
     arr = arrays if arrays is not None else _cached_arrays(ind)
     rmax = maximize if row_max is None else row_max
@@ -649,26 +650,6 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
         start = i + 1
 
 
-def _has_big(comp_ptr: np.ndarray, n_order: int, big: str) -> bool:
-    """Whether ``big`` hands a component of ``comp_ptr`` to a whole-set engine."""
-    if big == "none":
-        return False
-    largest = int(np.diff(comp_ptr).max())
-    return big == "all" or (2 * largest >= n_order and largest >= BIG_MIN)
-
-
-def _n_big(comp_ptr: np.ndarray, n_order: int, big: str) -> int:
-    """How many components of ``comp_ptr`` ``big`` hands to a whole-set engine (for "all",
-    those of more than one state: a single state with a self-loop is one too there, and is
-    not counted)."""
-    if big == "none" or len(comp_ptr) < 2:
-        return 0
-    size = np.diff(comp_ptr)
-    if big == "all":
-        return int((size > 1).sum())
-    return int(((2 * size >= n_order) & (size >= BIG_MIN)).sum())
-
-
 def greedy_residual(ind: Any, F: np.ndarray, v: np.ndarray, cost: float | np.ndarray, *,
                     maximize: bool, row_max: bool | None = None,
                     arrays: tuple[np.ndarray, ...] | None = None
@@ -699,58 +680,10 @@ def greedy_residuals(ind: Any, F: np.ndarray, v: np.ndarray, cost: float | np.nd
 
 
 def warm() -> None:
-    """Compile (or load from numba's cache) every kernel on a two-state model."""
+    """Compile (or load from numba's cache) every kernel on a two-state model
+    (:func:`jostle.analysis._kernels_warm.warm_all`)."""
     if not _HAVE:
         return
-    i64 = np.int64
-    # the model's arrays read-only, as _arrays gives them (one signature per kernel: ro)
-    sc_ptr = ro([0, 1, 2], i64)
-    w_ptr = ro([0, 1, 2], i64)
-    w_idx = ro([0, 1], i64)
-    w_val = ro([1.0, 1.0], np.float64)
-    pair_ptr = ro([0, 1, 2], i64)
-    row_ptr = ro([0, 2, 3], i64)
-    succ = ro([0, 1, 1], i64)
-    prob = ro([0.5, 0.5, 1.0], np.float64)
-    F = np.array([True, False])
-    from jostle.analysis._kernels_graph import _adjacency, _sort_within, _tarjan
+    from jostle.analysis._kernels_warm import warm_all
 
-    ptr, adj, loop = _adjacency(2, F, sc_ptr, w_ptr, w_idx, pair_ptr, row_ptr, succ)
-    order, comp_ptr = _tarjan(2, F, ptr, adj)
-    _sort_within(order, comp_ptr, np.zeros(2, i64))
-    v = np.zeros(2)
-    one_c = np.ones(2)
-    is_simple(sc_ptr, w_ptr, w_val)
-    _topological(2, F, v, one_c, True, True, True, 1e-12, 1e-15, 100, 1000, 1, 1000, 1, 1, True,
-                 1e-12, 0, order,
-                 comp_ptr, loop, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
-    from jostle.analysis._kernels_pi import _improve, _policy_matrix, _proper, _residual
-
-    first = np.array([0], i64)
-    m_ptr, m_idx, m_val, m_rhs = _policy_matrix(first, np.array([0, -1], i64), v, one_c,
-                                                sc_ptr[:-1].copy(), pair_ptr[:-1].copy(),
-                                                w_ptr, w_idx, w_val, row_ptr, succ, prob)
-    _residual(m_ptr, m_idx, m_val, m_rhs.copy(), m_rhs)
-    _improve(first, v, True, sc_ptr[:-1].copy(), pair_ptr[:-1].copy(), sc_ptr, w_ptr, w_idx,
-             w_val, pair_ptr, row_ptr, succ, prob)
-    _proper(first, np.array([0, -1], i64), sc_ptr[:-1].copy(), pair_ptr[:-1].copy(), w_ptr,
-            w_idx, w_val, row_ptr, succ, prob)
-    from jostle.analysis._kernels_pi import _greedy_if_proper
-
-    _greedy_if_proper(first, np.array([0, -1], i64), v, True, sc_ptr[:-1].copy(),
-                      pair_ptr[:-1].copy(), sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr,
-                      succ, prob)
-    _greedy(2, F, v, one_c, True, True, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ,
-            prob, sc_ptr[:-1].copy(), pair_ptr[:-1].copy(), np.zeros(2), np.zeros(2))
-    from jostle.analysis._kernels_layout import warm as warm_layout
-
-    warm_layout()
-    from jostle.analysis._kernels_qual import warm as warm_qual
-
-    warm_qual(sc_ptr, w_ptr, w_idx, pair_ptr, row_ptr, succ)
-    from jostle.analysis._kernels_cert import warm as warm_cert
-
-    warm_cert(sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
-    from jostle.analysis._kernels_interval import warm as warm_interval
-
-    warm_interval()
+    warm_all()

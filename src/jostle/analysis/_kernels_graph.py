@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from jostle.analysis._kernels import _njit, _w
+from jostle.analysis._kernels import BIG_MIN, _njit, _w
 
 __all__: list[str] = []
 
@@ -230,3 +230,23 @@ def _sort_within(order: np.ndarray, comp_ptr: np.ndarray, key: np.ndarray) -> np
             for j in range(b - a):
                 out[a + j] = seg[idx[j]]
     return out
+
+
+def _has_big(comp_ptr: np.ndarray, n_order: int, big: str) -> bool:
+    """Whether ``big`` hands a component of ``comp_ptr`` to a whole-set engine."""
+    if big == "none":
+        return False
+    largest = int(np.diff(comp_ptr).max())
+    return big == "all" or (2 * largest >= n_order and largest >= BIG_MIN)
+
+
+def _n_big(comp_ptr: np.ndarray, n_order: int, big: str) -> int:
+    """How many components of ``comp_ptr`` ``big`` hands to a whole-set engine (for "all",
+    those of more than one state: a single state with a self-loop is one too there, and is
+    not counted)."""
+    if big == "none" or len(comp_ptr) < 2:
+        return 0
+    size = np.diff(comp_ptr)
+    if big == "all":
+        return int((size > 1).sum())
+    return int(((2 * size >= n_order) & (size >= BIG_MIN)).sum())
