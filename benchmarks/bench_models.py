@@ -203,7 +203,10 @@ def bench_model(entry: dict[str, Any], *, queries: Sequence[str], timeout: float
     xmodel = None
     if n <= exact_max_states and any(m[2] == "exact" for m in methods):
         xmodel = stormpy.build_model_from_drn[stormpy.Rational](path)
-    rep = repeat if repeat is not None else (3 if n < 10_000 else 1)
+    # best of 3 on every model: one run per side on models of 10^4+ states (the default until
+    # session 11) understated Storm 2x on firewire_dl.3-200 (Pmax 1.96 ms once, 0.7-0.8 ms
+    # best of 7), where the speed target is judged
+    rep = repeat if repeat is not None else 3
     out: dict[str, Any] = {"model": entry["name"], "states": n, "choices": adv.n_choices,
                            "transitions": adv.n_transitions, "load_jostle_s": t_jl,
                            "load_storm_s": t_sl, "queries": {}}
@@ -387,7 +390,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--exact-max-states", type=int, default=20_000,
                     help="run Storm's exact engine on models up to this size")
     ap.add_argument("--repeat", type=int, default=None,
-                    help="best of R runs per side (default 3 under 1e4 states, else 1)")
+                    help="best of R runs per side (default 3)")
     ap.add_argument("--warmup", type=int, default=1,
                     help="untimed runs per side before the timed ones, in the same forked child "
                     "(default 1: first touches of the pages copied at fork and allocator "
