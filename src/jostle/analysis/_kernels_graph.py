@@ -21,38 +21,36 @@ __all__: list[str] = []
 def _adjacency(n: int, F: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray,
                pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """State graph restricted to F (CSR; duplicates kept) and a self-loop flag per state."""
+    """State graph restricted to F (CSR; duplicates kept) and a self-loop flag per state:
+    one walk over F's entries counts each state's edges, a second places them."""
     deg = np.zeros(n + 1, dtype=np.int64)
     loop = np.zeros(n, dtype=np.bool_)
-    for s in range(n):
-        if not F[s]:
-            continue
-        for c in range(sc_ptr[s], sc_ptr[s + 1]):
-            for e in range(w_ptr[c], w_ptr[c + 1]):
-                p = w_idx[e]
-                for r in range(pair_ptr[p], pair_ptr[p + 1]):
-                    for k in range(row_ptr[r], row_ptr[r + 1]):
-                        t = succ[k]
-                        if F[t]:
-                            deg[s + 1] += 1
-                            if t == s:
-                                loop[s] = True
-    for s in range(n):
-        deg[s + 1] += deg[s]
-    adj = np.empty(deg[n], dtype=np.int64)
-    fill = deg[:-1].copy()
-    for s in range(n):
-        if not F[s]:
-            continue
-        for c in range(sc_ptr[s], sc_ptr[s + 1]):
-            for e in range(w_ptr[c], w_ptr[c + 1]):
-                p = w_idx[e]
-                for r in range(pair_ptr[p], pair_ptr[p + 1]):
-                    for k in range(row_ptr[r], row_ptr[r + 1]):
-                        t = succ[k]
-                        if F[t]:
-                            adj[fill[s]] = t
-                            fill[s] += 1
+    adj = np.empty(0, dtype=np.int64)
+    fill = np.empty(0, dtype=np.int64)
+    for place in (False, True):
+        if place:
+            for s in range(n):
+                deg[s + 1] += deg[s]
+            adj = np.empty(deg[n], dtype=np.int64)
+            fill = deg[:n].copy()
+        for s in range(n):
+            if not F[s]:
+                continue
+            for c in range(sc_ptr[s], sc_ptr[s + 1]):
+                for e in range(w_ptr[c], w_ptr[c + 1]):
+                    p = w_idx[e]
+                    for r in range(pair_ptr[p], pair_ptr[p + 1]):
+                        for k in range(row_ptr[r], row_ptr[r + 1]):
+                            t = succ[k]
+                            if not F[t]:
+                                continue
+                            if place:
+                                adj[fill[s]] = t
+                                fill[s] += 1
+                            else:
+                                deg[s + 1] += 1
+                                if t == s:
+                                    loop[s] = True
     return deg, adj, loop
 
 
