@@ -349,6 +349,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--workdir", type=Path, default=None,
                     help="where to write the DRN files (default: a temporary directory)")
     args = ap.parse_args(argv)
+    import math
+
+    for name in ("tol", "precision", "timeout"):
+        x = getattr(args, name)
+        if x is not None and not (math.isfinite(x) and x > 0):
+            print(f"--{name} {x}: expected a finite number > 0", file=sys.stderr)
+            return 2
+    if any(N < 2 for N in args.sizes):
+        print(f"--sizes {args.sizes}: expected grid sizes >= 2", file=sys.stderr)
+        return 2
     try:
         import stormpy  # noqa: F401
     except ImportError:
@@ -364,7 +374,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         methods = [(m, e) for m, e in METHODS if m in args.methods]
     with tempfile.TemporaryDirectory(prefix="jostle-bench-") as tmp:
         work = args.workdir or Path(tmp)
-        work.mkdir(parents=True, exist_ok=True)
+        try:  # the DRN and PRISM files go there: checked before any work
+            work.mkdir(parents=True, exist_ok=True)
+            probe = work / ".jostle-bench-probe"
+            probe.write_text("")
+            probe.unlink()
+        except OSError as exc:
+            print(f"--workdir {work}: not a writable directory ({exc.strerror})",
+                  file=sys.stderr)
+            return 2
         print(f"python {sys.version.split()[0]}, pid {os.getpid()}, Storm methods: "
               f"{', '.join(m for m, _ in methods)}; per-method timeout {args.timeout:g} s; "
               f"Storm precision {args.precision:g} (relative), jostle tol "
