@@ -507,8 +507,15 @@ def test_pmin_certified_where_a_stalling_adversary_takes_very_long(
     F = q.positive & ~q.almost_sure
     full = _topo._full_time(ind, F, *maxreach.default_policy(ind))
     assert full is None or float(full[F].max()) > 1e8
+    from jostle.analysis import _kernels_cert
+
     with monkeypatch.context() as m:
         m.setattr(_topo, "use_kernels", lambda ind: True)
+        # the chain has no cycle but self-loops: the one-pass bounds answer it first ...
+        one_pass = reach_probability(ind, tol=1e-9)
+        assert "interval bounds (acyclic, one pass)" in one_pass.method, one_pass.method
+        # ... and without them the residual certificate's near-optimal time bound does
+        m.setattr(_kernels_cert, "acyclic_bracket", lambda *a, **k: None)
         r = reach_probability(ind, tol=1e-9)
     assert r.method.startswith("topological") and "near-optimal" in r.method, r.method
     # the NumPy engine takes the same near-optimal bound (policy iteration over those choices)
@@ -519,7 +526,7 @@ def test_pmin_certified_where_a_stalling_adversary_takes_very_long(
     exact = np.zeros(52)
     exact[0] = 1.0
     exact[2:] = 0.5 ** np.arange(1, 51)
-    for res in (r, slow):
+    for res in (one_pass, r, slow):
         np.testing.assert_allclose(res.values, exact, rtol=1e-12, atol=0)
         assert (res.lower <= exact).all() and (exact <= res.upper).all()
         assert float((res.upper - res.lower).max()) <= 1e-9
@@ -581,15 +588,25 @@ def test_relative_gap_at_tiny_values_by_per_state_residuals(
     pytest.importorskip("numba")
     from jostle.analysis import _topo
 
+    from jostle.analysis import _kernels_cert
+
     ind = _stalling_chain(60, 0.1)
     monkeypatch.setattr(_topo, "use_kernels", lambda ind: True)
+    # the chain has no cycle: the one-pass bounds answer first (their gap is rounding alone);
+    # without them, the per-state residuals
+    one_pass = reach_probability(ind, tol=1e-9, relative=True)
+    assert "interval bounds (acyclic, one pass)" in one_pass.method, one_pass.method
+    with pytest.raises(ConvergenceError, match="relative certified gap"):
+        reach_probability(ind, tol=1e-14, relative=True)
+    monkeypatch.setattr(_kernels_cert, "acyclic_bracket", lambda *a, **k: None)
     r = reach_probability(ind, tol=1e-9, relative=True)
     assert "per-state" in r.method, r.method
     exact = np.array([float(x) for x in reach_probability(ind, exact=True).exact])
     inner = np.arange(2, 62)
     np.testing.assert_array_equal(exact[inner], 2.0 ** -(inner - 1.0))
-    assert ((r.lower <= exact) & (exact <= r.upper)).all()
-    assert ((r.upper - r.lower)[inner] <= 1e-9 * r.lower[inner]).all()
+    for res in (one_pass, r):
+        assert ((res.lower <= exact) & (exact <= res.upper)).all()
+        assert ((res.upper - res.lower)[inner] <= 1e-9 * res.lower[inner]).all()
     with pytest.raises(ConvergenceError, match="relative certified gap"):
         reach_probability(ind, tol=1e-14, relative=True)
 

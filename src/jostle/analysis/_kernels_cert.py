@@ -17,7 +17,7 @@ import numpy as np
 
 from jostle.analysis._kernels import _cached_arrays, _njit, ro
 
-__all__ = ["near_optimal_arrays", "warm"]
+__all__ = ["acyclic_bracket", "near_optimal_arrays", "warm"]
 
 
 @_njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -127,6 +127,107 @@ def _near_optimal(F: np.ndarray, v: np.ndarray, maximize: bool, bound: float,
             row_ptr2, succ2, prob2)
 
 
+@_njit(cache=True, nogil=True, error_model="numpy")
+def _acyclic_bracket(F: np.ndarray, lo: np.ndarray, hi: np.ndarray, maximize: bool,
+                     row_max: bool, gam: float, tiny: float, order: np.ndarray,
+                     comp_ptr: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray,
+                     w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray,
+                     row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray) -> bool:
+    """``lo`` and ``hi`` on F, successors first, each state's Bellman value on the bounds
+    widened by its rounding error; False where a state cannot be bounded so (a component of
+    more than one state, or a self-loop where a choice mixes pairs: :func:`acyclic_bracket`).
+    One walk over the transitions serves both bounds (a helper called per bound cost 3x in
+    numba's reference counting of its array arguments)."""
+    inf = np.inf
+    eps = 2.220446049250313e-16
+    done = np.zeros(len(F), dtype=np.bool_)
+    for i in range(len(comp_ptr) - 1):
+        if comp_ptr[i + 1] - comp_ptr[i] != 1:
+            return False
+        s = order[comp_ptr[i]]
+        b_lo = -inf if maximize else inf
+        b_hi = b_lo
+        one_choice = sc_ptr[s + 1] - sc_ptr[s] == 1
+        for c in range(sc_ptr[s], sc_ptr[s + 1]):
+            z_lo = 0.0
+            z_hi = 0.0
+            one_pair = one_choice and w_ptr[c + 1] - w_ptr[c] == 1
+            for e in range(w_ptr[c], w_ptr[c + 1]):
+                p = w_idx[e]
+                q_lo = -inf if row_max else inf
+                q_hi = q_lo
+                for r in range(pair_ptr[p], pair_ptr[p + 1]):
+                    x_lo = 0.0
+                    x_hi = 0.0
+                    S = 0.0
+                    for k in range(row_ptr[r], row_ptr[r + 1]):
+                        t = succ[k]
+                        if t == s:
+                            S += prob[k]
+                        elif F[t] and not done[t]:
+                            return False
+                        else:
+                            x_lo += prob[k] * lo[t]
+                            x_hi += prob[k] * hi[t]
+                    if S > 0.0:
+                        # the state's own fixed point q / (1 - S), only where it is the
+                        # state's one choice and one pair (the rows' best of q_r / (1 - S_r) is
+                        # then the fixed point of max_r (q_r + S_r x), and of the min likewise)
+                        if not (one_pair and w_val[e] == 1.0 and 1.0 - S > 8.0 * gam):
+                            return False
+                        er = gam / (1.0 - S) + 4.0 * eps  # S errs by gam S: 1 - S by gam S/(1-S)
+                        x_lo = x_lo / (1.0 - S) * (1.0 - er)
+                        x_hi = x_hi / (1.0 - S) * (1.0 + er)
+                    if (row_max and x_lo > q_lo) or (not row_max and x_lo < q_lo):
+                        q_lo = x_lo
+                    if (row_max and x_hi > q_hi) or (not row_max and x_hi < q_hi):
+                        q_hi = x_hi
+                z_lo += w_val[e] * q_lo
+                z_hi += w_val[e] * q_hi
+            if (maximize and z_lo > b_lo) or (not maximize and z_lo < b_lo):
+                b_lo = z_lo
+            if (maximize and z_hi > b_hi) or (not maximize and z_hi < b_hi):
+                b_hi = z_hi
+        if not (np.isfinite(b_lo) and np.isfinite(b_hi)):
+            return False
+        lo[s] = max(0.0, np.nextafter(b_lo * (1.0 - gam - 4.0 * eps) - tiny, -inf))
+        hi[s] = min(1.0, np.nextafter(b_hi * (1.0 + gam + 4.0 * eps) + tiny, inf))
+        done[s] = True
+    return True
+
+
+def acyclic_bracket(ind: Any, F: np.ndarray, outside: np.ndarray, *, maximize: bool,
+                    row_terms: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """Certified ``(lower, upper)`` of Pmin (Pmax with ``maximize``) on an F whose every
+    strongly connected component is one state, in one pass, successors first; None otherwise.
+
+    Where F has no cycle but self-loops, the value is the Bellman operator applied once, in
+    topological order, to exact values: the lower bound takes it on the successors' lower
+    bounds and the upper on their upper bounds (the operator is monotone), each widened by its
+    rounding error.  Every term is a product of non-negative numbers, so a sum of ``K`` of them
+    errs by at most ``K eps`` of itself (``row_terms``: the most products in one value, plus
+    four, :func:`jostle.analysis._topo._row_terms`), and an underflowing product by at most the
+    smallest normal number.  A self-loop with mass ``S`` at a state with one choice and one pair
+    is solved in place, ``q / (1 - S)``, where ``1 - S`` errs by ``K eps S / (1 - S)`` of
+    itself.  The per-state residual certificate needs a second solve over the near-optimal
+    choices and two residual passes for the same figures (beb.3-4-3's Pmin: 0.52 against
+    0.1 ms, measured).  The components are the ones the value's solve made (kept on the model).
+    """
+    from jostle.analysis._kernels_graph import _components
+
+    arr = _cached_arrays(ind)
+    Fm = np.ascontiguousarray(F, dtype=np.bool_)
+    _, order, comp_ptr = _components(ind, Fm, arr)
+    if len(comp_ptr) - 1 != len(order):  # a cycle somewhere
+        return None
+    eps = float(np.finfo(np.float64).eps)
+    lo = np.array(outside, dtype=np.float64)
+    hi = lo.copy()
+    ok = _acyclic_bracket(Fm, lo, hi, bool(maximize), bool(maximize), float(row_terms * eps),
+                          float(row_terms * np.finfo(np.float64).tiny), order, comp_ptr, *arr[:8])
+    return (lo, hi) if ok else None
+
+
 def near_optimal_arrays(ind: Any, F: np.ndarray, v: np.ndarray, *, maximize: bool,
                         delta: float, sl: float) -> tuple[np.ndarray, ...]:
     """The kernel arrays of ``ind`` keeping, at the states of ``F``, only the choices within
@@ -144,3 +245,7 @@ def warm(sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.nda
     n = len(sc_ptr) - 1
     _near_optimal(np.ones(n, dtype=np.bool_), np.zeros(n), True, 1.0, sc_ptr, w_ptr, w_idx,
                   w_val, pair_ptr, row_ptr, succ, prob)
+    one = np.ones(1, dtype=np.int64)
+    _acyclic_bracket(np.zeros(n, dtype=np.bool_), np.zeros(n), np.zeros(n), True, True, 1e-15,
+                     1e-300, one[:0], one, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr,
+                     succ, prob)

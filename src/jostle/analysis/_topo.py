@@ -220,7 +220,7 @@ def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
     With ``relative`` the gap asked for is ``upper - lower <= tol * lower`` at every state
     (the sweeps then stop on relative changes).
     """
-    from jostle.analysis import _kernels
+    from jostle.analysis import _kernels, _kernels_cert
 
     def solve(scale: float) -> tuple[np.ndarray, dict[str, int]]:
         # absolute changes below scale * tol, or (relative) changes below scale * tol * |v|
@@ -231,6 +231,16 @@ def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
                                 all_proper=True))
 
     v, info = solve(1e-6)
+    if info["largest"] <= 1:  # no cycle in F: the bounds themselves, in one pass
+        got2 = _kernels_cert.acyclic_bracket(ind, F, outside, maximize=maximize,
+                                            row_terms=_row_terms(ind))
+        if got2 is not None:
+            lower, upper = got2
+            width = upper[F] - lower[F]
+            if bool((width <= tol * lower[F]).all()) if relative else float(width.max()) <= tol:
+                sc, rows, _, _, _ = _kernels.greedy_residual(ind, F, v, 0.0, maximize=maximize)
+                return (np.clip(v, lower, upper), AdversaryPolicy(sc, rows), lower, upper,
+                        _method(info) + "+interval bounds (acyclic, one pass)")
     if relative:  # per-state residuals: the relative gap at tiny values (below)
         for attempt in range(2):
             got = _per_state_bracket(ind, F, v, maximize=maximize, tol=tol)
