@@ -131,16 +131,34 @@ def _jostle_fn(query: str, adv_task: Any, act_task: Any
     return (lambda: act_task), lambda task: plan_min_expected(task, tol=JOSTLE_TOL).values
 
 
+MAX_RUNS = 200
+
+
+def _runs(once: Callable[[], float], repeat: int, warmup: int, min_time: float
+          ) -> dict[str, Any]:
+    """``warmup`` untimed calls of ``once`` (which returns its own timed seconds), then timed
+    ones until there are ``repeat`` of them and they add up to ``min_time`` (at most
+    :data:`MAX_RUNS`): as ``timeit``'s autorange, so a query of 0.1 ms is timed over many runs
+    and one of seconds over ``repeat``.  The same rule on both sides."""
+    for _ in range(warmup):
+        once()
+    times: list[float] = []
+    while len(times) < repeat or (sum(times) < min_time and len(times) < MAX_RUNS):
+        times.append(once())
+    return {"time": min(times), "median": float(np.median(times)), "runs": len(times)}
+
+
 def _time_jostle(fns: tuple[Callable[[], Any], Callable[[Any], np.ndarray]],
-                 repeat: int, warmup: int = 0) -> dict[str, Any]:
+                 repeat: int, warmup: int = 0, min_time: float = 0.0) -> dict[str, Any]:
     from jostle.analysis import _kernels, _pardiso
 
     if _pardiso.available():  # a one-off per-process library load, as stormpy's (bench_grid)
         _pardiso._release(_pardiso._acquire())
     _kernels.warm()  # numba's import and cache load: one-off per process, as Storm's library
     prepare, solve = fns
-    times, vals = [], None
-    for i in range(warmup + repeat):
+    vals: list[np.ndarray] = []
+
+    def once() -> float:
         model = prepare()  # fresh each time: nothing cached from the previous repetition
         # the garbage collector off while timing, as timeit does: a collection of this
         # process's heap (stormpy's models and results included) is not the solver's cost,
@@ -149,16 +167,18 @@ def _time_jostle(fns: tuple[Callable[[], Any], Callable[[Any], np.ndarray]],
         gc.disable()
         try:
             t0 = time.perf_counter()
-            vals = solve(model)
-            if i >= warmup:
-                times.append(time.perf_counter() - t0)
+            vals[:] = [solve(model)]
+            return time.perf_counter() - t0
         finally:
             gc.enable()
-    return {"time": min(times), "values": np.asarray(vals, dtype=np.float64)}
+
+    out = _runs(once, repeat, warmup, min_time)
+    out["values"] = np.asarray(vals[0], dtype=np.float64)
+    return out
 
 
 def _time_storm(model: Any, query: str, method: str, env_kind: str, precision: float,
-                repeat: int, warmup: int = 0) -> dict[str, Any]:
+                repeat: int, warmup: int = 0, min_time: float = 0.0) -> dict[str, Any]:
     import stormpy
     import stormpy.environments as E
 
@@ -170,22 +190,24 @@ def _time_storm(model: Any, query: str, method: str, env_kind: str, precision: f
         mm.method = getattr(E.MinMaxMethod, method)
         mm.precision = stormpy.Rational(precision)
     prop = stormpy.parse_properties(PROPERTIES[query])[0]
-    times = []
-    res = None
-    for i in range(warmup + repeat):
+    res: list[Any] = []
+
+    def once() -> float:
         t0 = time.perf_counter()
-        res = stormpy.model_checking(model, prop, only_initial_states=False, environment=env)
-        if i >= warmup:
-            times.append(time.perf_counter() - t0)
-    assert res is not None
-    vals = np.array([float(x) for x in res.get_value_vector()], dtype=np.float64)
-    return {"time": min(times), "values": vals}
+        res[:] = [stormpy.model_checking(model, prop, only_initial_states=False,
+                                         environment=env)]
+        return time.perf_counter() - t0
+
+    out = _runs(once, repeat, warmup, min_time)
+    out["values"] = np.array([float(x) for x in res[0].get_value_vector()], dtype=np.float64)
+    return out
 
 
 # ------------------------------------------------------------------------------------------------
 def bench_model(entry: dict[str, Any], *, queries: Sequence[str], timeout: float,
                 precision: float, exact_max_states: int, repeat: int | None,
-                methods: Sequence[tuple[str, str, str]], warmup: int = 1) -> dict[str, Any]:
+                methods: Sequence[tuple[str, str, str]], warmup: int = 1,
+                min_time: float = 0.0) -> dict[str, Any]:
     """All queries on one model; prints one line per query and returns the figures."""
     import stormpy
 
@@ -222,15 +244,15 @@ def bench_model(entry: dict[str, Any], *, queries: Sequence[str], timeout: float
             out["queries"][q] = row
             print(f"  {q:<5} n/a (jostle's engine has no Pmax query)", flush=True)
             continue
-        row["jostle"] = _run_child(lambda f=fn: _time_jostle(f, rep, warmup),
-                                   timeout * (rep + warmup))
+        row["jostle"] = _run_child(lambda f=fn: _time_jostle(f, rep, warmup, min_time),
+                                   timeout * (rep + warmup) + 2 * min_time)
         for label, method, env_kind in methods:
             model = xmodel if env_kind == "exact" else smodel
             if model is None:
                 continue
             r = _run_child(lambda m=model, me=method, e=env_kind, qq=q:
-                           _time_storm(m, qq, me, e, precision, rep, warmup),
-                           timeout * (rep + warmup))
+                           _time_storm(m, qq, me, e, precision, rep, warmup, min_time),
+                           timeout * (rep + warmup) + 2 * min_time)
             r["method"] = label
             if "values" in r and "values" in row["jostle"]:
                 r.update(_agreement(row["jostle"]["values"], r["values"],
@@ -395,6 +417,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="untimed runs per side before the timed ones, in the same forked child "
                     "(default 1: first touches of the pages copied at fork and allocator "
                     "warm-up are paid there, on both sides)")
+    ap.add_argument("--min-time", type=float, default=0.1,
+                    help="timed runs per side go on until they add up to this many seconds "
+                    f"(at least --repeat runs, at most {MAX_RUNS}; default 0.1; 0: exactly "
+                    "--repeat runs)")
     ap.add_argument("--json", action="store_true", help="print the figures as JSON at the end")
     ap.add_argument("--markdown", action="store_true", help="print a Markdown table at the end")
     ap.add_argument("--render", type=Path, default=None, metavar="JSON",
@@ -402,6 +428,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--load-test", type=int, default=None, metavar="N_STATES",
                     help="only time the DRN reader on a synthetic model (5 transitions a state)")
     args = ap.parse_args(argv)
+    for name, val, low in (("--timeout", args.timeout, 0.0), ("--precision", args.precision, 0.0),
+                           ("--tol", args.tol, 0.0), ("--min-time", args.min_time, None)):
+        if val is not None and not (math.isfinite(val) and (val > low if low is not None
+                                                            else val >= 0)):
+            print(f"{name} {val!r}: expected a finite number "
+                  + (f"> {low:g}" if low is not None else ">= 0"), file=sys.stderr)
+            return 2
+    for name, ival, ilow in (("--repeat", args.repeat, 1), ("--warmup", args.warmup, 0),
+                             ("--exact-max-states", args.exact_max_states, 0)):
+        if ival is not None and ival < ilow:
+            print(f"{name} {ival}: expected an integer >= {ilow}", file=sys.stderr)
+            return 2
     if args.load_test is not None:
         load_test(args.load_test)
         return 0
@@ -434,12 +472,15 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"Storm precision {args.precision:g} (relative), jostle tol "
           f"{args.tol if args.tol is not None else args.precision:g} (certified), methods "
           f"{', '.join(m[0] for m in methods)}; timeout {args.timeout:g} s; {args.warmup} "
-          f"untimed warm-up run(s) per side", flush=True)
+          f"untimed warm-up run(s) per side, then the best of at least "
+          f"{args.repeat if args.repeat is not None else 3} timed runs adding up to "
+          f"{args.min_time:g} s (at most {MAX_RUNS})", flush=True)
     global JOSTLE_TOL
     JOSTLE_TOL = args.tol if args.tol is not None else args.precision
     results = [bench_model(e, queries=args.queries, timeout=args.timeout,
                            precision=args.precision, exact_max_states=args.exact_max_states,
-                           repeat=args.repeat, methods=methods, warmup=args.warmup)
+                           repeat=args.repeat, methods=methods, warmup=args.warmup,
+                           min_time=args.min_time)
                for e in entries]
     summ = summary(results, args.queries)
     print("\ngeometric mean of Storm/jostle (> 1: jostle faster):")

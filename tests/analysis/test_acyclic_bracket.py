@@ -19,6 +19,7 @@ from hypothesis import HealthCheck, given, settings
 pytest.importorskip("numba")
 
 from _shapes import task_of
+
 from catalogue import task_dicts
 from jostle.analysis import _kernels_cert, _topo
 from jostle.analysis.expected import reach_probability

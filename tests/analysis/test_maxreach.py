@@ -586,9 +586,7 @@ def test_relative_gap_at_tiny_values_by_per_state_residuals(
     # to 1e-9 relative; the exact values (2^-(i-1)) lie in every bracket.  A relative gap of
     # 1e-14, below the per-state rounding (about 60 states times K eps), is still refused
     pytest.importorskip("numba")
-    from jostle.analysis import _topo
-
-    from jostle.analysis import _kernels_cert
+    from jostle.analysis import _kernels_cert, _topo
 
     ind = _stalling_chain(60, 0.1)
     monkeypatch.setattr(_topo, "use_kernels", lambda ind: True)
