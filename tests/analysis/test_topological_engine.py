@@ -739,3 +739,34 @@ def test_distance_start_and_order_change_no_value(seed: int) -> None:
         seg, ref = order[a:b], plain[a:b]
         assert sorted(seg) == sorted(ref)
         np.testing.assert_array_equal(seg, ref[np.argsort(d[ref], kind="stable")])
+
+
+def test_sweeps_judge_their_budget_only_after_24_sweeps() -> None:
+    # the fair gambler's ruin (400 inner states) contracts by about 1 - 1/n^2 per sweep: far
+    # beyond the sweep budget, so the component goes to the stiff solver, but only once 24
+    # sweeps have shown their rate (a steady rate may first be extrapolated: cdrive.10's Pmax
+    # component of 944 states, judged at sweep 17, predicted 108-126 sweeps and converged in
+    # 31; policy iteration had cost twice those sweeps)
+    from _shapes import gamblers_ruin
+
+    from jostle.analysis import _kernels
+
+    task = gamblers_ruin(400)
+    ind = induce(task, uniform(task))
+    F = np.zeros(402, dtype=bool)
+    F[1:401] = True
+    outside = np.zeros(402)
+    outside[0] = 1.0
+    handed: list[int] = []
+
+    def stiff(states: np.ndarray, v: np.ndarray) -> np.ndarray:
+        handed.append(len(states))
+        x = np.asarray(v, dtype=np.float64).copy()
+        x[1:401] = (401 - np.arange(1, 401)) / 401  # the closed form P_i = (n + 1 - i)/(n + 1)
+        return x
+
+    v, info = _kernels.topological_solve(ind, F, 0.0, outside, maximize=False, big="none",
+                                         stop=1e-12, stiff=stiff)
+    assert handed == [400]
+    assert info["sweeps"] == 25 and info["stiff"] == 1
+    np.testing.assert_allclose(v[1:401], (401 - np.arange(1, 401)) / 401, rtol=0, atol=1e-15)

@@ -375,8 +375,11 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: np.ndarray, maximi
                 if sweep - k0 >= 64:
                     return False, sweep + 1
             else:
+                # judged from sweep 24 of a run, not 16: a rate that steadies late is
+                # extrapolated first (cdrive.10's Pmax, 944 states: at sweep 17 it predicted
+                # 108-126 sweeps, then converged in 31, against 0.69 ms of policy iteration)
                 need = np.log(target / hist[sweep]) / np.log(rho)
-                if sweep + need > max_sweeps:
+                if sweep + need > max_sweeps and sweep - k0 >= 24:
                     return False, sweep + 1
     return False, max_sweeps
 
