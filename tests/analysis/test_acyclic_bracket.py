@@ -142,3 +142,23 @@ def test_bounds_contain_the_exact_values_on_random_tasks(doc: dict[str, Any]) ->
             assert x is not None
             for i in np.flatnonzero(F):
                 assert Fraction(float(lower[i])) <= x[i] <= Fraction(float(upper[i]))
+
+
+def test_an_end_component_without_a_cycle_goes_to_the_general_pmax() -> None:
+    # state 2: row 0 to the goal or the trap (1/2 each), row 1 stays put for sure: {2} is an
+    # end component of the maybe set, which has no cycle; the one-pass bounds refuse it (the
+    # state's own fixed point is not unique) and Pmax = 1/2 comes from the end-component engine
+    s = np.array([0, 1, 2, 2, 2])
+    c = np.array([0, 0, 0, 0, 1])
+    t = np.array([0, 1, 0, 1, 2])
+    p = np.array([1.0, 1.0, 0.5, 0.5, 1.0])
+    z = np.zeros(5, dtype=np.int64)
+    goal = np.array([True, False, False])
+    task = task_of("stay", 3, (s, z, c, t, p), goal, ~goal)
+    ind = induce(task, uniform(task))
+    assert _topo.acyclic_reach(ind, np.array([False, False, True]), goal.astype(float),
+                               tol=1e-9, maximize=True, relative=False) is None
+    r = reach_probability(ind, adversary="best", tol=1e-9)
+    assert "acyclic" not in r.method
+    assert r.values[2] == pytest.approx(0.5, abs=1e-12)
+    assert r.lower[2] <= 0.5 <= r.upper[2]

@@ -220,7 +220,7 @@ def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
     With ``relative`` the gap asked for is ``upper - lower <= tol * lower`` at every state
     (the sweeps then stop on relative changes).
     """
-    from jostle.analysis import _kernels, _kernels_cert
+    from jostle.analysis import _kernels
 
     def solve(scale: float) -> tuple[np.ndarray, dict[str, int]]:
         # absolute changes below scale * tol, or (relative) changes below scale * tol * |v|
@@ -230,17 +230,10 @@ def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
             stiff=_stiff_solver(ind, F, 0.0, maximize=maximize, sc0=sc0, row0=row0,
                                 all_proper=True))
 
+    got = acyclic_reach(ind, F, outside, tol=tol, maximize=maximize, relative=relative)
+    if got is not None:
+        return got
     v, info = solve(1e-6)
-    if info["largest"] <= 1:  # no cycle in F: the bounds themselves, in one pass
-        got2 = _kernels_cert.acyclic_bracket(ind, F, outside, maximize=maximize,
-                                            row_terms=_row_terms(ind))
-        if got2 is not None:
-            lower, upper = got2
-            width = upper[F] - lower[F]
-            if bool((width <= tol * lower[F]).all()) if relative else float(width.max()) <= tol:
-                sc, rows, _, _, _ = _kernels.greedy_residual(ind, F, v, 0.0, maximize=maximize)
-                return (np.clip(v, lower, upper), AdversaryPolicy(sc, rows), lower, upper,
-                        _method(info) + "+interval bounds (acyclic, one pass)")
     if relative:  # per-state residuals: the relative gap at tiny values (below)
         for attempt in range(2):
             got = _per_state_bracket(ind, F, v, maximize=maximize, tol=tol)
@@ -282,6 +275,43 @@ def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
         # the values were not converged enough for this horizon: sweep on, more tightly
         v, info = solve(1e-3 / max(gmax, 1.0))
     return None  # pragma: no cover - the loop returns
+
+
+def acyclic_reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
+                  maximize: bool, relative: bool
+                  ) -> tuple[np.ndarray, AdversaryPolicy, np.ndarray, np.ndarray, str] | None:
+    """Certified Pmin (Pmax with ``maximize``) on an F without cycles, in one pass, or None.
+
+    Where every strongly connected component of F's graph is one state, the bounds of
+    :func:`jostle.analysis._kernels_cert.acyclic_bracket` (the Bellman operator once, in
+    topological order, on the successors' bounds, widened by each value's rounding) are the
+    answer: no sweep and no residual certificate (whose second solve, over the near-optimal
+    choices, and two residual passes cost 5x as much: beb.3-4-3's Pmin).  The value is their
+    midpoint and the adversary the greedy one w.r.t. it.  Their success also rules out end
+    components (a state of F staying put for sure fails the pass), so Pmax needs no test for
+    them first.  None where F has a cycle, a self-loop at a state whose choices mix, or a gap
+    above ``tol`` (absolute, or with ``relative`` relative to the lower bound).
+    """
+    from jostle.analysis import _kernels, _kernels_cert
+    from jostle.analysis._kernels_graph import _components
+
+    Fm = np.ascontiguousarray(F, dtype=np.bool_)
+    _, order, comp_ptr = _components(ind, Fm, _kernels._cached_arrays(ind))
+    if len(comp_ptr) - 1 != len(order):
+        return None
+    got = _kernels_cert.acyclic_bracket(ind, F, outside, maximize=maximize,
+                                        row_terms=_row_terms(ind))
+    if got is None:
+        return None
+    lower, upper = got
+    width = upper[F] - lower[F]
+    if not (bool((width <= tol * lower[F]).all()) if relative else float(width.max()) <= tol):
+        return None
+    v = np.clip(0.5 * (lower + upper), lower, upper)
+    sc, rows, _, _, _ = _kernels.greedy_residual(ind, F, v, 0.0, maximize=maximize)
+    n = len(order)
+    return (v, AdversaryPolicy(sc, rows), lower, upper,
+            f"topological ({n} components, largest 1)+interval bounds (acyclic, one pass)")
 
 
 def _row_terms(ind: InducedModel) -> int:

@@ -345,11 +345,17 @@ def fast_max_reach(ind: InducedModel, q: Qualitative, *, tol: float, relative: b
     """
     one = np.asarray(q.almost_sure_some, dtype=bool)
     M = ~one & np.asarray(q.possible, dtype=bool)
-    if not M.any() or not _topo.use_kernels(ind) or not _end_component_free(ind, M):
+    if not M.any() or not _topo.use_kernels(ind):
+        return None
+    # no cycle in M: the one-pass bounds, whose success rules out end components too
+    got = _topo.acyclic_reach(ind, M, one.astype(np.float64), tol=tol, maximize=True,
+                              relative=relative)
+    if got is None and not _end_component_free(ind, M):
         return None
     sc, rows = _policy_on_targets(ind, q)
-    got = _topo.reach(ind, M, one.astype(np.float64), tol=tol, sc0=sc, row0=rows,
-                      maximize=True, relative=relative)
+    if got is None:
+        got = _topo.reach(ind, M, one.astype(np.float64), tol=tol, sc0=sc, row0=rows,
+                          maximize=True, relative=relative)
     if got is None:
         return None
     v, gpol, lower, upper, method = got
