@@ -230,9 +230,9 @@ def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
             stiff=_stiff_solver(ind, F, 0.0, maximize=maximize, sc0=sc0, row0=row0,
                                 all_proper=True))
 
-    got = acyclic_reach(ind, F, outside, tol=tol, maximize=maximize, relative=relative)
-    if got is not None:
-        return got
+    done = acyclic_reach(ind, F, outside, tol=tol, maximize=maximize, relative=relative)
+    if done is not None:
+        return done
     v, info = solve(1e-6)
     if relative:  # per-state residuals: the relative gap at tiny values (below)
         for attempt in range(2):
