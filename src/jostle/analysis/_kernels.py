@@ -225,6 +225,8 @@ def _self_loop_solved(cost: float, z: float, S: float, vs: float) -> float:
     """``(cost + z) / (1 - S)``; where the chosen rows stay put (``S = 1``) one plain Bellman
     step, ``cost + z + S v`` (a stale low value must still rise, or a cheaper row elsewhere is
     never found)."""
+    if S == 0.0:  # no self-loop: the same bits as the division by 1, without its latency
+        return cost + z
     if S >= 1.0 - 1e-15:
         return cost + z + S * vs
     return (cost + z) / (1.0 - S)
