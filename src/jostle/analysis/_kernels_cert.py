@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from jostle.analysis._kernels import _cached_arrays, _njit, ro
+from jostle.analysis._kernels import _cached_arrays, _njit, is_simple, ro
 
 __all__ = ["acyclic_bracket", "near_optimal_arrays", "warm"]
 
@@ -53,7 +53,8 @@ def _near_optimal(F: np.ndarray, v: np.ndarray, maximize: bool, bound: float,
                   pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray
                   ) -> tuple[np.ndarray, ...]:
     """The arrays keeping, at the states of ``F``, the rows and sensor choices within
-    ``bound`` (``delta + sl``); states off F keep no choice (the solves read only their values).
+    ``bound`` (``delta + sl``); states off F keep no choice (the solves read only their values),
+    except on a simple model, where they keep their one choice and no row.
 
     A row is kept when ``|q_r - best_p| * wmin_p <= bound`` (``best_p`` the pair's best row,
     ``wmin_p`` the smallest weight a sensor choice gives the pair, 1 when none does); a sensor
@@ -114,8 +115,16 @@ def _near_optimal(F: np.ndarray, v: np.ndarray, maximize: bool, bound: float,
     w_val2 = np.empty(len(w_val), dtype=np.float64)
     kc = 0
     kw = 0
+    # on a simple model (:func:`~jostle.analysis._kernels.is_simple`) a state off F keeps its one
+    # sensor choice (its pair has no row): the arrays stay simple, whose sweeps skip two levels
+    # (zeroconf.1000-8-true's time bound: 27 against 12 us per sweep of 1 300 states)
+    simple = is_simple(sc_ptr, w_ptr, w_val)
     for s in range(n):
-        if F[s]:
+        if simple and not F[s]:
+            kw = _copy(w_ptr[s], w_ptr[s + 1], w_idx, w_val, w_idx2, w_val2, kw)
+            kc += 1
+            w_ptr2[kc] = kw
+        elif F[s]:
             b = _segment_best(sc_ptr[s], sc_ptr[s + 1], w_ptr, w_idx, w_val, best, z, maximize)
             for c in range(sc_ptr[s], sc_ptr[s + 1]):
                 if abs(z[c] - b) <= bound:
