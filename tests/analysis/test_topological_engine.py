@@ -354,18 +354,19 @@ def test_best_case_sweep_skips_choices_whose_rows_are_all_infinite() -> None:
 def _near_optimal_numpy(ind: Any, F: np.ndarray, v: np.ndarray, *, maximize: bool,
                         delta: float, sl: float) -> tuple[np.ndarray, ...]:
     """The NumPy compaction the compiled pass replaced (masks, then every level filtered),
-    keeping only what the states of F execute."""
+    keeping only what the states of F execute; on a simple model a state off F keeps its one
+    sensor choice (with no row), so that the arrays stay simple."""
     from jostle.analysis import _kernels
 
     masks = _topo.near_optimal_masks(ind, v, maximize=maximize, delta=delta, sl=sl)
     assert masks is not None
     keep_row, keep_sc = masks
     m = ind.model
-    _, w_ptr, w_idx, w_val, _, row_ptr, succ, prob = _kernels._cached_arrays(ind)
+    sc_ptr, w_ptr, w_idx, w_val, _, row_ptr, succ, prob = _kernels._cached_arrays(ind)
     on = F[ind.sc_state]
     used = np.zeros(m.n_pairs, dtype=bool)
     used[w_idx[np.repeat(on, np.diff(w_ptr))]] = True
-    keep_sc = keep_sc & on
+    keep_sc = (keep_sc & on) | (~on & bool(_kernels.is_simple(sc_ptr, w_ptr, w_val)))
     keep_row = keep_row & used[m.row_pair]
     sc_ptr2 = np.concatenate([[0], np.cumsum(np.bincount(ind.sc_state[keep_sc],
                                                          minlength=ind.n_states))])
