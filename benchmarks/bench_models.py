@@ -21,7 +21,11 @@ plan      ``R{"unit"}min=? [F "goal"]``              ``plan_min_expected`` (choi
 ========  =========================================  ============================================
 
 Each side runs in a forked child (a timeout per query and side): first ``--warmup`` untimed
-runs (default 1), then the best of ``--repeat`` timed ones.  The warm-up pays, on both sides, the
+runs (default 1), then timed runs until there are ``--repeat`` (default 3) and they add up to
+``--min-time`` seconds (default 0.1; at most 200 runs), as ``timeit``'s autorange; the figure is
+their best, the median is recorded too.  Best of 3 alone was noise on queries under a
+millisecond: the same jostle code measured 0.61 and 1.0 ms in two children (beb.3-4-3's Pmin),
+and Storm's side moved as much.  The warm-up pays, on both sides, the
 first touches of the memory pages the child copies from the parent and the allocator's growth: a
 single cold run had measured jostle's Pmax on elevators.a-11-9 at 35 ms where the steady state
 is 9-13 ms.  jostle's timed runs also have the garbage collector off (as ``timeit`` does).

@@ -200,9 +200,13 @@ def steps(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, maximize: bo
 
 
 def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
-          sc0: np.ndarray, row0: np.ndarray, maximize: bool = False, relative: bool = False
+          sc0: np.ndarray, row0: np.ndarray, maximize: bool = False, relative: bool = False,
+          acyclic: bool = True
           ) -> tuple[np.ndarray, AdversaryPolicy, np.ndarray, np.ndarray, str] | None:
     """Certified Pmin (``maximize`` False) or Pmax on F, or None.
+
+    Where F has no cycle, first the one-pass bounds of :func:`acyclic_reach` (``acyclic``
+    False: the caller tried them already).
 
     Every adversary must leave F almost surely (Pmin's uncertain set; for Pmax a maybe set
     without end components).  With ``d+`` and ``d-`` the residuals of ``T v - v`` and ``g`` a
@@ -230,7 +234,8 @@ def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
             stiff=_stiff_solver(ind, F, 0.0, maximize=maximize, sc0=sc0, row0=row0,
                                 all_proper=True))
 
-    done = acyclic_reach(ind, F, outside, tol=tol, maximize=maximize, relative=relative)
+    done = (acyclic_reach(ind, F, outside, tol=tol, maximize=maximize, relative=relative)
+            if acyclic else None)
     if done is not None:
         return done
     v, info = solve(1e-6)
@@ -293,12 +298,7 @@ def acyclic_reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol:
     above ``tol`` (absolute, or with ``relative`` relative to the lower bound).
     """
     from jostle.analysis import _kernels, _kernels_cert
-    from jostle.analysis._kernels_graph import _components
 
-    Fm = np.ascontiguousarray(F, dtype=np.bool_)
-    _, order, comp_ptr = _components(ind, Fm, _kernels._cached_arrays(ind))
-    if len(comp_ptr) - 1 != len(order):
-        return None
     got = _kernels_cert.acyclic_bracket(ind, F, outside, maximize=maximize,
                                         row_terms=_row_terms(ind))
     if got is None:
@@ -309,9 +309,8 @@ def acyclic_reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol:
         return None
     v = np.clip(0.5 * (lower + upper), lower, upper)
     sc, rows, _, _, _ = _kernels.greedy_residual(ind, F, v, 0.0, maximize=maximize)
-    n = len(order)
-    return (v, AdversaryPolicy(sc, rows), lower, upper,
-            f"topological ({n} components, largest 1)+interval bounds (acyclic, one pass)")
+    return (v, AdversaryPolicy(sc, rows), lower, upper, f"topological ({int(F.sum())} "
+            "components, largest 1)+interval bounds (acyclic, one pass)")
 
 
 def _row_terms(ind: InducedModel) -> int:

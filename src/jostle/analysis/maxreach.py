@@ -355,7 +355,7 @@ def fast_max_reach(ind: InducedModel, q: Qualitative, *, tol: float, relative: b
     sc, rows = _policy_on_targets(ind, q)
     if got is None:
         got = _topo.reach(ind, M, one.astype(np.float64), tol=tol, sc0=sc, row0=rows,
-                          maximize=True, relative=relative)
+                          maximize=True, relative=relative, acyclic=False)
     if got is None:
         return None
     v, gpol, lower, upper, method = got
