@@ -94,6 +94,17 @@ def test_lazy_dag_bounds_hold_exactly(seed: int, adversary: str) -> None:
     # the bounds are rounding-tight: 400 levels of a few ulps each
     assert float(np.max((r.upper - r.lower)[pos] / r.lower[pos])) < 1e-11
     assert np.abs(r.values - np.array([float(g) for g in gold])).max() < 1e-13
+    # the adversary the pass records (best rows on the lower bound) attains the value on the
+    # states it solves (0 < value < 1; the qualitative sets decide the others)
+    m = task.model
+    for i in range(2, len(rows)):
+        if not 0 < gold[i] < 1:
+            continue
+        r_loc = int(r.policy.row_choice[i] - m.pair_ptr[i])
+        row = rows[i][r_loc]
+        q = sum((Fraction(p) * gold[t] for t, p in row if t != i), Fraction(0))
+        stay = sum((Fraction(p) for t, p in row if t == i), Fraction(0))
+        assert abs(float(q / (1 - stay) - gold[i])) <= 1e-12, i
 
 
 def test_a_cycle_or_a_mixed_self_loop_is_refused() -> None:
@@ -106,8 +117,7 @@ def test_a_cycle_or_a_mixed_self_loop_is_refused() -> None:
     task = task_of("cycle", 4, (s, z, z, t, p), goal, ~goal)
     ind = induce(task, uniform(task))
     F = np.array([False, False, True, True])
-    assert _kernels_cert.acyclic_bracket(ind, F, goal.astype(float), maximize=False,
-                                         row_terms=_topo._row_terms(ind)) is None
+    assert _kernels_cert.acyclic_bracket(ind, F, goal.astype(float), maximize=False) is None
     r = reach_probability(ind, tol=1e-9)
     assert "acyclic" not in r.method
     assert r.values[2] == pytest.approx(2 / 3, abs=1e-9)
@@ -133,11 +143,10 @@ def test_bounds_contain_the_exact_values_on_random_tasks(doc: dict[str, Any]) ->
             if not F.any():
                 continue
             got = _kernels_cert.acyclic_bracket(ind, F, one.astype(float),
-                                                maximize=adversary == "best",
-                                                row_terms=_topo._row_terms(ind))
+                                                maximize=adversary == "best")
             if got is None:
                 continue
-            lower, upper = got
+            lower, upper, _, _ = got
             x = reach_probability(ind, adversary=adversary, exact=True).exact
             assert x is not None
             for i in np.flatnonzero(F):

@@ -684,6 +684,7 @@ def test_reverse_arrays_detect_simple_models_and_their_pairs() -> None:
             WT = sp.csr_array(ind.W).T.tocsr()
             np.testing.assert_array_equal(rev[3], WT.indptr)
             np.testing.assert_array_equal(rev[4], WT.indices)
+            np.testing.assert_array_equal(rev[5], ind.sc_state)  # made by the kernel
             if simple:
                 want = np.full(mm.n_pairs, -1)
                 want[ind.W.indices] = np.arange(n)

@@ -138,22 +138,36 @@ def _near_optimal(F: np.ndarray, v: np.ndarray, maximize: bool, bound: float,
 
 @_njit(cache=True, nogil=True, error_model="numpy")
 def _acyclic_bracket(F: np.ndarray, lo: np.ndarray, hi: np.ndarray, maximize: bool,
-                     row_max: bool, gam: float, tiny: float, order: np.ndarray,
-                     comp_ptr: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray,
-                     w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray,
-                     row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray) -> bool:
+                     row_max: bool, order: np.ndarray, comp_ptr: np.ndarray,
+                     sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray,
+                     w_val: np.ndarray, pair_ptr: np.ndarray, row_ptr: np.ndarray,
+                     succ: np.ndarray, prob: np.ndarray, sc_choice: np.ndarray,
+                     row_choice: np.ndarray) -> bool:
     """``lo`` and ``hi`` on F, successors first, each state's Bellman value on the bounds
     widened by its rounding error; False where a state cannot be bounded so (a component of
     more than one state, or a self-loop where a choice mixes pairs: :func:`acyclic_bracket`).
-    One walk over the transitions serves both bounds (a helper called per bound cost 3x in
-    numba's reference counting of its array arguments)."""
+    ``sc_choice`` and ``row_choice`` get the best choices on the lower bound (first best wins),
+    in place.  One walk over the transitions serves both bounds (a helper called per bound cost
+    3x in numba's reference counting of its array arguments)."""
     inf = np.inf
     eps = 2.220446049250313e-16
+    tiny1 = 2.2250738585072014e-308
     done = np.zeros(len(F), dtype=np.bool_)
     for i in range(len(comp_ptr) - 1):
         if comp_ptr[i + 1] - comp_ptr[i] != 1:
             return False
         s = order[comp_ptr[i]]
+        # the state's own K: its longest row plus its largest choice, plus four
+        k_row = 1
+        k_w = 1
+        for c in range(sc_ptr[s], sc_ptr[s + 1]):
+            k_w = max(k_w, w_ptr[c + 1] - w_ptr[c])
+            for e in range(w_ptr[c], w_ptr[c + 1]):
+                p = w_idx[e]
+                for r in range(pair_ptr[p], pair_ptr[p + 1]):
+                    k_row = max(k_row, row_ptr[r + 1] - row_ptr[r])
+        gam = (k_row + k_w + 4) * eps
+        tiny = (k_row + k_w + 4) * tiny1
         b_lo = -inf if maximize else inf
         b_hi = b_lo
         one_choice = sc_ptr[s + 1] - sc_ptr[s] == 1
@@ -189,12 +203,14 @@ def _acyclic_bracket(F: np.ndarray, lo: np.ndarray, hi: np.ndarray, maximize: bo
                         x_hi = x_hi / (1.0 - S) * (1.0 + er)
                     if (row_max and x_lo > q_lo) or (not row_max and x_lo < q_lo):
                         q_lo = x_lo
+                        row_choice[p] = r
                     if (row_max and x_hi > q_hi) or (not row_max and x_hi < q_hi):
                         q_hi = x_hi
                 z_lo += w_val[e] * q_lo
                 z_hi += w_val[e] * q_hi
             if (maximize and z_lo > b_lo) or (not maximize and z_lo < b_lo):
                 b_lo = z_lo
+                sc_choice[s] = c
             if (maximize and z_hi > b_hi) or (not maximize and z_hi < b_hi):
                 b_hi = z_hi
         if not (np.isfinite(b_lo) and np.isfinite(b_hi)):
@@ -205,22 +221,25 @@ def _acyclic_bracket(F: np.ndarray, lo: np.ndarray, hi: np.ndarray, maximize: bo
     return True
 
 
-def acyclic_bracket(ind: Any, F: np.ndarray, outside: np.ndarray, *, maximize: bool,
-                    row_terms: int) -> tuple[np.ndarray, np.ndarray] | None:
+def acyclic_bracket(ind: Any, F: np.ndarray, outside: np.ndarray, *, maximize: bool
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
     """Certified ``(lower, upper)`` of Pmin (Pmax with ``maximize``) on an F whose every
-    strongly connected component is one state, in one pass, successors first; None otherwise.
+    strongly connected component is one state, in one pass, successors first, with the best
+    choices on the lower bound (sensor choice per state, row per pair; the first choices where
+    F executes nothing); None otherwise.
 
     Where F has no cycle but self-loops, the value is the Bellman operator applied once, in
     topological order, to exact values: the lower bound takes it on the successors' lower
     bounds and the upper on their upper bounds (the operator is monotone), each widened by its
     rounding error.  Every term is a product of non-negative numbers, so a sum of ``K`` of them
-    errs by at most ``K eps`` of itself (``row_terms``: the most products in one value, plus
-    four, :func:`jostle.analysis._topo._row_terms`), and an underflowing product by at most the
-    smallest normal number.  A self-loop with mass ``S`` at a state with one choice and one pair
-    is solved in place, ``q / (1 - S)``, where ``1 - S`` errs by ``K eps S / (1 - S)`` of
-    itself.  The per-state residual certificate needs a second solve over the near-optimal
-    choices and two residual passes for the same figures (beb.3-4-3's Pmin: 0.52 against
-    0.1 ms, measured).  The components are the ones the value's solve made (kept on the model).
+    errs by at most ``K eps`` of itself (``K``: the state's longest row plus its largest
+    sensor choice, plus four, as :func:`jostle.analysis._topo._row_terms` takes over the whole
+    model), and an underflowing product by at most the smallest normal number.  A self-loop
+    with mass ``S`` at a state with one choice and one pair is solved in place, ``q / (1 - S)``,
+    where ``1 - S`` errs by ``K eps S / (1 - S)`` of itself.  The per-state residual certificate
+    needs a second solve over the near-optimal choices and two residual passes for the same
+    figures (beb.3-4-3's Pmin: 0.52 against 0.1 ms, measured).  The components are the ones the
+    value's solve uses (kept on the model).
     """
     from jostle.analysis._kernels_graph import _components
 
@@ -229,12 +248,13 @@ def acyclic_bracket(ind: Any, F: np.ndarray, outside: np.ndarray, *, maximize: b
     _, order, comp_ptr = _components(ind, Fm, arr)
     if len(comp_ptr) - 1 != len(order):  # a cycle somewhere
         return None
-    eps = float(np.finfo(np.float64).eps)
     lo = np.array(outside, dtype=np.float64)
     hi = lo.copy()
-    ok = _acyclic_bracket(Fm, lo, hi, bool(maximize), bool(maximize), float(row_terms * eps),
-                          float(row_terms * np.finfo(np.float64).tiny), order, comp_ptr, *arr[:8])
-    return (lo, hi) if ok else None
+    sc = arr[0][:-1].copy()
+    rows = arr[4][:-1].copy()
+    ok = _acyclic_bracket(Fm, lo, hi, bool(maximize), bool(maximize), order, comp_ptr,
+                          *arr[:8], sc, rows)
+    return (lo, hi, sc, rows) if ok else None
 
 
 def near_optimal_arrays(ind: Any, F: np.ndarray, v: np.ndarray, *, maximize: bool,
@@ -255,6 +275,6 @@ def warm(sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.nda
     _near_optimal(np.ones(n, dtype=np.bool_), np.zeros(n), True, 1.0, sc_ptr, w_ptr, w_idx,
                   w_val, pair_ptr, row_ptr, succ, prob)
     one = np.ones(1, dtype=np.int64)
-    _acyclic_bracket(np.zeros(n, dtype=np.bool_), np.zeros(n), np.zeros(n), True, True, 1e-15,
-                     1e-300, one[:0], one, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr,
-                     succ, prob)
+    _acyclic_bracket(np.zeros(n, dtype=np.bool_), np.zeros(n), np.zeros(n), True, True,
+                     one[:0], one, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob,
+                     sc_ptr[:-1].copy(), pair_ptr[:-1].copy())

@@ -317,10 +317,10 @@ def _need(ptr: np.ndarray, every: bool) -> np.ndarray:
 def _reverse_arrays(n: int, n_pairs: int, row_ptr: np.ndarray, succ: np.ndarray,
                     sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray,
                     w_val: np.ndarray) -> tuple[np.ndarray, ...]:
-    """(rows by successor, sensor choices by pair, ``pair_st``) in one call: the two
-    transposes of :func:`_transpose`, and ``pair_st`` when the model is simple (one sensor choice
-    per state, its index the state's, executing one pair with weight 1; else empty), which
-    took three NumPy comparisons and a scatter."""
+    """(rows by successor, sensor choices by pair, ``pair_st``, state of each sensor choice) in
+    one call: the two transposes of :func:`_transpose`, and ``pair_st`` when the model is
+    simple (one sensor choice per state, its index the state's, executing one pair with weight
+    1; else empty), which took three NumPy comparisons and a scatter."""
     rt_ptr, rt_idx = _transpose(n, row_ptr, succ)
     wt_ptr, wt_idx = _transpose(n_pairs, w_ptr, w_idx)
     simple = is_simple(sc_ptr, w_ptr, w_val)
@@ -328,7 +328,11 @@ def _reverse_arrays(n: int, n_pairs: int, row_ptr: np.ndarray, succ: np.ndarray,
     if simple:
         for s in range(n):
             pair_st[w_idx[s]] = s
-    return rt_ptr, rt_idx, wt_ptr, wt_idx, pair_st
+    sc_state = np.empty(sc_ptr[n], dtype=np.int64)
+    for s in range(n):
+        for c in range(sc_ptr[s], sc_ptr[s + 1]):
+            sc_state[c] = s
+    return rt_ptr, rt_idx, wt_ptr, wt_idx, pair_st, sc_state
 
 
 def _reverse(ind: Any) -> tuple[np.ndarray, ...]:
@@ -340,10 +344,12 @@ def _reverse(ind: Any) -> tuple[np.ndarray, ...]:
     if got is None:
         m = ind.model
         arr = _cached_arrays(ind)
-        rt_ptr, rt_idx, wt_ptr, wt_idx, pair_st = _reverse_arrays(
+        rt_ptr, rt_idx, wt_ptr, wt_idx, pair_st, sc_state = _reverse_arrays(
             ind.n_states, m.n_pairs, arr[5], arr[6], arr[0], arr[1], arr[2], arr[3])
+        # the state of each sensor choice made here (ind.sc_state's np.repeat took 60 us of
+        # firewire_dl.3-200's Pmax, 1.5·10^4 states)
         got = (ro(rt_ptr), ro(rt_idx), ro(m.row_pair, np.int64), ro(wt_ptr), ro(wt_idx),
-               ro(ind.sc_state, np.int64), ro(pair_st))
+               ro(sc_state), ro(pair_st))
         try:
             object.__setattr__(ind, "_kernel_reverse", got)
         except (AttributeError, TypeError):  # pragma: no cover - slotted models

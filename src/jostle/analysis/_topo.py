@@ -292,23 +292,22 @@ def acyclic_reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol:
     topological order, on the successors' bounds, widened by each value's rounding) are the
     answer: no sweep and no residual certificate (whose second solve, over the near-optimal
     choices, and two residual passes cost 5x as much: beb.3-4-3's Pmin).  The value is their
-    midpoint and the adversary the greedy one w.r.t. it.  Their success also rules out end
-    components (a state of F staying put for sure fails the pass), so Pmax needs no test for
-    them first.  None where F has a cycle, a self-loop at a state whose choices mix, or a gap
-    above ``tol`` (absolute, or with ``relative`` relative to the lower bound).
+    midpoint, and the adversary the greedy one on the lower bound (the pass records it).  Their
+    success also rules out end components (a state of F staying put for sure fails the pass),
+    so Pmax needs no test for them first.
+    None where F has a cycle, a self-loop at a state whose choices mix, or a gap above ``tol``
+    (absolute, or with ``relative`` relative to the lower bound).
     """
-    from jostle.analysis import _kernels, _kernels_cert
+    from jostle.analysis import _kernels_cert
 
-    got = _kernels_cert.acyclic_bracket(ind, F, outside, maximize=maximize,
-                                        row_terms=_row_terms(ind))
+    got = _kernels_cert.acyclic_bracket(ind, F, outside, maximize=maximize)
     if got is None:
         return None
-    lower, upper = got
+    lower, upper, sc, rows = got
     width = upper[F] - lower[F]
     if not (bool((width <= tol * lower[F]).all()) if relative else float(width.max()) <= tol):
         return None
-    v = np.clip(0.5 * (lower + upper), lower, upper)
-    sc, rows, _, _, _ = _kernels.greedy_residual(ind, F, v, 0.0, maximize=maximize)
+    v = 0.5 * (lower + upper)  # rounded, still within [lower, upper] (fl is monotone)
     return (v, AdversaryPolicy(sc, rows), lower, upper, f"topological ({int(F.sum())} "
             "components, largest 1)+interval bounds (acyclic, one pass)")
 
