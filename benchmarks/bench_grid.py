@@ -33,7 +33,7 @@ import tempfile
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 # Storm's min-max methods for MDPs, with the environment each runs in and whether Storm
 # certifies the result (sound=True: the result carries lower and upper bounds).  "plain" is
@@ -322,9 +322,18 @@ def bench(N: int, *, timeout: float, precision: float, tol: float,
     return summary
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse whose errors (a missing or malformed value) are one line on stderr, exit 2,
+    without the usage block (the benchmarks' other checks print one line too)."""
+
+    def error(self, message: str) -> NoReturn:
+        print(f"{self.prog}: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Command-line entry point; returns an exit status."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
+    ap = OneLineParser(description=__doc__.splitlines()[0] if __doc__ else None)
     ap.add_argument("--sizes", type=int, nargs="+", default=[300, 1000], metavar="N")
     ap.add_argument("--repeat", type=int, default=None,
                     help="best of R runs for jostle and for each Storm method (default 3 for "

@@ -49,7 +49,6 @@ Storm and stormpy are GPL: this script imports stormpy; jostle never does.
 
 from __future__ import annotations
 
-import argparse
 import gc
 import inspect
 import json
@@ -63,7 +62,7 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_grid import _run_child  # a forked child with a timeout
+from bench_grid import OneLineParser, _run_child  # one-line errors; a forked child, timed out
 
 DEFAULT_DIR = Path("~/.cache/jostle-models").expanduser()
 QUERIES = ("Pmin", "Pmax", "Rmin", "Rmax", "plan")
@@ -209,7 +208,7 @@ def _time_storm(model: Any, query: str, method: str, env_kind: str, precision: f
 
 # ------------------------------------------------------------------------------------------------
 def bench_model(entry: dict[str, Any], *, queries: Sequence[str], timeout: float,
-                precision: float, exact_max_states: int, repeat: int | None,
+                precision: float, exact_max_states: int, repeat: int,
                 methods: Sequence[tuple[str, str, str]], warmup: int = 1,
                 min_time: float = 0.0) -> dict[str, Any]:
     """All queries on one model; prints one line per query and returns the figures."""
@@ -229,10 +228,9 @@ def bench_model(entry: dict[str, Any], *, queries: Sequence[str], timeout: float
     xmodel = None
     if n <= exact_max_states and any(m[2] == "exact" for m in methods):
         xmodel = stormpy.build_model_from_drn[stormpy.Rational](path)
-    # best of 3 on every model: one run per side on models of 10^4+ states (the default until
-    # session 11) understated Storm 2x on firewire_dl.3-200 (Pmax 1.96 ms once, 0.7-0.8 ms
-    # best of 7), where the speed target is judged
-    rep = repeat if repeat is not None else 3
+    # at least 3 runs on every model (--repeat): one run per side on models of 10^4+ states
+    # (the default until session 11) understated Storm 2x on firewire_dl.3-200 (Pmax 1.96 ms
+    # once, 0.7-0.8 ms best of 7), where the speed target is judged
     out: dict[str, Any] = {"model": entry["name"], "states": n, "choices": adv.n_choices,
                            "transitions": adv.n_transitions, "load_jostle_s": t_jl,
                            "load_storm_s": t_sl, "queries": {}}
@@ -248,15 +246,15 @@ def bench_model(entry: dict[str, Any], *, queries: Sequence[str], timeout: float
             out["queries"][q] = row
             print(f"  {q:<5} n/a (jostle's engine has no Pmax query)", flush=True)
             continue
-        row["jostle"] = _run_child(lambda f=fn: _time_jostle(f, rep, warmup, min_time),
-                                   timeout * (rep + warmup) + 2 * min_time)
+        row["jostle"] = _run_child(lambda f=fn: _time_jostle(f, repeat, warmup, min_time),
+                                   timeout * (repeat + warmup) + 2 * min_time)
         for label, method, env_kind in methods:
             model = xmodel if env_kind == "exact" else smodel
             if model is None:
                 continue
             r = _run_child(lambda m=model, me=method, e=env_kind, qq=q:
-                           _time_storm(m, qq, me, e, precision, rep, warmup, min_time),
-                           timeout * (rep + warmup) + 2 * min_time)
+                           _time_storm(m, qq, me, e, precision, repeat, warmup, min_time),
+                           timeout * (repeat + warmup) + 2 * min_time)
             r["method"] = label
             if "values" in r and "values" in row["jostle"]:
                 r.update(_agreement(row["jostle"]["values"], r["values"],
@@ -398,7 +396,7 @@ def load_test(n: int) -> dict[str, Any]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command-line entry point; returns an exit status."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
+    ap = OneLineParser(description=__doc__.splitlines()[0] if __doc__ else None)
     ap.add_argument("--dir", type=Path, default=DEFAULT_DIR,
                     help="folder written by prep_models.py (default %(default)s)")
     ap.add_argument("--quick", action="store_true", help="the small models of QUICK only")
@@ -415,8 +413,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                     "sides are asked for the same accuracy; jostle's own default is 1e-9)")
     ap.add_argument("--exact-max-states", type=int, default=20_000,
                     help="run Storm's exact engine on models up to this size")
-    ap.add_argument("--repeat", type=int, default=None,
-                    help="best of R runs per side (default 3)")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help=f"at least R timed runs per side (default 3, at most {MAX_RUNS})")
     ap.add_argument("--warmup", type=int, default=1,
                     help="untimed runs per side before the timed ones, in the same forked child "
                     "(default 1: first touches of the pages copied at fork and allocator "
@@ -432,17 +430,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--load-test", type=int, default=None, metavar="N_STATES",
                     help="only time the DRN reader on a synthetic model (5 transitions a state)")
     args = ap.parse_args(argv)
-    for name, val, low in (("--timeout", args.timeout, 0.0), ("--precision", args.precision, 0.0),
-                           ("--tol", args.tol, 0.0), ("--min-time", args.min_time, None)):
-        if val is not None and not (math.isfinite(val) and (val > low if low is not None
-                                                            else val >= 0)):
-            print(f"{name} {val!r}: expected a finite number "
-                  + (f"> {low:g}" if low is not None else ">= 0"), file=sys.stderr)
+    # (name, value, zero allowed): finite and positive (or >= 0)
+    for name, val, zero in (("--timeout", args.timeout, False),
+                            ("--precision", args.precision, False), ("--tol", args.tol, False),
+                            ("--min-time", args.min_time, True)):
+        if val is not None and not (math.isfinite(val) and (val >= 0 if zero else val > 0)):
+            print(f"{name} {val!r}: expected a finite number {'>= 0' if zero else '> 0'}",
+                  file=sys.stderr)
             return 2
-    for name, ival, ilow in (("--repeat", args.repeat, 1), ("--warmup", args.warmup, 0),
-                             ("--exact-max-states", args.exact_max_states, 0)):
-        if ival is not None and ival < ilow:
-            print(f"{name} {ival}: expected an integer >= {ilow}", file=sys.stderr)
+    # (name, value, least, most): the run counts are capped, or a huge one never ends
+    for name, ival, ilow, ihigh in (("--repeat", args.repeat, 1, MAX_RUNS),
+                                    ("--warmup", args.warmup, 0, MAX_RUNS),
+                                    ("--exact-max-states", args.exact_max_states, 0, None)):
+        if ival < ilow or (ihigh is not None and ival > ihigh):
+            print(f"{name} {ival}: expected an integer >= {ilow}"
+                  + (f" and <= {ihigh}" if ihigh is not None else ""), file=sys.stderr)
             return 2
     if args.load_test is not None:
         load_test(args.load_test)
@@ -477,7 +479,7 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{args.tol if args.tol is not None else args.precision:g} (certified), methods "
           f"{', '.join(m[0] for m in methods)}; timeout {args.timeout:g} s; {args.warmup} "
           f"untimed warm-up run(s) per side, then the best of at least "
-          f"{args.repeat if args.repeat is not None else 3} timed runs adding up to "
+          f"{args.repeat} timed runs adding up to "
           f"{args.min_time:g} s (at most {MAX_RUNS})", flush=True)
     global JOSTLE_TOL
     JOSTLE_TOL = args.tol if args.tol is not None else args.precision
