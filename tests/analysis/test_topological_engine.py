@@ -19,7 +19,7 @@ from hypothesis import HealthCheck, given, settings
 pytest.importorskip("numba")
 
 from catalogue import task_dicts
-from jostle.analysis import _topo
+from jostle.analysis import _kernels, _topo
 from jostle.analysis.expected import expected_steps, reach_probability
 from jostle.induced import induce
 from jostle.io.convert import task_from_dict
@@ -48,6 +48,10 @@ def _agree(a: np.ndarray, b: np.ndarray, *, rel: bool) -> None:
     assert (np.abs(a[f] - b[f]) <= 2 * TOL * scale).all(), np.abs(a[f] - b[f]).max()
 
 
+def task_goal(task: Any) -> np.ndarray:
+    return np.asarray(task.goal, dtype=bool)
+
+
 def _strategies(task: Any) -> list[Any]:
     return [uniform(task), *task.strategies.values()]
 
@@ -64,6 +68,11 @@ def test_expected_steps_and_pmin_agree_with_policy_iteration(
                 induce(task, s), adversary=a, tol=TOL))
             _agree(fast.values, slow.values, rel=True)
             fin = np.isfinite(slow.values)
+            if fast.residual is not None:  # the certificate's residuals of the values returned
+                F = fin & ~task_goal(task)
+                _, _, dp, dm, _ = _kernels.greedy_residual(induce(task, strat), F, fast.values,
+                                                           1.0, maximize=adv == "worst")
+                assert fast.residual == (dp, dm)
             # each inside the other's certified bracket (widened by the tolerance)
             assert (fast.values[fin] <= slow.upper[fin] * (1 + TOL) + TOL).all()
             assert (fast.values[fin] >= slow.lower[fin] * (1 - TOL) - TOL).all()

@@ -132,11 +132,20 @@ def _random_mdp(rng: np.random.Generator, n: int, k: int) -> dict:
     return _doc("mdp", names, [names[-1]], actions, start=[names[0]])
 
 
-def test_one_row_per_action_is_solved_as_a_best_case() -> None:
+@pytest.mark.parametrize("kernels", [False, True])
+def test_one_row_per_action_is_solved_as_a_best_case(kernels: bool,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
     # one row per action: the planner's value is the certified best case of the model whose
     # choices are the actions; it must equal strategy improvement's (the path every other task
-    # takes) and the returned strategy, evaluated on its own, must attain it
+    # takes) and the returned strategy, evaluated on its own, must attain it.  Run with the
+    # compiled engine forced on (its certificate's residual is the plan's) and with NumPy's
+    from jostle.analysis import _topo
     from jostle.planning import optimal
+
+    if kernels:
+        pytest.importorskip("numba")
+    monkeypatch.setattr(_topo, "use_kernels", lambda ind: kernels)
+    measured = 0
 
     rng = np.random.default_rng(11)
     checked = 0
@@ -167,11 +176,17 @@ def test_one_row_per_action_is_solved_as_a_best_case() -> None:
         for a, b in ((T.data, checked_table.data), (T.indices, checked_table.indices),
                      (T.indptr, checked_table.indptr)):
             np.testing.assert_array_equal(a, b)
-        # the residual, compiled or not, is the same NumPy formula's
+        # the residual, compiled, from the certificate or NumPy, is the same NumPy formula's
+        # (at least 0)
         safe = _pair_real(task) & W[ps] & ~((m.rows @ (~W).astype(np.float64)) > 0)
-        assert r.residual == optimal._residual(m, r.values, fin & ~task.goal, safe)
+        assert r.residual == max(0.0, optimal._residual(m, r.values, fin & ~task.goal, safe))
+        best = expected_steps(optimal._pooled(task), adversary="best", tol=1e-9)
+        if best.residual is not None:  # the certificate's measure, reused by the plan
+            assert r.residual == best.residual[1]
+            measured += 1
         checked += 1
     assert checked == 40
+    assert (measured > 30) == kernels, measured
 
 
 def _pair_real(task) -> np.ndarray:  # type: ignore[no-untyped-def]

@@ -74,15 +74,22 @@ def _banded(ind: InducedModel) -> bool:
 
 
 def use_kernels_for(n_entries: int) -> bool:
-    """:func:`use_kernels` for a model with ``n_entries`` transitions."""
+    """:func:`use_kernels` for a model with ``n_entries`` transitions.
+
+    Once the kernels are loaded, their own ``available()`` answers (it read ``JOSTLE_NO_JIT``
+    at import): a dictionary lookup, where the environment lookup and three imports first
+    made :func:`use_kernels` 2.3 us a call (now 1.1 us; two to four calls a query, whose
+    smallest take 0.1 ms: csma.2-2's Pmin)."""
+    import sys
+
+    k = sys.modules.get("jostle.analysis._kernels")
+    if k is not None:
+        return bool(k.available())
     import importlib.util
     import os
-    import sys
 
     if os.environ.get("JOSTLE_NO_JIT"):
         return False
-    if "jostle.analysis._kernels" in sys.modules:
-        return bool(sys.modules["jostle.analysis._kernels"].available())
     if n_entries < _MIN_ENTRIES:
         return False
     return importlib.util.find_spec("numba") is not None
@@ -156,8 +163,14 @@ def steps(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, maximize: bo
           sc0: np.ndarray, row0: np.ndarray, allowed_rows: np.ndarray | None,
           allowed_sc: np.ndarray | None, linear_solver: str,
           distance: np.ndarray | Callable[[], np.ndarray] | None = None
-          ) -> tuple[np.ndarray, AdversaryPolicy, np.ndarray, np.ndarray, str] | None:
+          ) -> tuple[np.ndarray, AdversaryPolicy, np.ndarray, np.ndarray, str,
+                     tuple[float, float] | None] | None:
     """Certified expected steps on F, or None when the certificate misses ``tol``.
+
+    Returns ``(values, policy, lower, upper, method, residual)``: ``residual`` is ``(d+, d-)``,
+    the largest ``1 + T v - v`` and ``v - 1 - T v`` on F (each at least 0, no rounding slack)
+    of the returned values, as the certificate's greedy pass measured them; None where the
+    returned values are not the ones it measured (the extended-precision refinement).
 
     ``distance`` (every state of F at a finite distance >= 1 from the goal in the support
     graph: breadth-first ranks; or a function returning them) starts the sweeps and orders
@@ -189,14 +202,18 @@ def steps(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, maximize: bo
     lower, upper, gap = bracket(v, F, res, maximize=maximize)
     pol = AdversaryPolicy(sc, rows)
     method = _method(info) + "+residual-certificate"
+    measured: tuple[float, float] | None = (dp, dm)
     if not gap <= tol and gap < 1.0:  # long horizons: the certificate in extended precision
         v2, lo2, up2, gap2 = bracket_extended(ind, v, F, pol, 1.0, maximize=maximize)
         if gap2 < gap:
             v, lower, upper, gap = v2, lo2, up2, gap2
             method += " (extended precision)"
+            measured = None
     if not gap <= tol:
         return None
-    return np.clip(v, lower, upper), pol, lower, upper, method
+    # v >= 0 lies in its bracket [v / (1 + d-), v / (1 - d+)] (a division by a number >= 1,
+    # resp. <= 1, rounds towards v at worst), so the clip changes nothing there
+    return np.clip(v, lower, upper), pol, lower, upper, method, measured
 
 
 def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,

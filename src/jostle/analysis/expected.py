@@ -85,6 +85,11 @@ class _PerState:
         How the value was computed and certified.
     exact : tuple of Fraction or None
         Exact values (None where infinite) when computed with ``exact=True``.
+    residual : tuple of float or None
+        ``(d+, d-)``: the largest Bellman residual of :attr:`values` on the states solved, in
+        each direction (``cost + T v - v`` and ``v - cost - T v``, each at least 0; ``T`` the
+        adversary's best response), as the certificate measured them; None where no greedy
+        pass measured the returned values (other engines, exact mode, nothing to solve).
     """
 
     values: np.ndarray
@@ -99,6 +104,7 @@ class _PerState:
     start_mask: np.ndarray
     state_names: tuple[str, ...]
     exact: tuple[Fraction | None, ...] | None = field(default=None, repr=False)
+    residual: tuple[float, float] | None = field(default=None, repr=False)
 
     #: True when the adversary picking the start maximises this quantity (steps), False when it
     #: minimises it (probabilities).
@@ -246,9 +252,9 @@ def expected_steps(
                           linear_solver=linear_solver,
                           distance=lambda: q.forced_distance if maximize else q.possible_distance)
         if got is not None:
-            v, pol, lower, upper, method = got
+            v, pol, lower, upper, method, measured = got
             return ExpectedSteps(v, lower, upper, adversary, pol, method, 0, True, tol,
-                                 ind.start, ind.state_names, None)
+                                 ind.start, ind.state_names, None, measured)
     last: dict[str, Any] = {}
 
     def certify(vv: np.ndarray, pp: AdversaryPolicy) -> bool:

@@ -190,12 +190,16 @@ def _plan_one_level(task: Task, tol: float, real: np.ndarray
     pair each, gave the same values more slowly: elevators.a-11-9 63 against 35 ms.)
     The almost-sure region W is where the value is finite (the Pmax = 1 set).  Returns the
     values, the strategy and the largest Bellman residual ``v - (1 + min_a E[v])`` on W off
-    the goal, over the safe actions (those whose row stays in W).
+    the goal, over the safe actions (those whose row stays in W), or 0 where none is positive.
 
     The strategy's table is built here, canonical by construction (one entry per state of W
     off the goal, weight 1; elsewhere uniform over the state's real actions, in action
-    order), and so is not validated again; the residual is one compiled greedy pass where the
-    kernels run.  Both were a tenth of the plan's time (firewire_dl.3-200: 1.2 of 3.7 ms).
+    order), and so is not validated again.  Both were a tenth of the plan's time
+    (firewire_dl.3-200: 1.2 of 3.7 ms).  The residual is the one the best case's certificate
+    measured on these same values (:attr:`ExpectedSteps.residual`, at least 0): its greedy pass
+    over the pooled rows is this residual's pass, which the planner ran a second time before
+    (0.04-0.55 ms a plan on the QVBS models, eajs.2-100-5 the most); elsewhere one compiled
+    greedy pass where the kernels run, else NumPy.
     """
     from jostle.analysis import _kernels, _topo
 
@@ -226,11 +230,13 @@ def _plan_one_level(task: Task, tol: float, real: np.ndarray
                                          shape=(n, m.n_actions)))
     if not F.any():
         return v, strat, 0.0
+    if res.residual is not None:  # the certificate's greedy pass measured these values
+        return v, strat, float(res.residual[1])
     if _topo.use_kernels(pooled):  # v - (1 + best) = -(1 + best - v): the greedy residuals
         _, _, _, _, _, r, _ = _kernels.greedy_residuals(pooled, F, v, 1.0, maximize=False)
-        return v, strat, float(np.max(-r[F]))
+        return v, strat, max(0.0, float(np.max(-r[F])))
     safe = real & W[ps] & ~((m.rows @ (~W).astype(np.float64)) > 0)  # one row per pair
-    return v, strat, _residual(m, v, F, safe)
+    return v, strat, max(0.0, _residual(m, v, F, safe))
 
 
 def _residual(m: Any, v: np.ndarray, fin: np.ndarray, safe: np.ndarray) -> float:
