@@ -65,9 +65,7 @@ def available() -> bool:
 
 _EPS = float(np.finfo(np.float64).eps)
 
-#: status codes of :func:`topological_solve`
-DONE = 0
-STIFF = 1
+DONE, STIFF = 0, 1  #: status codes of :func:`topological_solve`
 #: Gauss-Seidel budget of a component in state updates, ``SWEEP_BUDGET + SWEEP_PER_STATE *
 #: size`` (``max(8, budget // size)`` sweeps): past it the component goes to policy iteration on
 #: its own system (compiled, SuperLU), which measured cheaper than longer sweeping.  A policy
@@ -536,6 +534,14 @@ def _arrays(ind: Any) -> tuple[np.ndarray, ...]:
             ro(m.succ, np.int64), ro(m.prob, np.float64))
 
 
+def _simple(ind: Any) -> bool:
+    """:func:`is_simple`, kept on the model (asked per solve: 15 us on 1.5·10^4 states)."""
+    if "_kernel_simple" not in ind.__dict__:
+        arr = _cached_arrays(ind)
+        object.__setattr__(ind, "_kernel_simple", bool(is_simple(arr[0], arr[1], arr[3])))
+    return bool(ind.__dict__["_kernel_simple"])
+
+
 def _cached_arrays(ind: Any) -> tuple[np.ndarray, ...]:
     got = getattr(ind, "_kernel_arrays", None)
     if got is None:
@@ -617,7 +623,7 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
         perm, pos, karr = lay
         korder, kloop, kF, kv = np.arange(len(order), dtype=np.int64), loop[perm], Fm[perm], v[perm]
         kc = cv[perm]
-    simple = bool(is_simple(karr[0], karr[1], karr[3]))
+    simple = _simple(ind) if lay is None and arrays is None else bool(is_simple(*karr[:2], karr[3]))
     start = 0
     synced = 0  # with the layout: the renumbered states below this are current in v
     while True:
