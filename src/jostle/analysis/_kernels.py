@@ -518,7 +518,7 @@ def _w(a: Any, dtype: Any) -> np.ndarray:
 def _cost(cost: float | np.ndarray, n: int) -> np.ndarray:
     """The cost per state as the kernels take it: a writable float64 vector of length ``n``
     (a scalar is the same cost at every state)."""
-    if np.ndim(cost) == 0:
+    if isinstance(cost, float | int) or np.ndim(cost) == 0:
         return np.full(n, float(cost))
     c = _w(cost, np.float64)
     if c.shape != (n,):
@@ -596,7 +596,7 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
     ``big_budget`` instead.  Sets with many transitions are swept in a copy renumbered in
     component order (:mod:`jostle.analysis._kernels_layout`; same values, cache-friendly).
     """
-    from jostle.analysis._kernels_graph import _components, _has_big, _layout, _n_big
+    from jostle.analysis._kernels_graph import _big_summary, _components, _has_big, _layout, _n_big
 
     arr = arrays if arrays is not None else _cached_arrays(ind)
     rmax = maximize if row_max is None else row_max
@@ -608,13 +608,13 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
         big_any = len(unsorted[2]) > 1 and _has_big(unsorted[2], len(unsorted[1]), big)
         key = key() if relax and big_any else None
     loop, order, comp_ptr = _components(ind, Fm, arr, key, unsorted)
-    if initial is not None and len(comp_ptr) > 1 and _has_big(comp_ptr, len(order), big):
+    has_big, largest, n_big = _big_summary(comp_ptr, len(order), big)
+    if initial is not None and has_big:
         initial = None  # a whole-set engine may take a component: it needs the zeros
     v = np.where(Fm, 0.0 if initial is None else initial, outside).astype(np.float64)
     cv = _cost(cost, n)
-    info = {"components": len(comp_ptr) - 1, "sweeps": 0, "stiff": 0,
-            "largest": int(np.diff(comp_ptr).max()) if len(comp_ptr) > 1 else 0,
-            "relaxed": _n_big(comp_ptr, len(order), big) if relax else 0}
+    info = {"components": len(comp_ptr) - 1, "sweeps": 0, "stiff": 0, "largest": largest,
+            "relaxed": n_big if relax else 0}
     # large sets: sweep a copy renumbered in component order (cache-friendly; same values)
     lay = _layout(ind, Fm, arr, order, key)
     if lay is None:

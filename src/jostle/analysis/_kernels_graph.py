@@ -238,6 +238,23 @@ def _has_big(comp_ptr: np.ndarray, n_order: int, big: str) -> bool:
     return big == "all" or (2 * largest >= n_order and largest >= BIG_MIN)
 
 
+def _big_summary(comp_ptr: np.ndarray, n_order: int, big: str) -> tuple[bool, int, int]:
+    """``(`` :func:`_has_big`, the largest component's size, :func:`_n_big` ``)`` from one
+    pass over the sizes (three NumPy reductions per solve before: a tenth of csma.2-2's
+    0.1 ms Pmin glue, sampled)."""
+    if len(comp_ptr) < 2:
+        return False, 0, 0
+    size = np.diff(comp_ptr)
+    largest = int(size.max())
+    if big == "none":
+        return False, largest, 0
+    if big == "all":
+        return True, largest, int((size > 1).sum())
+    if largest < BIG_MIN or 2 * largest < n_order:
+        return False, largest, 0
+    return True, largest, int(((2 * size >= n_order) & (size >= BIG_MIN)).sum())
+
+
 def _n_big(comp_ptr: np.ndarray, n_order: int, big: str) -> int:
     """How many components of ``comp_ptr`` ``big`` hands to a whole-set engine (for "all",
     those of more than one state: a single state with a self-loop is one too there, and is

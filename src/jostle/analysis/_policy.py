@@ -416,9 +416,11 @@ def bracket(v: np.ndarray, F: np.ndarray, res: tuple[float, float, float, float]
         return lower, upper, 0.0
     if hi_d >= 1.0:
         return lower, np.where(F, np.inf, upper), float("inf")
-    lower[F] = v[F] / (1.0 + lo_d)
-    upper[F] = v[F] / (1.0 - hi_d)
-    gap = float(((upper[F] - lower[F]) / np.maximum(1.0, lower[F])).max())
+    vF = v[F]  # one gather (four before: 3% of a small model's best case, sampled)
+    lo, up = vF / (1.0 + lo_d), vF / (1.0 - hi_d)
+    lower[F] = lo
+    upper[F] = up
+    gap = float(((up - lo) / np.maximum(1.0, lo)).max())
     return lower, upper, gap
 
 

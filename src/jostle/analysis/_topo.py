@@ -96,9 +96,7 @@ def use_kernels_for(n_entries: int) -> bool:
 
 
 def _slack(ind: InducedModel, scale: float) -> float:
-    m = ind.model
-    k = int(np.diff(m.row_ptr).max(initial=1)) + int(np.diff(ind.W.indptr).max(initial=1))
-    return (k + 4) * _EPS * (scale + 1.0)
+    return _row_terms(ind) * _EPS * (scale + 1.0)
 
 
 def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bool,
@@ -213,7 +211,9 @@ def steps(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, maximize: bo
         return None
     # v >= 0 lies in its bracket [v / (1 + d-), v / (1 - d+)] (a division by a number >= 1,
     # resp. <= 1, rounds towards v at worst), so the clip changes nothing there
-    return np.clip(v, lower, upper), pol, lower, upper, method, measured
+    if not float(v.min(initial=0.0)) >= 0.0:
+        v = np.clip(v, lower, upper)
+    return v, pol, lower, upper, method, measured
 
 
 def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
@@ -330,9 +330,17 @@ def acyclic_reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol:
 
 
 def _row_terms(ind: InducedModel) -> int:
-    """``K + 4`` of the module docstring: the most products in one Bellman value, plus four."""
-    m = ind.model
-    return int(np.diff(m.row_ptr).max(initial=1)) + int(np.diff(ind.W.indptr).max(initial=1)) + 4
+    """``K + 4`` of the module docstring: the most products in one Bellman value, plus four.
+
+    Kept on the model: a query asks it up to five times (:func:`_slack`), and its two
+    differences were 6% of csma.2-2's best case (0.36 ms, sampled)."""
+    k = ind.__dict__.get("_row_terms")
+    if k is None:
+        m = ind.model
+        k = (int(np.diff(m.row_ptr).max(initial=1)) + int(np.diff(ind.W.indptr).max(initial=1))
+             + 4)
+        object.__setattr__(ind, "_row_terms", k)
+    return int(k)
 
 
 def _per_state_bracket(ind: InducedModel, F: np.ndarray, v: np.ndarray, *, maximize: bool,

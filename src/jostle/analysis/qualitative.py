@@ -31,6 +31,7 @@ from functools import cached_property
 import numpy as np
 
 from jostle._segments import ranges
+from jostle.analysis import _topo
 from jostle.induced import InducedModel
 
 __all__ = ["Qualitative", "first_safe_rows", "qualitative"]
@@ -115,9 +116,9 @@ def first_safe_rows(ind: InducedModel, inside: np.ndarray) -> np.ndarray:
 
 
 def _use_kernels(ind: InducedModel) -> bool:
-    from jostle.analysis._topo import use_kernels
-
-    return use_kernels(ind)
+    # the module's attribute (imported once, not per call), so that a test's monkeypatched
+    # use_kernels holds here too
+    return _topo.use_kernels(ind)
 
 
 def _needs(ind: InducedModel, *, row: str, pair: str, sc: str, state: str,
