@@ -503,8 +503,13 @@ def ro(a: Any, dtype: Any = None) -> np.ndarray:
     compiles a separate specialisation for read-only and for writable arrays, and the model's
     own arrays are read-only while warm-up's and computed ones are not.  Mixed, the first real
     call compiled new specialisations inside the timed solve (about a second each on a fresh
-    machine: the 10^5-state corridor's 1 s CPU budget failed in CI).
+    machine: the 10^5-state corridor's 1 s CPU budget failed in CI).  An array already so is
+    returned itself (0.23 against 0.58 us; some 15 calls a query).
     """
+    if type(a) is np.ndarray and (dtype is None or a.dtype == dtype):
+        f = a.flags
+        if not f.writeable and f.c_contiguous:
+            return a
     v = np.ascontiguousarray(a, dtype=dtype).view()
     v.flags.writeable = False
     return v

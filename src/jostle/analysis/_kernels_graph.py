@@ -238,6 +238,16 @@ def _has_big(comp_ptr: np.ndarray, n_order: int, big: str) -> bool:
     return big == "all" or (2 * largest >= n_order and largest >= BIG_MIN)
 
 
+@_njit(cache=True, nogil=True, error_model="numpy")
+def _max_gap(ptr: np.ndarray) -> int:
+    """The longest segment of a CSR pointer array (0 when there is none)."""
+    best = 0
+    for i in range(len(ptr) - 1):
+        if ptr[i + 1] - ptr[i] > best:
+            best = ptr[i + 1] - ptr[i]
+    return best
+
+
 def _big_summary(comp_ptr: np.ndarray, n_order: int, big: str) -> tuple[bool, int, int]:
     """``(`` :func:`_has_big`, the largest component's size, :func:`_n_big` ``)`` from one
     pass over the sizes (three NumPy reductions per solve before: a tenth of csma.2-2's

@@ -28,7 +28,9 @@ def warm_all() -> None:
     succ = ro([0, 1, 1], i64)
     prob = ro([0.5, 0.5, 1.0], np.float64)
     F = np.array([True, False])
-    from jostle.analysis._kernels_graph import _adjacency, _sort_within, _tarjan
+    from jostle.analysis._kernels_graph import _adjacency, _max_gap, _sort_within, _tarjan
+
+    _max_gap(row_ptr)
 
     ptr, adj, loop = _adjacency(2, F, sc_ptr, w_ptr, w_idx, pair_ptr, row_ptr, succ)
     order, comp_ptr = _tarjan(2, F, ptr, adj)

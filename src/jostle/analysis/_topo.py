@@ -23,6 +23,7 @@ widened by ``(K + 4) * eps * (max|v| + 1)``.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -56,8 +57,6 @@ def use_kernels(ind: InducedModel) -> bool:
     they save: measured on the 10^5-state corridor, ``jostle analyze --json`` takes 4.6-4.9 s
     without them against 6.7 s with them.
     """
-    import sys
-
     if "jostle.analysis._kernels" not in sys.modules and _banded(ind):
         return False
     return use_kernels_for(len(ind.model.succ))
@@ -80,8 +79,6 @@ def use_kernels_for(n_entries: int) -> bool:
     at import): a dictionary lookup, where the environment lookup and three imports first
     made :func:`use_kernels` 2.3 us a call (now 1.1 us; two to four calls a query, whose
     smallest take 0.1 ms: csma.2-2's Pmin)."""
-    import sys
-
     k = sys.modules.get("jostle.analysis._kernels")
     if k is not None:
         return bool(k.available())
@@ -336,9 +333,11 @@ def _row_terms(ind: InducedModel) -> int:
     differences were 6% of csma.2-2's best case (0.36 ms, sampled)."""
     k = ind.__dict__.get("_row_terms")
     if k is None:
-        m = ind.model
-        k = (int(np.diff(m.row_ptr).max(initial=1)) + int(np.diff(ind.W.indptr).max(initial=1))
-             + 4)
+        from jostle.analysis._kernels import _cached_arrays
+        from jostle.analysis._kernels_graph import _max_gap
+
+        arr = _cached_arrays(ind)  # (its two NumPy differences: 1% of a query, sampled)
+        k = max(int(_max_gap(arr[5])), 1) + max(int(_max_gap(arr[1])), 1) + 4
         object.__setattr__(ind, "_row_terms", k)
     return int(k)
 

@@ -468,19 +468,26 @@ def _exact_max_reach(ind: InducedModel, *, tol: float, qual: Qualitative | None
                             ind.start, ind.state_names, tuple(xs))
 
 
+def _relabelled(r: ReachProbability, suffix: str) -> ReachProbability:
+    """``r``, made here and not yet seen by anyone, with ``suffix`` on its method (set in
+    place: ``dataclasses.replace`` was 1.3% of a query, sampled)."""
+    object.__setattr__(r, "method", r.method + suffix)
+    return r
+
+
 def _relative_reach(ind: InducedModel, *, adversary: str, tol: float, max_iter: int,
                     qual: Qualitative | None) -> ReachProbability:
     """:func:`reach_probability` to a relative gap, by rounds of absolute gaps (its docstring)."""
     q = qual if qual is not None else qualitative(ind)
     r0 = _qualitative_reach(ind, q, adversary=adversary, tol=tol)
     if r0 is not None:  # nothing to solve: as the rounds below would return it, at once
-        if not (r0.upper > 0).any():
+        if not float(r0.upper.max(initial=0.0)) > 0.0:
             return r0
-        return replace(r0, tol=tol, method=r0.method + f" (relative gap {tol:g})")
+        return _relabelled(r0, f" (relative gap {tol:g})")
     if max_iter > 0:  # the compiled engine certifies it directly, where it runs
         fast = _kernel_reach(ind, q, adversary=adversary, tol=tol, relative=True)
         if fast is not None:
-            return replace(fast, method=fast.method + f" (relative gap {tol:g})")
+            return _relabelled(fast, f" (relative gap {tol:g})")
     abs_tol = tol
     worst = float("inf")
     for rnd in range(3):

@@ -225,9 +225,10 @@ def _plan_one_level(task: Task, tol: float, real: np.ndarray
     off_k = off[keep]
     if off_k.any():
         wk[off_k] = 1.0 / cnt[ps_k[off_k]]
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(cnt, out=ptr[1:])
     strat = StationaryStrategy._canonical(
-        "optimal", "state", sp.csr_array((wk, act[keep], np.concatenate([[0], np.cumsum(cnt)])),
-                                         shape=(n, m.n_actions)))
+        "optimal", "state", sp.csr_array((wk, act[keep], ptr), shape=(n, m.n_actions)))
     if not F.any():
         return v, strat, 0.0
     if res.residual is not None:  # the certificate's greedy pass measured these values
