@@ -581,7 +581,7 @@ def test_simple_sweeps_give_the_generic_sweeps_bits(monkeypatch: pytest.MonkeyPa
                                                     seed: int) -> None:
     # on a model with one sensor choice per state executing one pair with weight 1 (a DRN
     # file's adversary, the planner's pooled actions) the sweeps skip the two outer levels
-    # (_kernels._value_local_simple): the same operations in the same order, so the same
+    # (_kernels_bellman._value_local_simple): the same operations in the same order, so the same
     # values bit for bit, stiff hand-offs included; both numberings (the layout copy too)
     import scipy.sparse as sp
 

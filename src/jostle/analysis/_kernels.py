@@ -3,8 +3,9 @@
 Kernels over an induced model's flat arrays (sensor choices ``sc_ptr`` -> weighted pairs
 ``W`` -> rows ``pair_ptr`` -> entries ``row_ptr``/``succ``/``prob``); the attractors and the
 Pmax = 1 set are in :mod:`jostle.analysis._kernels_qual`, the state graph's components and
-their caches in :mod:`jostle.analysis._kernels_graph`, the warm-up in
-:mod:`jostle.analysis._kernels_warm`:
+their caches in :mod:`jostle.analysis._kernels_graph`, one state's Bellman values and the
+Gauss-Seidel sweeps in :mod:`jostle.analysis._kernels_bellman`, the numba switch in
+:mod:`jostle.analysis._jit`, the warm-up in :mod:`jostle.analysis._kernels_warm`:
 
 * :func:`topological_solve`: values of a stochastic shortest path / reachability problem on a
   state set ``F``, strongly connected component by component in topological order (Tarjan's
@@ -32,36 +33,22 @@ sweeps (``inline="always"``: a sweep of 1 319 states 185 -> 95 us).
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-__all__ = ["available", "greedy_residual", "greedy_residuals", "topological_solve", "warm"]
+from jostle.analysis._jit import _njit, available
+from jostle.analysis._kernels_bellman import (
+    _rows_value,
+    _sweep,
+    _sweep_one_row,
+    _value,
+    is_simple,
+)
 
-def _plain(*args: Any, **kwargs: Any) -> Any:
-    """Stand-in for ``numba.njit`` without numba: the kernels run as (slow) Python."""
-    def wrap(f: Any) -> Any:
-        return f
-    return wrap
-
-
-_njit: Any = _plain
-_HAVE = False
-if not os.environ.get("JOSTLE_NO_JIT"):
-    try:  # pragma: no cover - exercised with and without the extra
-        from numba import njit as _numba_njit
-
-        _njit, _HAVE = _numba_njit, True
-    except ImportError:  # pragma: no cover
-        pass
-
-
-def available() -> bool:
-    """True when numba is installed (and ``JOSTLE_NO_JIT`` is not set)."""
-    return _HAVE
-
+__all__ = ["available", "greedy_residual", "greedy_residuals", "is_simple", "topological_solve",
+           "warm"]
 
 _EPS = float(np.finfo(np.float64).eps)
 
@@ -109,140 +96,6 @@ RELAX_PATIENCE = 96
 #: sweeps on the big budget and 52 ms in the whole-set engine), above it the whole-set engine's
 #: solvers do (the grid G(100), 9 999 states: 0.09 s against 0.53 s on its own SuperLU)
 BIG_MIN = 5_000
-
-
-@_njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _rows_value(p: int, v: np.ndarray, row_max: bool, pair_ptr: np.ndarray, row_ptr: np.ndarray,
-                succ: np.ndarray, prob: np.ndarray) -> float:
-    """The best row's expectation of pair ``p``: :func:`_value`'s inner levels."""
-    bq = -np.inf if row_max else np.inf
-    for r in range(pair_ptr[p], pair_ptr[p + 1]):
-        q = 0.0
-        for k in range(row_ptr[r], row_ptr[r + 1]):
-            q += prob[k] * v[succ[k]]
-        if row_max:
-            if q > bq:
-                bq = q
-        elif q < bq:
-            bq = q
-    return bq
-
-
-@_njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _value(s: int, v: np.ndarray, maximize: bool, row_max: bool, sc_ptr: np.ndarray, w_ptr: np.ndarray,
-           w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray, row_ptr: np.ndarray,
-           succ: np.ndarray, prob: np.ndarray) -> float:
-    """Bellman value (without cost) of state ``s``: best sensor choice of weighted best rows."""
-    inf = np.inf
-    best = -inf if maximize else inf
-    for c in range(sc_ptr[s], sc_ptr[s + 1]):
-        z = 0.0
-        for e in range(w_ptr[c], w_ptr[c + 1]):
-            z += w_val[e] * _rows_value(w_idx[e], v, row_max, pair_ptr, row_ptr, succ, prob)
-        if maximize:
-            if z > best:
-                best = z
-        elif z < best:
-            best = z
-    return best
-
-
-@_njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _value_local(s: int, v: np.ndarray, cost: np.ndarray, maximize: bool, row_max: bool, sc_ptr: np.ndarray,
-                 w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray,
-                 row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray) -> float:
-    """Gauss-Seidel update with the self-loop solved: ``best_c (cost + R_c) / (1 - S_c)``.
-
-    Rows are picked greedily with the current ``v``; ``S_c`` is the chosen rows' weighted
-    self-loop mass and ``R_c`` the rest of their expectation.  Its fixed points are those of the
-    Bellman operator (for the greedy choice ``v = cost + S v + R``, i.e. ``v = (cost+R)/(1-S)``;
-    every other choice satisfies the inequality the same way), so only the speed changes: a state
-    that waits in place with probability ``S`` needs one update instead of ``~1/(1-S)``.  A
-    choice whose chosen rows all stay put (``S = 1``) takes a plain Bellman step, ``cost + v``:
-    skipping it instead left a state whose stale value picked the staying row stuck there
-    (philosophers-mdp.3, best case: values 0 where 2-4 was right; the certificate refused them).
-    """
-    inf = np.inf
-    best = -inf if maximize else inf
-    found = False
-    for c in range(sc_ptr[s], sc_ptr[s + 1]):
-        z = 0.0
-        S = 0.0
-        for e in range(w_ptr[c], w_ptr[c + 1]):
-            brest, bs = _pair_local(s, w_idx[e], v, row_max, pair_ptr, row_ptr, succ, prob)
-            z += w_val[e] * brest
-            S += w_val[e] * bs
-        val = _self_loop_solved(cost[s], z, S, v[s])
-        found = True
-        if (maximize and val > best) or (not maximize and val < best):
-            best = val
-    if not found:
-        return v[s]
-    return best
-
-
-@_njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _value_local_simple(s: int, p: int, v: np.ndarray, cost: np.ndarray, row_max: bool,
-                        pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
-                        prob: np.ndarray) -> float:
-    """:func:`_value_local` on a *simple* model (:func:`is_simple`: state ``s`` has one sensor
-    choice executing one pair ``p`` with weight 1), the two outer levels skipped: the same
-    operations in the same order, so the same bits (a DRN file's adversary; sweeps 1.45-1.7x
-    faster on the QVBS models of 1.5-3·10^4 states, measured)."""
-    brest, bs = _pair_local(s, p, v, row_max, pair_ptr, row_ptr, succ, prob)
-    return _self_loop_solved(cost[s], 1.0 * brest, 1.0 * bs, v[s])
-
-
-@_njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _pair_local(s: int, p: int, v: np.ndarray, row_max: bool, pair_ptr: np.ndarray,
-                row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray) -> tuple[float, float]:
-    """Pair ``p``'s greedy row at state ``s``: ``(R, S)``, its expectation off ``s`` and its
-    self-loop mass (``R`` infinite when every row is: the best case's min over them)."""
-    bq = -np.inf if row_max else np.inf
-    bs = 0.0
-    brest = bq
-    for r in range(pair_ptr[p], pair_ptr[p + 1]):
-        q = 0.0
-        selfp = 0.0
-        for k in range(row_ptr[r], row_ptr[r + 1]):
-            t = succ[k]
-            if t == s:
-                selfp += prob[k]
-            else:
-                q += prob[k] * v[t]
-        full = q + selfp * v[s]
-        if (row_max and full > bq) or (not row_max and full < bq):
-            bq = full
-            bs = selfp
-            brest = q
-    return brest, bs
-
-
-@_njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _self_loop_solved(cost: float, z: float, S: float, vs: float) -> float:
-    """``(cost + z) / (1 - S)``; where the chosen rows stay put (``S = 1``) one plain Bellman
-    step, ``cost + z + S v`` (a stale low value must still rise, or a cheaper row elsewhere is
-    never found)."""
-    if S == 0.0:  # no self-loop: the same bits as the division by 1, without its latency
-        return cost + z
-    if S >= 1.0 - 1e-15:
-        return cost + z + S * vs
-    return (cost + z) / (1.0 - S)
-
-
-@_njit(cache=True, nogil=True, error_model="numpy")
-def is_simple(sc_ptr: np.ndarray, w_ptr: np.ndarray, w_val: np.ndarray) -> bool:
-    """True when every state has exactly one sensor choice, executing one pair with weight 1
-    (a model read from a DRN file with the choices as the adversary's, under any strategy)."""
-    if len(w_ptr) != len(sc_ptr):
-        return False
-    for i in range(len(sc_ptr)):
-        if sc_ptr[i] != i or w_ptr[i] != i:
-            return False
-    for e in range(len(w_val)):
-        if w_val[e] != 1.0:
-            return False
-    return True
 
 
 @_njit(cache=True, nogil=True, error_model="numpy")
@@ -309,26 +162,22 @@ def _solve_component(states: np.ndarray, v: np.ndarray, cost: np.ndarray, maximi
     hist = np.empty(max_sweeps + 1)
     k0 = 0  # first sweep of the current geometric run (reset after each extrapolation)
     jumps = 0
-    for sweep in range(max_sweeps):
-        delta = 0.0
-        vmax = 0.0
+    # one row per pair at most states of a simple model: the sweep without the rows' choice
+    one = 0
+    if simple and not relaxed:
         for j in range(m):
-            s = states[j]
-            if simple:
-                nv = _value_local_simple(s, w_idx[s], v, cost, row_max, pair_ptr, row_ptr,
-                                         succ, prob)
-            else:
-                nv = _value_local(s, v, cost, maximize, row_max, sc_ptr, w_ptr, w_idx, w_val,
-                                  pair_ptr, row_ptr, succ, prob)
-            if relaxed:
-                nv = v[s] + om[j] * (nv - v[s])
-            last[j] = nv - v[s]
-            d = abs(nv - v[s]) - rtol * abs(nv)
-            if d > delta:
-                delta = d
-            if abs(nv) > vmax:
-                vmax = abs(nv)
-            v[s] = nv
+            p = w_idx[states[j]]
+            if pair_ptr[p + 1] - pair_ptr[p] == 1:
+                one += 1
+    one_row = simple and not relaxed and 2 * one >= m
+    for sweep in range(max_sweeps):
+        if one_row:
+            delta, vmax = _sweep_one_row(states, v, cost, row_max, rtol, last, w_idx, pair_ptr,
+                                         row_ptr, succ, prob)
+        else:
+            delta, vmax = _sweep(states, v, cost, maximize, row_max, simple, rtol, om, relaxed,
+                                 last, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ,
+                                 prob)
         if not np.isfinite(delta):
             return False, sweep + 1
         if delta <= stop:
@@ -698,7 +547,7 @@ def greedy_residuals(ind: Any, F: np.ndarray, v: np.ndarray, cost: float | np.nd
 def warm() -> None:
     """Compile (or load from numba's cache) every kernel on a two-state model
     (:func:`jostle.analysis._kernels_warm.warm_all`)."""
-    if not _HAVE:
+    if not available():
         return
     from jostle.analysis._kernels_warm import warm_all
 
