@@ -52,7 +52,9 @@ __all__ = ["available", "greedy_residual", "greedy_residuals", "is_simple", "top
 
 _EPS = float(np.finfo(np.float64).eps)
 
-DONE, STIFF = 0, 1  #: status codes of :func:`topological_solve`
+#: status codes of :func:`topological_solve`
+DONE = 0
+STIFF = 1
 #: Gauss-Seidel budget of a component in state updates, ``SWEEP_BUDGET + SWEEP_PER_STATE *
 #: size`` (``max(8, budget // size)`` sweeps): past it the component goes to policy iteration on
 #: its own system (compiled, SuperLU), which measured cheaper than longer sweeping.  A policy

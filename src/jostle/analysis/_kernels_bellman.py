@@ -190,9 +190,10 @@ def _sweep_one_row(states: np.ndarray, v: np.ndarray, cost: np.ndarray, row_max:
     """:func:`_sweep` on a simple model (:func:`is_simple`), not over-relaxed, whose states'
     pairs mostly have one row: such a pair's value is its row's, with no comparison (the
     first row is always taken, so the same operations as :func:`_value_local_simple`: the
-    same bits).  1.1-1.2x faster per sweep than :func:`_sweep` on the QVBS models where most
-    pairs have one row (csma, wlan, firewire, consensus, zeroconf), and slower where few do:
-    :func:`_solve_component` picks by the majority."""
+    same bits).  Per sweep 1.1-1.35x faster than :func:`_sweep` (1.05-1.2x than the loop
+    inside the driver) on the QVBS models where most pairs have one row (csma, wlan,
+    firewire, consensus, zeroconf), and slower where few do: :func:`_solve_component` picks
+    by the majority."""
     delta = 0.0
     vmax = 0.0
     for j in range(len(states)):

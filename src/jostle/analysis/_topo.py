@@ -329,14 +329,15 @@ def acyclic_reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol:
 def _row_terms(ind: InducedModel) -> int:
     """``K + 4`` of the module docstring: the most products in one Bellman value, plus four.
 
-    Kept on the model: a query asks it up to five times (:func:`_slack`), and its two
-    differences were 6% of csma.2-2's best case (0.36 ms, sampled)."""
+    Kept on the model, from one compiled pass over each pointer array: a query asks it up to
+    five times (:func:`_slack`), and its two NumPy differences each time were 6% of csma.2-2's
+    best case (0.36 ms, sampled)."""
     k = ind.__dict__.get("_row_terms")
     if k is None:
         from jostle.analysis._kernels import _cached_arrays
         from jostle.analysis._kernels_graph import _max_gap
 
-        arr = _cached_arrays(ind)  # (its two NumPy differences: 1% of a query, sampled)
+        arr = _cached_arrays(ind)
         k = max(int(_max_gap(arr[5])), 1) + max(int(_max_gap(arr[1])), 1) + 4
         object.__setattr__(ind, "_row_terms", k)
     return int(k)

@@ -194,8 +194,9 @@ def _plan_one_level(task: Task, tol: float, real: np.ndarray
 
     The strategy's table is built here, canonical by construction (one entry per state of W
     off the goal, weight 1; elsewhere uniform over the state's real actions, in action
-    order), and so is not validated again.  Both were a tenth of the plan's time
-    (firewire_dl.3-200: 1.2 of 3.7 ms).  The residual is the one the best case's certificate
+    order), and so is not validated again: the validation and a NumPy residual were a tenth
+    of the plan's time (firewire_dl.3-200: 1.2 of 3.7 ms).  The residual is the one the best
+    case's certificate
     measured on these same values (:attr:`ExpectedSteps.residual`, at least 0): its greedy pass
     over the pooled rows is this residual's pass, which the planner ran a second time before
     (0.04-0.55 ms a plan on the QVBS models, eajs.2-100-5 the most); elsewhere one compiled
