@@ -452,7 +452,7 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
     ``big_budget`` instead.  Sets with many transitions are swept in a copy renumbered in
     component order (:mod:`jostle.analysis._kernels_layout`; same values, cache-friendly).
     """
-    from jostle.analysis._kernels_graph import _big_summary, _components, _has_big, _layout, _n_big
+    from jostle.analysis._kernels_graph import _big_summary, _components, _layout
 
     arr = arrays if arrays is not None else _cached_arrays(ind)
     rmax = maximize if row_max is None else row_max
@@ -461,7 +461,7 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
     unsorted = None
     if callable(key):  # wanted only for an over-relaxed component (``relax``)
         unsorted = _components(ind, Fm, arr, None)
-        big_any = len(unsorted[2]) > 1 and _has_big(unsorted[2], len(unsorted[1]), big)
+        big_any = _big_summary(unsorted[2], len(unsorted[1]), big)[0]
         key = key() if relax and big_any else None
     loop, order, comp_ptr = _components(ind, Fm, arr, key, unsorted)
     has_big, largest, n_big = _big_summary(comp_ptr, len(order), big)
@@ -498,7 +498,7 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
             return (kv if lay is None else kv[pos]), info
         info["stiff"] += 1
         a, b = comp_ptr[i], comp_ptr[i + 1]
-        if relax and _n_big(comp_ptr[i:i + 2] - a, len(order), big):
+        if relax and _big_summary(comp_ptr[i:i + 2] - a, len(order), big)[2]:
             info["relaxed"] -= 1  # its over-relaxed sweeps gave up
         if lay is None:
             kv = v = np.asarray(stiff(order[a:b], kv), dtype=np.float64)

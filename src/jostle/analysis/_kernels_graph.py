@@ -230,14 +230,6 @@ def _sort_within(order: np.ndarray, comp_ptr: np.ndarray, key: np.ndarray) -> np
     return out
 
 
-def _has_big(comp_ptr: np.ndarray, n_order: int, big: str) -> bool:
-    """Whether ``big`` hands a component of ``comp_ptr`` to a whole-set engine."""
-    if big == "none":
-        return False
-    largest = int(np.diff(comp_ptr).max())
-    return big == "all" or (2 * largest >= n_order and largest >= BIG_MIN)
-
-
 @_njit(cache=True, nogil=True, error_model="numpy")
 def _max_gap(ptr: np.ndarray) -> int:
     """The longest segment of a CSR pointer array (0 when there is none)."""
@@ -249,9 +241,11 @@ def _max_gap(ptr: np.ndarray) -> int:
 
 
 def _big_summary(comp_ptr: np.ndarray, n_order: int, big: str) -> tuple[bool, int, int]:
-    """``(`` :func:`_has_big`, the largest component's size, :func:`_n_big` ``)`` from one
-    pass over the sizes (three NumPy reductions per solve before: a tenth of csma.2-2's
-    0.1 ms Pmin glue, sampled)."""
+    """``(has_big, largest, n_big)`` of the components ``comp_ptr``: whether ``big`` hands one
+    of them to a whole-set engine, the largest one's size, and how many it hands over (for
+    "all", those of more than one state: a single state with a self-loop is one too there,
+    and is not counted).  One difference of the sizes per solve, where three reductions were
+    6% of csma.2-2's best case (0.36 ms, sampled)."""
     if len(comp_ptr) < 2:
         return False, 0, 0
     size = np.diff(comp_ptr)
@@ -263,15 +257,3 @@ def _big_summary(comp_ptr: np.ndarray, n_order: int, big: str) -> tuple[bool, in
     if largest < BIG_MIN or 2 * largest < n_order:
         return False, largest, 0
     return True, largest, int(((2 * size >= n_order) & (size >= BIG_MIN)).sum())
-
-
-def _n_big(comp_ptr: np.ndarray, n_order: int, big: str) -> int:
-    """How many components of ``comp_ptr`` ``big`` hands to a whole-set engine (for "all",
-    those of more than one state: a single state with a self-loop is one too there, and is
-    not counted)."""
-    if big == "none" or len(comp_ptr) < 2:
-        return 0
-    size = np.diff(comp_ptr)
-    if big == "all":
-        return int((size > 1).sum())
-    return int(((2 * size >= n_order) & (size >= BIG_MIN)).sum())
