@@ -1,4 +1,4 @@
-"""Pmin and Pmax bounds in one pass where the uncertain set has no cycle (issue 11).
+"""Pmin, Pmax and expected-steps bounds in one pass where the set solved has no cycle (issue 11).
 
 :func:`jostle.analysis._kernels_cert.acyclic_bracket` takes the Bellman operator once, in
 topological order, on the successors' lower and upper bounds, widened by the rounding error
@@ -21,20 +21,23 @@ pytest.importorskip("numba")
 from _shapes import task_of
 
 from catalogue import task_dicts
-from jostle.analysis import _kernels_cert, _topo
-from jostle.analysis.expected import reach_probability
+from jostle.analysis import _kernels, _kernels_cert, _topo
+from jostle.analysis.expected import expected_steps, reach_probability
 from jostle.analysis.qualitative import qualitative
 from jostle.induced import induce
 from jostle.io.convert import task_from_dict
+from jostle.planning.optimal import plan_min_expected
 from jostle.strategy import uniform
 
 
-def _lazy_dag(n: int, seed: int) -> tuple[Any, list[list[list[tuple[int, float]]]]]:
-    """States 0 (goal) and 1 (a trap); each state i >= 2 has two adversary rows to 1-2 states
-    below it and, on some rows, a self-loop; returns the task and its rows (dyadic
-    probabilities)."""
+def _lazy_dag(n: int, seed: int, actions: bool = False, trap: bool = True
+              ) -> tuple[Any, list[list[list[tuple[int, float]]]]]:
+    """States 0 (goal) and 1 (a trap; without ``trap`` a step to the goal); each state
+    i >= 2 has two adversary rows to 1-2 states below it and, on some rows, a self-loop;
+    returns the task and its rows (dyadic probabilities).  With ``actions`` the two rows are
+    the robot's two actions instead."""
     rng = np.random.default_rng(seed)
-    rows: list[list[list[tuple[int, float]]]] = [[[(0, 1.0)]], [[(1, 1.0)]]]
+    rows: list[list[list[tuple[int, float]]]] = [[[(0, 1.0)]], [[(1 if trap else 0, 1.0)]]]
     for i in range(2, n):
         mine = []
         for _ in range(2):
@@ -61,8 +64,9 @@ def _lazy_dag(n: int, seed: int) -> tuple[Any, list[list[list[tuple[int, float]]
     start = np.zeros(n, dtype=bool)
     start[n - 1] = True
     z = np.zeros(len(S), dtype=np.int64)
-    task = task_of(f"lazy-dag-{n}", n, (np.array(S), z, np.array(C), np.array(T),
-                                          np.array(P)), goal, start)
+    a, c = (np.array(C), z) if actions else (z, np.array(C))
+    task = task_of(f"lazy-dag-{n}", n, (np.array(S), a, c, np.array(T), np.array(P)), goal,
+                   start, n_actions=2 if actions else 1)
     return task, rows
 
 
@@ -107,6 +111,80 @@ def test_lazy_dag_bounds_hold_exactly(seed: int, adversary: str) -> None:
         assert abs(float(q / (1 - stay) - gold[i])) <= 1e-12, i
 
 
+def _exact_steps(rows: list[list[list[tuple[int, float]]]], best: bool) -> list[Fraction | None]:
+    """Exact expected steps (None: infinite) against the best (worst) adversary by
+    back-substitution in index order: a row's own fixed point ``(1 + q) / (1 - S)``."""
+    x: list[Fraction | None] = [Fraction(0), None if rows[1][0][0][0] == 1 else Fraction(1)]
+    for i in range(2, len(rows)):
+        vals: list[Fraction | None] = []
+        for row in rows[i]:
+            if any(x[t] is None for t, _ in row if t != i):
+                vals.append(None)
+                continue
+            q = sum((Fraction(p) * x[t] for t, p in row if t != i), Fraction(0))  # type: ignore[misc]
+            stay = sum((Fraction(p) for t, p in row if t == i), Fraction(0))
+            vals.append((1 + q) / (1 - stay))
+        fin = [v for v in vals if v is not None]
+        if best:
+            x.append(min(fin) if fin else None)
+        else:
+            x.append(None if len(fin) < len(vals) else max(fin))
+    return x
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize("adversary", ["worst", "best"])
+def test_lazy_dag_expected_steps_bounds_hold_exactly(seed: int, adversary: str) -> None:
+    # expected steps on the same DAGs: the one pass with a cost of 1 per step (no sweep, no
+    # greedy pass), every bound exact against rational back-substitution, the recorded
+    # adversary attaining the value, the reported residual bounding the returned values' own
+    # (without the trap: with it almost every state's value is infinite; infinite successors
+    # are the random tasks' below)
+    task, rows = _lazy_dag(400, seed, trap=False)
+    gold = _exact_steps(rows, adversary == "best")
+    ind = induce(task, uniform(task))
+    r = expected_steps(ind, adversary=adversary, tol=1e-9)
+    assert "interval bounds (acyclic, one pass)" in r.method, r.method
+    fin = np.array([g is not None for g in gold])
+    assert fin.all()
+    assert np.isinf(r.values[~fin]).all() and np.isfinite(r.values[fin]).all()
+    for i in np.flatnonzero(fin):
+        assert Fraction(float(r.lower[i])) <= gold[i] <= Fraction(float(r.upper[i])), i
+    g = np.array([float(x) if x is not None else np.inf for x in gold])
+    assert float(np.max((r.upper[fin] - r.lower[fin]) / np.maximum(1.0, r.lower[fin]))) < 1e-11
+    assert float(np.max(np.abs(r.values[fin] - g[fin]) / g[fin].clip(1.0))) < 1e-12
+    m = task.model
+    for i in range(2, len(rows)):
+        if gold[i] is None:
+            continue
+        row = rows[i][int(r.policy.row_choice[i] - m.pair_ptr[i])]
+        assert all(gold[t] is not None for t, _ in row if t != i), i
+        q = sum((Fraction(p) * gold[t] for t, p in row if t != i), Fraction(0))  # type: ignore[misc]
+        stay = sum((Fraction(p) for t, p in row if t == i), Fraction(0))
+        assert abs(float((1 + q) / (1 - stay) / gold[i]) - 1.0) <= 1e-12, i  # type: ignore[operator]
+    assert r.residual is not None
+    dp, dm = r.residual
+    F = fin & ~task.goal
+    scale = float(r.values[F].max())
+    assert 0.0 <= dp <= 1e-11 * scale and 0.0 <= dm <= 1e-11 * scale
+    _, _, gp, gm, _ = _kernels.greedy_residual(ind, F, r.values, 1.0,
+                                               maximize=adversary == "worst")
+    assert gp <= dp + 1e-12 * scale and gm <= dm + 1e-12 * scale
+
+
+def test_lazy_dag_plan_takes_the_one_pass() -> None:
+    # the rows as the robot's actions: the optimal planner's expected steps (its best case on
+    # the pooled rows) are the best case's back-substitution, and its residual is bounded
+    task, rows = _lazy_dag(300, 5, actions=True)
+    gold = _exact_steps(rows, True)
+    plan = plan_min_expected(task, tol=1e-9)
+    g = np.array([float(x) if x is not None else np.inf for x in gold])
+    fin = np.isfinite(g)
+    assert np.isinf(plan.values[~fin]).all()
+    np.testing.assert_allclose(plan.values[fin], g[fin], rtol=1e-12)
+    assert 0.0 <= plan.residual <= 1e-11 * float(g[fin].max())
+
+
 def test_a_cycle_or_a_mixed_self_loop_is_refused() -> None:
     # 2 <-> 3 is a cycle: no bounds by one pass
     s = np.array([0, 1, 2, 2, 3, 3])
@@ -146,11 +224,30 @@ def test_bounds_contain_the_exact_values_on_random_tasks(doc: dict[str, Any]) ->
                                                 maximize=adversary == "best")
             if got is None:
                 continue
-            lower, upper, _, _ = got
+            lower, upper, _, _, _ = got
             x = reach_probability(ind, adversary=adversary, exact=True).exact
             assert x is not None
             for i in np.flatnonzero(F):
                 assert Fraction(float(lower[i])) <= x[i] <= Fraction(float(upper[i]))
+        # expected steps (a cost of 1 per step): the worst case on Pmin = 1, the best on
+        # Pmax = 1, where a choice may lead to an infinite value off F
+        for adversary in ("worst", "best"):
+            fin = q.almost_sure if adversary == "worst" else q.almost_sure_some
+            F = fin & ~ind.goal
+            if not F.any():
+                continue
+            outside = np.where(ind.goal, 0.0, np.inf)
+            outside[F] = 0.0
+            got = _kernels_cert.acyclic_bracket(ind, F, outside, maximize=adversary == "worst",
+                                                cost=1.0)
+            if got is None:
+                continue
+            lower, upper, _, _, _ = got
+            xs = expected_steps(ind, adversary=adversary, exact=True).exact
+            assert xs is not None
+            for i in np.flatnonzero(F):
+                assert xs[i] is not None
+                assert Fraction(float(lower[i])) <= xs[i] <= Fraction(float(upper[i]))
 
 
 def test_an_end_component_without_a_cycle_goes_to_the_general_pmax() -> None:

@@ -23,7 +23,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from catalogue import cases, induced, task_dicts
 from jostle.analysis import maxreach
 from jostle.analysis._mec import flatten, maximal_end_components
-from jostle.analysis._reference import count_policies, reference
+from jostle.analysis._reference import count_policies, evaluate_adversary, reference
 from jostle.analysis.expected import reach_probability
 from jostle.analysis.maxreach import max_reach_probability, upper_violation
 from jostle.analysis.qualitative import qualitative
@@ -205,7 +205,9 @@ def test_mixed_pairs_inside_an_end_component() -> None:
     ind = _ind(5, rows, [0], n_actions=2)
     r = reach_probability(ind, adversary="best")
     ref = reference(ind, exact=True)
-    np.testing.assert_allclose(r.values, ref.p_max_values, rtol=0, atol=1e-12)
+    # within the certified gap (interval iteration's midpoint), and the bracket holds the value
+    np.testing.assert_allclose(r.values, ref.p_max_values, rtol=0, atol=1e-9)
+    assert all(Fraction(lo) <= x <= Fraction(up) for lo, x, up in zip(r.lower, ref.p_max, r.upper))
     assert ref.p_max[2] == 1
     _check_certificate(r)
 
@@ -516,6 +518,12 @@ def test_pmin_certified_where_a_stalling_adversary_takes_very_long(
         assert "interval bounds (acyclic, one pass)" in one_pass.method, one_pass.method
         # ... and without them the residual certificate's near-optimal time bound does
         m.setattr(_kernels_cert, "acyclic_bracket", lambda *a, **k: None)
+        # ... and without them interval iteration (each self-loop solved in place: one sweep
+        # per state) ...
+        two_sided = reach_probability(ind, tol=1e-9)
+        assert "interval iteration (50 sweeps)" in two_sided.method, two_sided.method
+        # ... and without that the residual certificate's near-optimal time bound
+        m.setattr(_topo, "interval_reach", lambda *a, **k: None)
         r = reach_probability(ind, tol=1e-9)
     assert r.method.startswith("topological") and "near-optimal" in r.method, r.method
     # the NumPy engine takes the same near-optimal bound (policy iteration over those choices)
@@ -526,7 +534,7 @@ def test_pmin_certified_where_a_stalling_adversary_takes_very_long(
     exact = np.zeros(52)
     exact[0] = 1.0
     exact[2:] = 0.5 ** np.arange(1, 51)
-    for res in (one_pass, r, slow):
+    for res in (one_pass, two_sided, r, slow):
         np.testing.assert_allclose(res.values, exact, rtol=1e-12, atol=0)
         assert (res.lower <= exact).all() and (exact <= res.upper).all()
         assert float((res.upper - res.lower).max()) <= 1e-9
@@ -597,43 +605,65 @@ def test_relative_gap_at_tiny_values_by_per_state_residuals(
     with pytest.raises(ConvergenceError, match="relative certified gap"):
         reach_probability(ind, tol=1e-14, relative=True)
     monkeypatch.setattr(_kernels_cert, "acyclic_bracket", lambda *a, **k: None)
+    # then interval iteration (rounding widened at each state's own scale, like the one pass)
+    two_sided = reach_probability(ind, tol=1e-9, relative=True)
+    assert "interval iteration" in two_sided.method, two_sided.method
+    # and without it the per-state residuals
+    monkeypatch.setattr(_topo, "interval_reach", lambda *a, **k: None)
     r = reach_probability(ind, tol=1e-9, relative=True)
     assert "per-state" in r.method, r.method
     exact = np.array([float(x) for x in reach_probability(ind, exact=True).exact])
     inner = np.arange(2, 62)
     np.testing.assert_array_equal(exact[inner], 2.0 ** -(inner - 1.0))
-    for res in (one_pass, r):
+    for res in (one_pass, two_sided, r):
         assert ((res.lower <= exact) & (exact <= res.upper)).all()
         assert ((res.upper - res.lower)[inner] <= 1e-9 * res.lower[inner]).all()
     with pytest.raises(ConvergenceError, match="relative certified gap"):
         reach_probability(ind, tol=1e-14, relative=True)
 
 
-def test_per_state_relative_bracket_holds_the_brute_force_on_random_models(
-        monkeypatch: pytest.MonkeyPatch) -> None:
-    # the per-state certificate on 120 random models (end components, self-loops, mixed
-    # pairs), both adversaries: every bracket holds the exact value of the brute force over
-    # every deterministic adversary, and is within the relative gap asked for
+@pytest.mark.parametrize("engine", ["interval iteration", "per-state"])
+@pytest.mark.parametrize("relative", [True, False])
+def test_compiled_brackets_hold_the_brute_force_on_random_models(
+        monkeypatch: pytest.MonkeyPatch, engine: str, relative: bool) -> None:
+    # interval iteration, and (with it switched off) the per-state or the scalar residual
+    # certificate, on 120 random models (end components, self-loops, mixed pairs), both
+    # adversaries: every bracket holds the exact value of the brute force over every
+    # deterministic adversary and is within the gap asked for; interval iteration's recorded
+    # adversary (its last tighter bound, on the side that bounds its value) has its exact value
+    # in the bracket too
     pytest.importorskip("numba")
     from jostle.analysis import _topo
 
     monkeypatch.setattr(_topo, "use_kernels", lambda ind: True)
-    per_state = 0
+    if engine != "interval iteration":
+        monkeypatch.setattr(_topo, "interval_reach", lambda *a, **k: None)
+    label = engine if relative or engine == "interval iteration" else "residual-certificate"
+    tol = 1e-8
+    used = 0
     for seed in range(120):
         ind = _random_ind(seed)
         if count_policies(ind) > 3000:
             continue
         ref = reference(ind, exact=True)
         for adversary, exact in (("worst", ref.p_min), ("best", ref.p_max)):
-            r = reach_probability(ind, adversary=adversary, tol=1e-8, relative=True)
-            per_state += "per-state" in r.method
+            r = reach_probability(ind, adversary=adversary, tol=tol, relative=relative)
+            used += label in r.method
             pos = r.upper > 0
-            assert ((r.upper - r.lower)[pos] <= 1e-8 * r.lower[pos]).all(), (seed, adversary)
+            gap = r.upper - r.lower
+            assert ((gap[pos] <= tol * r.lower[pos]).all() if relative
+                    else float(gap.max()) <= tol), (seed, adversary)
             slack = Fraction(1, 10**12)  # the float model's rounding of the task's fractions
             for s in range(ind.n_states):
                 assert Fraction(r.lower[s]) <= exact[s] * (1 + slack), (seed, adversary, s)
                 assert Fraction(r.upper[s]) >= exact[s] * (1 - slack), (seed, adversary, s)
-    assert per_state >= 40, per_state
+            if "interval iteration" in r.method:  # the adversary that set the bounds
+                own = evaluate_adversary(ind, r.policy.sc_choice, r.policy.row_choice,
+                                         exact=True).reach
+                for s in range(ind.n_states):
+                    assert Fraction(r.lower[s]) <= own[s] * (1 + slack), (seed, adversary, s)
+                    assert Fraction(r.upper[s]) >= own[s] * (1 - slack), (seed, adversary, s)
+    assert used >= 40, used
 
 
 def test_relative_gap_is_validated_and_refused_honestly() -> None:
@@ -683,3 +713,31 @@ def test_relative_gap_for_pmax_by_the_compiled_engine(monkeypatch: pytest.Monkey
     assert ((r.upper - r.lower)[pos] <= 1e-9 * r.lower[pos]).all()
     exact = _ruin_closed_form(60, 0.55)
     np.testing.assert_allclose(r.values[pos], exact[pos], rtol=1e-9, atol=0)
+
+
+@pytest.mark.parametrize("kernels", [False, True])
+def test_pmin_adversary_keeps_the_run_where_pmin_is_zero(
+        monkeypatch: pytest.MonkeyPatch, kernels: bool) -> None:
+    # the reported worst adversary is extremal at every state: where Pmin = 0 it keeps the run
+    # there (before, the engines chose only on the set they solve and left the first choices
+    # elsewhere, whose value could reach the goal, and lift the value of the solved states
+    # too); on the qualitative path, the NumPy engine's and the compiled one's
+    if kernels:
+        pytest.importorskip("numba")
+    from jostle.analysis import _topo
+
+    monkeypatch.setattr(_topo, "use_kernels", lambda ind: kernels)
+    checked = 0
+    for seed in range(60):
+        ind = _random_ind(seed)
+        if count_policies(ind) > 3000:
+            continue
+        ref = reference(ind, exact=True)
+        r = reach_probability(ind)
+        own = evaluate_adversary(ind, r.policy.sc_choice, r.policy.row_choice, exact=True).reach
+        for s in range(ind.n_states):
+            if ref.p_min[s] == 0:
+                assert own[s] == 0, (seed, s)
+                checked += 1
+            assert abs(float(own[s]) - r.values[s]) <= 1e-8, (seed, s, r.method)
+    assert checked >= 30, checked

@@ -70,9 +70,13 @@ def test_expected_steps_and_pmin_agree_with_policy_iteration(
             fin = np.isfinite(slow.values)
             if fast.residual is not None:  # the certificate's residuals of the values returned
                 F = fin & ~task_goal(task)
-                _, _, dp, dm, _ = _kernels.greedy_residual(induce(task, strat), F, fast.values,
-                                                           1.0, maximize=adv == "worst")
-                assert fast.residual == (dp, dm)
+                _, _, dp, dm, sc = _kernels.greedy_residual(induce(task, strat), F, fast.values,
+                                                            1.0, maximize=adv == "worst")
+                if "acyclic" in fast.method:  # bounds from the one pass's bracket
+                    slack = 64 * np.finfo(float).eps * (sc + 1.0)  # the measurement's rounding
+                    assert dp <= fast.residual[0] + slack and dm <= fast.residual[1] + slack
+                else:
+                    assert fast.residual == (dp, dm)
             # each inside the other's certified bracket (widened by the tolerance)
             assert (fast.values[fin] <= slow.upper[fin] * (1 + TOL) + TOL).all()
             assert (fast.values[fin] >= slow.lower[fin] * (1 - TOL) - TOL).all()

@@ -67,7 +67,10 @@ def test_small_golden_values(path: Path) -> None:
     ind = _induced(m)
     # Pmin: the adversary loops 0 -a-> {1, 2}, 1 -b-> 1/5, 2 -b-> back to 0: x0 = 1/10 + x0/2
     pmin = reach_probability(ind)
-    np.testing.assert_allclose(pmin.values, [0.2, 0.2, 0.2, 1.0, 0.0], rtol=0, atol=1e-10)
+    gold = np.array([0.2, 0.2, 0.2, 1.0, 0.0])
+    # to the certified gap (1e-9: the engine may return the midpoint of its bracket)
+    np.testing.assert_allclose(pmin.values, gold, rtol=0, atol=1e-9)
+    assert ((pmin.lower <= gold) & (gold <= pmin.upper)).all()
     # Rmin (unit steps): y2 = 1, y1 = 1 + y0/2, y0 = 1 + y1/4 -> y0 = 10/7, y1 = 12/7
     rmin = expected_steps(ind, adversary="best")
     np.testing.assert_allclose(rmin.values[:4], [10 / 7, 12 / 7, 1.0, 0.0], rtol=1e-12)

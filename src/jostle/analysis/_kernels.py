@@ -463,6 +463,8 @@ def topological_solve(ind: Any, F: np.ndarray, cost: float | np.ndarray, outside
         unsorted = _components(ind, Fm, arr, None)
         big_any = _big_summary(unsorted[2], len(unsorted[1]), big)[0]
         key = key() if relax and big_any else None
+    elif key is not None:  # the components without the key, kept if a one-pass bound asked
+        unsorted = _components(ind, Fm, arr, None)
     loop, order, comp_ptr = _components(ind, Fm, arr, key, unsorted)
     has_big, largest, n_big = _big_summary(comp_ptr, len(order), big)
     if initial is not None and has_big:

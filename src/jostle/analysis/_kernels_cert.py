@@ -137,18 +137,22 @@ def _near_optimal(F: np.ndarray, v: np.ndarray, maximize: bool, bound: float,
 
 
 @_njit(cache=True, nogil=True, error_model="numpy")
-def _acyclic_bracket(F: np.ndarray, lo: np.ndarray, hi: np.ndarray, maximize: bool,
-                     row_max: bool, order: np.ndarray, comp_ptr: np.ndarray,
-                     sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray,
-                     w_val: np.ndarray, pair_ptr: np.ndarray, row_ptr: np.ndarray,
-                     succ: np.ndarray, prob: np.ndarray, sc_choice: np.ndarray,
-                     row_choice: np.ndarray) -> bool:
-    """``lo`` and ``hi`` on F, successors first, each state's Bellman value on the bounds
-    widened by its rounding error; False where a state cannot be bounded so (a component of
-    more than one state, or a self-loop where a choice mixes pairs: :func:`acyclic_bracket`).
-    ``sc_choice`` and ``row_choice`` get the best choices on the lower bound (first best wins),
-    in place.  One walk over the transitions serves both bounds (a helper called per bound cost
-    3x in numba's reference counting of its array arguments)."""
+def _acyclic_bracket(F: np.ndarray, lo: np.ndarray, hi: np.ndarray, mid: np.ndarray,
+                     maximize: bool, row_max: bool, cost: float, cap: float, order: np.ndarray,
+                     comp_ptr: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray,
+                     w_idx: np.ndarray, w_val: np.ndarray, pair_ptr: np.ndarray,
+                     row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray,
+                     sc_choice: np.ndarray, row_choice: np.ndarray) -> bool:
+    """``lo`` and ``hi`` on F, successors first, each state's Bellman value (``cost`` per step
+    plus the best choice) on the bounds widened by its rounding error and kept within
+    ``[0, cap]``, and in ``mid`` the plain floating-point value (the same operations on the
+    successors' values, unwidened: within the bounds, as rounding is monotone; a chain of
+    certain steps keeps its integers); False where a state cannot be bounded so (a component
+    of more than one state, or a self-loop where a choice mixes pairs: :func:`acyclic_bracket`).
+    ``sc_choice`` and ``row_choice`` get the best choices (first best wins), in place, on the
+    bound that bounds their own value: the lower with ``maximize`` (``lower <= T_sigma
+    lower``), else the upper.  One walk over the transitions serves the three (a helper called
+    per bound cost 3x in numba's reference counting of its array arguments)."""
     inf = np.inf
     eps = 2.220446049250313e-16
     tiny1 = 2.2250738585072014e-308
@@ -170,18 +174,26 @@ def _acyclic_bracket(F: np.ndarray, lo: np.ndarray, hi: np.ndarray, maximize: bo
         tiny = (k_row + k_w + 4) * tiny1
         b_lo = -inf if maximize else inf
         b_hi = b_lo
-        one_choice = sc_ptr[s + 1] - sc_ptr[s] == 1
+        b_mid = b_lo
+        c0 = sc_ptr[s]
+        # one choice executing one pair of weight 1: its rows' self-loops may be solved, each
+        # row then carrying the cost (the rows' best of (cost + q_r) / (1 - S_r) is the fixed
+        # point of max_r (cost + q_r + S_r x), and of the min likewise)
+        own = (sc_ptr[s + 1] - c0 == 1 and w_ptr[c0 + 1] - w_ptr[c0] == 1
+               and w_val[w_ptr[c0]] == 1.0)
         for c in range(sc_ptr[s], sc_ptr[s + 1]):
             z_lo = 0.0
             z_hi = 0.0
-            one_pair = one_choice and w_ptr[c + 1] - w_ptr[c] == 1
+            z_mid = 0.0
             for e in range(w_ptr[c], w_ptr[c + 1]):
                 p = w_idx[e]
                 q_lo = -inf if row_max else inf
                 q_hi = q_lo
+                q_mid = q_lo
                 for r in range(pair_ptr[p], pair_ptr[p + 1]):
                     x_lo = 0.0
                     x_hi = 0.0
+                    x_mid = 0.0
                     S = 0.0
                     for k in range(row_ptr[r], row_ptr[r + 1]):
                         t = succ[k]
@@ -192,41 +204,64 @@ def _acyclic_bracket(F: np.ndarray, lo: np.ndarray, hi: np.ndarray, maximize: bo
                         else:
                             x_lo += prob[k] * lo[t]
                             x_hi += prob[k] * hi[t]
+                            x_mid += prob[k] * mid[t]
+                    if own:
+                        x_lo = cost + x_lo
+                        x_hi = cost + x_hi
+                        x_mid = cost + x_mid
                     if S > 0.0:
-                        # the state's own fixed point q / (1 - S), only where it is the
-                        # state's one choice and one pair (the rows' best of q_r / (1 - S_r) is
-                        # then the fixed point of max_r (q_r + S_r x), and of the min likewise)
-                        if not (one_pair and w_val[e] == 1.0 and 1.0 - S > 8.0 * gam):
+                        if not (own and 1.0 - S > 8.0 * gam):
                             return False
                         er = gam / (1.0 - S) + 4.0 * eps  # S errs by gam S: 1 - S by gam S/(1-S)
                         x_lo = x_lo / (1.0 - S) * (1.0 - er)
                         x_hi = x_hi / (1.0 - S) * (1.0 + er)
+                        x_mid = x_mid / (1.0 - S)
+                    if (row_max and x_mid > q_mid) or (not row_max and x_mid < q_mid):
+                        q_mid = x_mid
                     if (row_max and x_lo > q_lo) or (not row_max and x_lo < q_lo):
                         q_lo = x_lo
-                        row_choice[p] = r
+                        if maximize:
+                            row_choice[p] = r
                     if (row_max and x_hi > q_hi) or (not row_max and x_hi < q_hi):
                         q_hi = x_hi
+                        if not maximize:
+                            row_choice[p] = r
                 z_lo += w_val[e] * q_lo
                 z_hi += w_val[e] * q_hi
+                z_mid += w_val[e] * q_mid
             if (maximize and z_lo > b_lo) or (not maximize and z_lo < b_lo):
                 b_lo = z_lo
-                sc_choice[s] = c
+                if maximize:
+                    sc_choice[s] = c
             if (maximize and z_hi > b_hi) or (not maximize and z_hi < b_hi):
                 b_hi = z_hi
+                if not maximize:
+                    sc_choice[s] = c
+            if (maximize and z_mid > b_mid) or (not maximize and z_mid < b_mid):
+                b_mid = z_mid
+        if not own:
+            b_lo = cost + b_lo
+            b_hi = cost + b_hi
+            b_mid = cost + b_mid
         if not (np.isfinite(b_lo) and np.isfinite(b_hi)):
             return False
         lo[s] = max(0.0, np.nextafter(b_lo * (1.0 - gam - 4.0 * eps) - tiny, -inf))
-        hi[s] = min(1.0, np.nextafter(b_hi * (1.0 + gam + 4.0 * eps) + tiny, inf))
+        hi[s] = min(cap, np.nextafter(b_hi * (1.0 + gam + 4.0 * eps) + tiny, inf))
+        mid[s] = min(max(b_mid, lo[s]), hi[s])
         done[s] = True
     return True
 
 
-def acyclic_bracket(ind: Any, F: np.ndarray, outside: np.ndarray, *, maximize: bool
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
-    """Certified ``(lower, upper)`` of Pmin (Pmax with ``maximize``) on an F whose every
-    strongly connected component is one state, in one pass, successors first, with the best
-    choices on the lower bound (sensor choice per state, row per pair; the first choices where
-    F executes nothing); None otherwise.
+def acyclic_bracket(ind: Any, F: np.ndarray, outside: np.ndarray, *, maximize: bool,
+                    cost: float = 0.0
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """Certified ``(lower, upper, value, sensor choices, rows)`` of Pmin (Pmax with
+    ``maximize``), or with ``cost > 0`` of the expected accumulated cost (``outside`` its
+    values off F, ``inf`` allowed), on an F whose every strongly connected component is one
+    state, in one pass, successors first (the value the plain floating-point one), with the
+    best choices (sensor choice per state, row per pair; the first choices where F executes
+    nothing) on the bound that bounds their value (the lower with ``maximize``, else the
+    upper); None otherwise.
 
     Where F has no cycle but self-loops, the value is the Bellman operator applied once, in
     topological order, to exact values: the lower bound takes it on the successors' lower
@@ -250,11 +285,12 @@ def acyclic_bracket(ind: Any, F: np.ndarray, outside: np.ndarray, *, maximize: b
         return None
     lo = np.array(outside, dtype=np.float64)
     hi = lo.copy()
+    mid = lo.copy()
     sc = arr[0][:-1].copy()
     rows = arr[4][:-1].copy()
-    ok = _acyclic_bracket(Fm, lo, hi, bool(maximize), bool(maximize), order, comp_ptr,
-                          *arr[:8], sc, rows)
-    return (lo, hi, sc, rows) if ok else None
+    ok = _acyclic_bracket(Fm, lo, hi, mid, bool(maximize), bool(maximize), float(cost),
+                          1.0 if cost == 0.0 else np.inf, order, comp_ptr, *arr[:8], sc, rows)
+    return (lo, hi, mid, sc, rows) if ok else None
 
 
 def near_optimal_arrays(ind: Any, F: np.ndarray, v: np.ndarray, *, maximize: bool,
@@ -275,6 +311,7 @@ def warm(sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.nda
     _near_optimal(np.ones(n, dtype=np.bool_), np.zeros(n), True, 1.0, sc_ptr, w_ptr, w_idx,
                   w_val, pair_ptr, row_ptr, succ, prob)
     one = np.ones(1, dtype=np.int64)
-    _acyclic_bracket(np.zeros(n, dtype=np.bool_), np.zeros(n), np.zeros(n), True, True,
-                     one[:0], one, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob,
+    _acyclic_bracket(np.zeros(n, dtype=np.bool_), np.zeros(n), np.zeros(n), np.zeros(n), True,
+                     True, 0.0,
+                     1.0, one[:0], one, sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob,
                      sc_ptr[:-1].copy(), pair_ptr[:-1].copy())

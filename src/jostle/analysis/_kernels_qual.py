@@ -583,6 +583,51 @@ def _first_safe(one: np.ndarray, pair_ptr: np.ndarray, row_ptr: np.ndarray, succ
     return out
 
 
+@_njit(cache=True, nogil=True, error_model="numpy")
+def _stay_in(Z: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray,
+             pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
+             sc_out: np.ndarray, row_out: np.ndarray) -> None:
+    """At each state of ``Z``, its first sensor choice each of whose pairs has a row with every
+    successor in ``Z``, and per such pair its first such row, written in place (states without
+    one, and pairs not so chosen, keep theirs).  Each row is read up to its first successor
+    outside ``Z``: where the first choice stays, a few entries per state."""
+    for s in range(len(Z)):
+        if not Z[s]:
+            continue
+        for c in range(sc_ptr[s], sc_ptr[s + 1]):
+            ok = True
+            for e in range(w_ptr[c], w_ptr[c + 1]):
+                p = w_idx[e]
+                found = -1
+                for r in range(pair_ptr[p], pair_ptr[p + 1]):
+                    good = True
+                    for k in range(row_ptr[r], row_ptr[r + 1]):
+                        if not Z[succ[k]]:
+                            good = False
+                            break
+                    if good:
+                        found = r
+                        break
+                if found < 0:
+                    ok = False
+                    break
+                row_out[p] = found
+            if ok:
+                sc_out[s] = c
+                break
+
+
+def stay_in(ind: Any, Z: np.ndarray, sc: np.ndarray, rows: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Copies of ``(sc, rows)`` with, at the states of ``Z``, choices that keep the run in
+    ``Z`` where there are any (:func:`_stay_in`)."""
+    arr = _cached_arrays(ind)
+    sc2 = np.array(sc, dtype=np.int64)
+    rows2 = np.array(rows, dtype=np.int64)
+    _stay_in(_w(Z, np.bool_), arr[0], arr[1], arr[2], arr[4], arr[5], arr[6], sc2, rows2)
+    return sc2, rows2
+
+
 def first_safe_rows(ind: Any, one: np.ndarray) -> np.ndarray:
     """Per pair the first row staying in ``one`` (else its first row): :func:`_first_safe`."""
     arr = _cached_arrays(ind)
@@ -624,3 +669,5 @@ def warm(sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, pair_ptr: np.
     _witness(2, rank, safe_row, sc_safe, row_ptr, succ, rev[2], ps, pair_ptr, w_ptr, w_idx,
              sc_ptr)
     _first_safe(goal.copy(), pair_ptr, row_ptr, succ)
+    _stay_in(goal.copy(), sc_ptr, w_ptr, w_idx, pair_ptr, row_ptr, succ, sc_ptr[:-1].copy(),
+             pair_ptr[:-1].copy())

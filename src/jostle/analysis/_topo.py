@@ -179,6 +179,9 @@ def steps(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, maximize: bo
     """
     from jostle.analysis import _kernels
 
+    done = acyclic_steps(ind, F, outside, maximize=maximize, tol=tol)
+    if done is not None:
+        return done
     stiff = _stiff_solver(ind, F, 1.0, maximize=maximize, sc0=sc0, row0=row0,
                           all_proper=maximize, allowed_rows=allowed_rows, allowed_sc=allowed_sc,
                           linear_solver=linear_solver, tol=tol)
@@ -220,7 +223,11 @@ def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
     """Certified Pmin (``maximize`` False) or Pmax on F, or None.
 
     Where F has no cycle, first the one-pass bounds of :func:`acyclic_reach` (``acyclic``
-    False: the caller tried them already).
+    False: the caller tried them already); then interval iteration (:func:`interval_reach`:
+    both bounds swept, no certificate afterwards), which on the four QVBS queries that reach
+    it took 0.55-0.82 of the time of the residual certificate below (same process,
+    interleaved: tireworld.17's Pmax 3.3 against 5.8 ms, zeroconf.1000-8-true's Pmin 0.61
+    against 1.10 ms).  Where its sweeps give up, the value is solved and certified as follows.
 
     Every adversary must leave F almost surely (Pmin's uncertain set; for Pmax a maybe set
     without end components).  With ``d+`` and ``d-`` the residuals of ``T v - v`` and ``g`` a
@@ -250,6 +257,9 @@ def reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
 
     done = (acyclic_reach(ind, F, outside, tol=tol, maximize=maximize, relative=relative)
             if acyclic else None)
+    if done is not None:
+        return done
+    done = interval_reach(ind, F, outside, tol=tol, maximize=maximize, relative=relative)
     if done is not None:
         return done
     v, info = solve(1e-6)
@@ -305,8 +315,9 @@ def acyclic_reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol:
     :func:`jostle.analysis._kernels_cert.acyclic_bracket` (the Bellman operator once, in
     topological order, on the successors' bounds, widened by each value's rounding) are the
     answer: no sweep and no residual certificate (whose second solve, over the near-optimal
-    choices, and two residual passes cost 5x as much: beb.3-4-3's Pmin).  The value is their
-    midpoint, and the adversary the greedy one on the lower bound (the pass records it).  Their
+    choices, and two residual passes cost 5x as much: beb.3-4-3's Pmin).  The value is the
+    plain floating-point one the same pass computes (within the bounds), and the adversary the
+    greedy one on the bound that bounds its value (the pass records it).  Their
     success also rules out end components (a state of F staying put for sure fails the pass),
     so Pmax needs no test for them first.
     None where F has a cycle, a self-loop at a state whose choices mix, or a gap above ``tol``
@@ -317,13 +328,71 @@ def acyclic_reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol:
     got = _kernels_cert.acyclic_bracket(ind, F, outside, maximize=maximize)
     if got is None:
         return None
-    lower, upper, sc, rows = got
+    lower, upper, v, sc, rows = got
     width = upper[F] - lower[F]
     if not (bool((width <= tol * lower[F]).all()) if relative else float(width.max()) <= tol):
         return None
-    v = 0.5 * (lower + upper)  # rounded, still within [lower, upper] (fl is monotone)
     return (v, AdversaryPolicy(sc, rows), lower, upper, f"topological ({int(F.sum())} "
             "components, largest 1)+interval bounds (acyclic, one pass)")
+
+
+def acyclic_steps(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, maximize: bool,
+                  tol: float) -> tuple[np.ndarray, AdversaryPolicy, np.ndarray, np.ndarray, str,
+                                       tuple[float, float]] | None:
+    """Certified expected steps on an F without cycles in one pass, as :func:`steps` returns
+    them, or None.
+
+    The bounds of :func:`jostle.analysis._kernels_cert.acyclic_bracket` with a cost of 1 per
+    step (each state's Bellman value on its successors' bounds, widened by its rounding), when
+    their relative gap ``(upper - lower) / max(1, lower)`` is at most ``tol``: no sweep and no
+    greedy pass for the certificate.  The value is the pass's plain floating-point one (within
+    the bounds: a chain of certain steps keeps its integers); the residual reported is the
+    bound ``(max (upper - v), max (v - lower))`` on F (``lower <= T lower`` and
+    ``T upper <= upper`` with ``T`` monotone put ``T v`` in the bracket).  None where F has a
+    cycle, or a self-loop at a state whose choices mix, or a wider gap.
+    """
+    from jostle.analysis import _kernels_cert
+
+    got = _kernels_cert.acyclic_bracket(ind, F, outside, maximize=maximize, cost=1.0)
+    if got is None:
+        return None
+    lower, upper, v, sc, rows = got
+    lo, up = lower[F], upper[F]
+    if not float(((up - lo) / np.maximum(1.0, lo)).max(initial=0.0)) <= tol:
+        return None
+    vF = v[F]
+    measured = (float((up - vF).max(initial=0.0)), float((vF - lo).max(initial=0.0)))
+    return (v, AdversaryPolicy(sc, rows), lower, upper, f"topological ({int(F.sum())} "
+            "components, largest 1)+interval bounds (acyclic, one pass)", measured)
+
+
+def interval_reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol: float,
+                   maximize: bool, relative: bool
+                   ) -> tuple[np.ndarray, AdversaryPolicy, np.ndarray, np.ndarray, str] | None:
+    """Certified Pmin (Pmax with ``maximize``) on F by interval iteration, or None.
+
+    The bounds of :func:`jostle.analysis._kernels_twosided.interval_reach` (both sides swept
+    from 0 and 1, each update keeping its side a sub- or super-solution, rounding included),
+    when every component's sweeps meet the gap: ``tol`` absolute, or with ``relative``
+    relative to the lower bound.  The value is their midpoint, and the adversary the one that
+    set the last tighter bound on the side that bounds its value (the lower for Pmax, the
+    upper for Pmin).  None where a component's sweeps give up (the caller then solves the
+    value and certifies it by residuals).
+    """
+    from jostle.analysis import _kernels_twosided
+
+    got = _kernels_twosided.interval_reach(ind, F, outside, tol=tol, maximize=maximize,
+                                           relative=relative)
+    if got is None:
+        return None
+    lower, upper, sc, rows, info = got
+    width = upper[F] - lower[F]
+    if not (bool((width <= tol * lower[F]).all()) if relative else float(width.max()) <= tol):
+        return None  # pragma: no cover - the sweeps stop only on this gap
+    v = 0.5 * (lower + upper)  # rounded, still within [lower, upper] (fl is monotone)
+    return (v, AdversaryPolicy(sc, rows), lower, upper,
+            f"topological ({info['components']} components, largest {info['largest']})"
+            f"+interval iteration ({info['sweeps']} sweeps)")
 
 
 def _row_terms(ind: InducedModel) -> int:

@@ -53,6 +53,7 @@ from jostle.analysis._exact import exact_policy_iteration
 from jostle.analysis._linalg import segment_argbest
 from jostle.analysis._policy import (
     AdversaryPolicy,
+    LazyPolicy,
     bracket,
     bracket_extended,
     default_policy,
@@ -88,8 +89,10 @@ class _PerState:
     residual : tuple of float or None
         ``(d+, d-)``: the largest Bellman residual of :attr:`values` on the states solved, in
         each direction (``cost + T v - v`` and ``v - cost - T v``, each at least 0; ``T`` the
-        adversary's best response), as the certificate measured them; None where no greedy
-        pass measured the returned values (other engines, exact mode, nothing to solve).
+        adversary's best response), as the certificate measured them, or where one pass
+        bounded the values on a set without cycles, the bounds ``max (upper - v)`` and
+        ``max (v - lower)`` (``T v`` lies in the bracket); None where neither gave them (other
+        engines, exact mode, nothing to solve).
     """
 
     values: np.ndarray
@@ -360,7 +363,7 @@ def reach_probability(
     outside = np.where(one, 1.0, 0.0)
     sc0, row0 = default_policy(ind)
     if not F.any() and not exact:
-        return _qualitative_pmin(ind, outside, sc0, row0, tol)
+        return _qualitative_pmin(ind, q, outside, sc0, row0, tol)
     it = 0
     v = outside.copy()
     pol = AdversaryPolicy(sc0, row0)
@@ -380,8 +383,9 @@ def reach_probability(
         xs, pol = exact_policy_iteration(ind, F, Fraction(0), outside_x, pol, maximize=False)
         exact_vals = tuple(xs)
         v = np.array([float(x) if x is not None else np.inf for x in xs])
-        return ReachProbability(v, v, v, "worst", pol, "exact policy iteration", it, True, tol,
-                                ind.start, ind.state_names, exact_vals)
+        return ReachProbability(v, v, v, "worst", _avoiding(ind, q, pol),
+                                "exact policy iteration", it, True, tol, ind.start,
+                                ind.state_names, exact_vals)
     if F.any():
         v, lower, upper, gap, ext = _certify_reach(ind, v, F, pol, outside, tol=tol,
                                                    max_iter=max_iter)
@@ -390,16 +394,44 @@ def reach_probability(
         if gap > tol:
             raise gap_error("certified gap", gap, tol, it, "extended precision tried; "
                              "exact=True (CLI: --exact) computes exactly")
-    return ReachProbability(v, lower, upper, "worst", pol, method, it, True, tol, ind.start,
-                            ind.state_names, None)
+    return ReachProbability(v, lower, upper, "worst", _avoiding(ind, q, pol), method, it, True,
+                            tol, ind.start, ind.state_names, None)
 
 
-def _qualitative_pmin(ind: InducedModel, outside: np.ndarray, sc0: np.ndarray,
+def _qualitative_pmin(ind: InducedModel, q: Qualitative, outside: np.ndarray, sc0: np.ndarray,
                       row0: np.ndarray, tol: float) -> ReachProbability:
     """Pmin where the qualitative sets decide every state (1 on Pmin = 1, else 0)."""
     return ReachProbability(outside, outside.copy(), outside.copy(), "worst",
-                            AdversaryPolicy(sc0, row0), "qualitative", 0, True, tol, ind.start,
-                            ind.state_names, None)
+                            _avoiding(ind, q, AdversaryPolicy(sc0, row0)), "qualitative", 0,
+                            True, tol, ind.start, ind.state_names, None)
+
+
+def _avoiding(ind: InducedModel, q: Qualitative, pol: AdversaryPolicy) -> AdversaryPolicy:
+    """``pol`` with, at the states of Pmin = 0, choices that never leave them (so the run
+    never reaches the goal): a sensor choice each of whose pairs has a row with every successor
+    at Pmin = 0, which exists there by definition (the complement of Pmin > 0 is a trap the
+    adversary can keep the run in).  Elsewhere ``pol`` is kept; the engines choose only on the
+    set they solve, and the value of a state there depends on these choices too.  Made on
+    first access (:class:`jostle.analysis._policy.LazyPolicy`)."""
+    Z = ~np.asarray(q.positive, dtype=bool)
+    if not Z.any():
+        return pol
+
+    def make() -> tuple[np.ndarray, np.ndarray]:
+        if _topo.use_kernels(ind):  # the first staying choices, each row read to its first exit
+            from jostle.analysis._kernels_qual import stay_in
+
+            return stay_in(ind, Z, pol.sc_choice, pol.row_choice)
+        from jostle.analysis._linalg import segment_argbest
+
+        m = ind.model
+        qr = m.rows @ np.where(Z, 0.0, 1.0)  # a row's mass leaving Z: 0 where it stays
+        _, best_row = segment_argbest(qr, m.pair_ptr, maximize=False)
+        _, best_sc = segment_argbest(ind.W @ qr[best_row], ind.sc_ptr, maximize=False)
+        return (np.where(Z, best_sc, pol.sc_choice),
+                np.where(Z[m.pair_state], best_row, pol.row_choice))
+
+    return LazyPolicy(make)
 
 
 def _qualitative_reach(ind: InducedModel, q: Qualitative, *, adversary: str, tol: float
@@ -414,7 +446,7 @@ def _qualitative_reach(ind: InducedModel, q: Qualitative, *, adversary: str, tol
     if (q.positive & ~one).any():
         return None
     sc0, row0 = default_policy(ind)
-    return _qualitative_pmin(ind, np.where(one, 1.0, 0.0), sc0, row0, tol)
+    return _qualitative_pmin(ind, q, np.where(one, 1.0, 0.0), sc0, row0, tol)
 
 
 def _kernel_reach(ind: InducedModel, q: Qualitative, *, adversary: str, tol: float,
@@ -435,8 +467,8 @@ def _kernel_reach(ind: InducedModel, q: Qualitative, *, adversary: str, tol: flo
     if got is None:
         return None
     v, pol, lower, upper, method = got
-    return ReachProbability(v, lower, upper, "worst", pol, method, 0, True, tol, ind.start,
-                            ind.state_names, None)
+    return ReachProbability(v, lower, upper, "worst", _avoiding(ind, q, pol), method, 0, True,
+                            tol, ind.start, ind.state_names, None)
 
 
 def _exact_max_reach(ind: InducedModel, *, tol: float, qual: Qualitative | None
