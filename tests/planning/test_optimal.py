@@ -179,11 +179,25 @@ def test_one_row_per_action_is_solved_as_a_best_case(kernels: bool,
         # the residual, compiled, from the certificate or NumPy, is the same NumPy formula's
         # (at least 0)
         safe = _pair_real(task) & W[ps] & ~((m.rows @ (~W).astype(np.float64)) > 0)
-        assert r.residual == max(0.0, optimal._residual(m, r.values, fin & ~task.goal, safe))
+        numpy_res = max(0.0, optimal._residual(m, r.values, fin & ~task.goal, safe))
         best = expected_steps(optimal._pooled(task), adversary="best", tol=1e-9)
+        if best.residual is not None and "acyclic" in best.method:
+            # the one pass's bound on the residual (T v lies in its bracket)
+            scale = max(1.0, float(np.max(r.values[fin], initial=0.0)))
+            assert numpy_res <= r.residual + 64 * np.finfo(float).eps * scale
+        else:
+            assert r.residual == numpy_res
         if best.residual is not None:  # the certificate's measure, reused by the plan
             assert r.residual == best.residual[1]
             measured += 1
+        if kernels:  # the compiled table is NumPy's, array for array, on the same policy
+            goal = np.asarray(task.goal, bool)
+            args = (m, fin & ~goal, fin, _pair_real(task), best.policy.row_choice)
+            T_c = optimal._table(*args, compiled=True)
+            T_np = optimal._table(*args, compiled=False)
+            for a, b in ((T_c.data, T_np.data), (T_c.indices, T_np.indices),
+                         (T_c.indptr, T_np.indptr)):
+                np.testing.assert_array_equal(a, b)
         checked += 1
     assert checked == 40
     assert (measured > 30) == kernels, measured

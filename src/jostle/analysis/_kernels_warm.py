@@ -71,6 +71,9 @@ def warm_all() -> None:
     from jostle.analysis._kernels_twosided import warm as warm_twosided
 
     warm_twosided(sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)
+    from jostle.analysis._kernels_table import warm as warm_table
+
+    warm_table()
     from jostle.analysis._kernels_interval import warm as warm_interval
 
     warm_interval()

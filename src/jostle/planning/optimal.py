@@ -192,10 +192,10 @@ def _plan_one_level(task: Task, tol: float, real: np.ndarray
     values, the strategy and the largest Bellman residual ``v - (1 + min_a E[v])`` on W off
     the goal, over the safe actions (those whose row stays in W), or 0 where none is positive.
 
-    The strategy's table is built here, canonical by construction (one entry per state of W
-    off the goal, weight 1; elsewhere uniform over the state's real actions, in action
-    order), and so is not validated again: the validation and a NumPy residual were a tenth
-    of the plan's time (firewire_dl.3-200: 1.2 of 3.7 ms).  The residual is the one the best
+    The strategy's table is built by :func:`_table`, canonical by construction (one entry per
+    state of W off the goal, weight 1; elsewhere uniform over the state's real actions, in
+    action order), and so is not validated again: the validation and a NumPy residual were a
+    tenth of the plan's time (firewire_dl.3-200: 1.2 of 3.7 ms).  The residual is the one the best
     case's certificate
     measured on these same values (:attr:`ExpectedSteps.residual`, at least 0): its greedy pass
     over the pooled rows is this residual's pass, which the planner ran a second time before
@@ -205,7 +205,6 @@ def _plan_one_level(task: Task, tol: float, real: np.ndarray
     from jostle.analysis import _kernels, _topo
 
     m = task.model
-    n = m.n_states
     goal = np.asarray(task.goal, bool)
     ps = m.pair_state
     pooled = _pooled(task)
@@ -213,23 +212,8 @@ def _plan_one_level(task: Task, tol: float, real: np.ndarray
     v = res.values
     W = np.isfinite(v)
     F = W & ~goal
-    act = m.pair_action.astype(np.int64)
-    # at F the chosen pair (a pooled row is a pair: one row per action), weight 1; off W
-    # uniform among the real actions (outside the goal, where none is real); no entry at the
-    # goal (its pairs are not real) nor at any state of W off F (none: W \ F is the goal)
-    off = ~W[ps]
-    keep = real & off
-    keep[res.policy.row_choice[F]] = True
-    ps_k = ps[keep]
-    cnt = np.bincount(ps_k, minlength=n)
-    wk = np.ones(len(ps_k))
-    off_k = off[keep]
-    if off_k.any():
-        wk[off_k] = 1.0 / cnt[ps_k[off_k]]
-    ptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(cnt, out=ptr[1:])
-    strat = StationaryStrategy._canonical(
-        "optimal", "state", sp.csr_array((wk, act[keep], ptr), shape=(n, m.n_actions)))
+    table = _table(m, F, W, real, res.policy.row_choice, compiled=_topo.use_kernels(pooled))
+    strat = StationaryStrategy._canonical("optimal", "state", table)
     if not F.any():
         return v, strat, 0.0
     if res.residual is not None:  # the certificate's greedy pass measured these values
@@ -239,6 +223,39 @@ def _plan_one_level(task: Task, tol: float, real: np.ndarray
         return v, strat, max(0.0, float(np.max(-r[F])))
     safe = real & W[ps] & ~((m.rows @ (~W).astype(np.float64)) > 0)  # one row per pair
     return v, strat, max(0.0, _residual(m, v, F, safe))
+
+
+def _table(m: Any, F: np.ndarray, W: np.ndarray, real: np.ndarray, chosen: np.ndarray, *,
+           compiled: bool) -> sp.csr_array:
+    """The plan's strategy table: at F the chosen pair's action (a pooled row is a pair: one
+    row per action), weight 1; off W uniform among the real actions (outside the goal, where
+    none is real); no entry at the goal (its pairs are not real) nor at any state of W off F
+    (none: W \\ F is the goal).  Canonical CSR by construction, in action order.  ``compiled``:
+    the same arrays in one pass (:func:`jostle.analysis._kernels_table.strategy_table`)."""
+    n = m.n_states
+    if compiled:
+        from jostle.analysis._kernels import ro
+        from jostle.analysis._kernels_table import strategy_table
+
+        i64, b = np.int64, np.bool_  # read-only, fixed types: the one signature warmed
+        ptr, idx, wk = strategy_table(ro(F, b), ro(~W, b), ro(real, b), ro(m.state_ptr, i64),
+                                      ro(m.pair_action, i64), ro(chosen, i64))
+    else:
+        ps = m.pair_state
+        act = m.pair_action.astype(np.int64)
+        off = ~W[ps]
+        keep = real & off
+        keep[chosen[F]] = True
+        ps_k = ps[keep]
+        cnt = np.bincount(ps_k, minlength=n)
+        wk = np.ones(len(ps_k))
+        off_k = off[keep]
+        if off_k.any():
+            wk[off_k] = 1.0 / cnt[ps_k[off_k]]
+        ptr = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(cnt, out=ptr[1:])
+        idx = act[keep]
+    return sp.csr_array((wk, idx, ptr), shape=(n, m.n_actions))
 
 
 def _residual(m: Any, v: np.ndarray, fin: np.ndarray, safe: np.ndarray) -> float:
