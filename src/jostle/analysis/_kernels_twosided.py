@@ -267,7 +267,8 @@ def _solve(lo: np.ndarray, hi: np.ndarray, maximize: bool, simple: bool, order: 
            sc_choice: np.ndarray, row_choice: np.ndarray, row_tmp: np.ndarray
            ) -> tuple[bool, int, int]:
     """Every component, sinks first, to its stopping rule (module docstring); returns
-    ``(done, components reached, total sweeps)``."""
+    ``(done, components reached, total sweeps)``, done only when every state of F meets
+    ``upper - lower <= atol + rtol lower``."""
     sweeps = 0
     n_comp = len(comp_ptr) - 1
     for i in range(n_comp):
@@ -300,6 +301,12 @@ def _solve(lo: np.ndarray, hi: np.ndarray, maximize: bool, simple: bool, order: 
                     return False, i, sweeps
         if not done:
             return False, i, sweeps
+    # every state of F to the gap (a one-state component took one step on the gaps it
+    # inherits, unchecked above)
+    for j in range(len(order)):
+        s = order[j]
+        if hi[s] - lo[s] > atol + rtol * lo[s]:
+            return False, n_comp, sweeps
     return True, n_comp, sweeps
 
 
@@ -308,7 +315,8 @@ def interval_reach(ind: Any, F: np.ndarray, outside: np.ndarray, *, tol: float,
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, int]
                               ] | None:
     """``(lower, upper, sensor choices, rows, info)`` of Pmin (Pmax with ``maximize``) on F by
-    interval iteration (module docstring), or None when a component's sweeps give up.
+    interval iteration (module docstring), or None when a component's sweeps give up or a
+    state misses the gap.
 
     Every adversary must leave F almost surely.  ``outside`` holds the exact values off F;
     the gap asked for is ``upper - lower <= tol`` (with ``relative``: ``<= tol * lower``) at

@@ -385,10 +385,7 @@ def interval_reach(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, tol
                                            relative=relative)
     if got is None:
         return None
-    lower, upper, sc, rows, info = got
-    width = upper[F] - lower[F]
-    if not (bool((width <= tol * lower[F]).all()) if relative else float(width.max()) <= tol):
-        return None  # pragma: no cover - the sweeps stop only on this gap
+    lower, upper, sc, rows, info = got  # every state of F within the gap (the kernel checks)
     v = 0.5 * (lower + upper)  # rounded, still within [lower, upper] (fl is monotone)
     return (v, AdversaryPolicy(sc, rows), lower, upper,
             f"topological ({info['components']} components, largest {info['largest']})"
