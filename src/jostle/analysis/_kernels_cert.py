@@ -17,7 +17,7 @@ import numpy as np
 
 from jostle.analysis._kernels import _cached_arrays, _njit, is_simple, ro
 
-__all__ = ["acyclic_bracket", "near_optimal_arrays", "warm"]
+__all__ = ["acyclic_bracket", "near_optimal_arrays", "state_gamma", "warm"]
 
 
 @_njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -136,6 +136,22 @@ def _near_optimal(F: np.ndarray, v: np.ndarray, maximize: bool, bound: float,
             row_ptr2, succ2, prob2)
 
 
+@_njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def state_gamma(s: int, sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray,
+                pair_ptr: np.ndarray, row_ptr: np.ndarray) -> float:
+    """``(K + 4) eps`` of state ``s``, its own ``K``: its longest row plus its largest sensor
+    choice (the relative rounding of a Bellman value there, :func:`acyclic_bracket`)."""
+    k_row = 1
+    k_w = 1
+    for c in range(sc_ptr[s], sc_ptr[s + 1]):
+        k_w = max(k_w, w_ptr[c + 1] - w_ptr[c])
+        for e in range(w_ptr[c], w_ptr[c + 1]):
+            p = w_idx[e]
+            for r in range(pair_ptr[p], pair_ptr[p + 1]):
+                k_row = max(k_row, row_ptr[r + 1] - row_ptr[r])
+    return (k_row + k_w + 4) * 2.220446049250313e-16
+
+
 @_njit(cache=True, nogil=True, error_model="numpy")
 def _acyclic_bracket(F: np.ndarray, lo: np.ndarray, hi: np.ndarray, mid: np.ndarray,
                      maximize: bool, row_max: bool, cost: float, cap: float, order: np.ndarray,
@@ -161,17 +177,8 @@ def _acyclic_bracket(F: np.ndarray, lo: np.ndarray, hi: np.ndarray, mid: np.ndar
         if comp_ptr[i + 1] - comp_ptr[i] != 1:
             return False
         s = order[comp_ptr[i]]
-        # the state's own K: its longest row plus its largest choice, plus four
-        k_row = 1
-        k_w = 1
-        for c in range(sc_ptr[s], sc_ptr[s + 1]):
-            k_w = max(k_w, w_ptr[c + 1] - w_ptr[c])
-            for e in range(w_ptr[c], w_ptr[c + 1]):
-                p = w_idx[e]
-                for r in range(pair_ptr[p], pair_ptr[p + 1]):
-                    k_row = max(k_row, row_ptr[r + 1] - row_ptr[r])
-        gam = (k_row + k_w + 4) * eps
-        tiny = (k_row + k_w + 4) * tiny1
+        gam = state_gamma(s, sc_ptr, w_ptr, w_idx, pair_ptr, row_ptr)  # the state's own K
+        tiny = (gam / eps) * tiny1
         b_lo = -inf if maximize else inf
         b_hi = b_lo
         b_mid = b_lo

@@ -48,6 +48,7 @@ from jostle.analysis._kernels import (
     _njit,
     _simple,
 )
+from jostle.analysis._kernels_cert import state_gamma
 
 __all__ = ["interval_reach", "warm"]
 
@@ -70,15 +71,7 @@ def _prepare(F: np.ndarray, sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.nda
     for s in range(n):
         if not F[s]:
             continue
-        k_row = 1
-        k_w = 1
-        for c in range(sc_ptr[s], sc_ptr[s + 1]):
-            k_w = max(k_w, w_ptr[c + 1] - w_ptr[c])
-            for e in range(w_ptr[c], w_ptr[c + 1]):
-                p = w_idx[e]
-                for r in range(pair_ptr[p], pair_ptr[p + 1]):
-                    k_row = max(k_row, row_ptr[r + 1] - row_ptr[r])
-        g = (k_row + k_w + 4) * _E
+        g = state_gamma(s, sc_ptr, w_ptr, w_idx, pair_ptr, row_ptr)
         gam[s] = g
         c0 = sc_ptr[s]
         if sc_ptr[s + 1] - c0 != 1 or w_ptr[c0 + 1] - w_ptr[c0] != 1 or w_val[w_ptr[c0]] != 1.0:
@@ -194,7 +187,9 @@ def _sweep_simple(states: np.ndarray, lo: np.ndarray, hi: np.ndarray, maximize: 
                   succ: np.ndarray, prob: np.ndarray, row_choice: np.ndarray) -> float:
     """:func:`_sweep` on a simple model (one sensor choice executing one pair of weight 1 at
     every state, :func:`jostle.analysis._kernels.is_simple`): the two outer levels skipped,
-    the same operations otherwise."""
+    the same operations otherwise.  The row, the widening and the gap are written out in both
+    sweeps: as inlined helpers returning pairs (``inline="always"``) they made interval
+    iteration 5x slower (zeroconf.1000-8-true's Pmin, 18 sweeps: 1.5 against 0.28 ms)."""
     inf = np.inf
     worst = 0.0
     for j in range(len(states)):

@@ -97,7 +97,8 @@ def _slack(ind: InducedModel, scale: float) -> float:
 
 
 def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bool,
-                  sc0: np.ndarray, row0: np.ndarray, all_proper: bool,
+                  sc0: np.ndarray | Callable[[], tuple[np.ndarray, np.ndarray]],
+                  row0: np.ndarray | None, all_proper: bool,
                   allowed_rows: np.ndarray | None = None, allowed_sc: np.ndarray | None = None,
                   linear_solver: str = "auto", tol: float | None = None) -> Any:
     """Policy iteration on a component the sweeps gave up on, from the proper policy (sc0, row0).
@@ -114,15 +115,33 @@ def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bo
     the component's own system: the mixing adversary's union pattern fills in far more than one
     policy's matrix (zeroconf.20-2-false, 59 672 unknowns: 3.0·10^6 against 2.1·10^5 factor
     entries, 2.3 s against 0.09 s per SuperLU factorisation).
+
+    ``sc0`` may be a function returning ``(sc0, row0)`` (``row0`` None): called when a component
+    first needs them, so that a solve no component of which is stiff does not make them (the
+    best case's start from the Pmax = 1 witness and the first safe rows: a pass over every
+    pair, 0.14 ms of tireworld.17's best case).
     """
     from jostle.analysis import _kernels, _kernels_pi
     from jostle.analysis._policy import policy_iteration
 
-    sc = np.asarray(sc0, dtype=np.int64).copy()
-    rows = np.asarray(row0, dtype=np.int64).copy()
+    made: list[np.ndarray] = []
     n_f = int(F.sum())
 
+    def start() -> list[np.ndarray]:
+        """``[sc0, row0, sc, rows]``: the start, and the working copies component policy
+        iteration improves in place from component to component."""
+        if not made:
+            if callable(sc0):
+                a, b = sc0()
+            else:
+                assert row0 is not None
+                a, b = sc0, row0
+            made.extend([a, b, np.asarray(a, dtype=np.int64).copy(),
+                         np.asarray(b, dtype=np.int64).copy()])
+        return made
+
     def solve(states: np.ndarray, v: np.ndarray) -> np.ndarray:
+        s0, r0, sc, rows = start()
         # a large expected-steps component: the whole-set engine, with its allowed choices,
         # proper warm start and the solvers tuned on such shapes
         if 2 * len(states) >= n_f and len(states) >= _kernels.BIG_MIN and cost > 0:
@@ -139,8 +158,8 @@ def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bo
                 def certify(vv: np.ndarray, pp: AdversaryPolicy) -> bool:
                     res = residual(ind, vv, mask, 1.0, maximize=maximize, policy=pp)
                     return bracket(vv, mask, res, maximize=maximize)[2] <= 0.5 * tol
-            out, _, _ = policy_iteration(ind, mask, cost, v, maximize=maximize, sc0=sc0,
-                                         row0=row0, max_iter=1000, allowed_rows=allowed_rows,
+            out, _, _ = policy_iteration(ind, mask, cost, v, maximize=maximize, sc0=s0,
+                                         row0=r0, max_iter=1000, allowed_rows=allowed_rows,
                                          allowed_sc=allowed_sc, linear_solver=linear_solver,
                                          certify=certify)
             return np.asarray(out, dtype=np.float64).copy()
@@ -155,7 +174,8 @@ def _stiff_solver(ind: InducedModel, F: np.ndarray, cost: float, *, maximize: bo
 
 
 def steps(ind: InducedModel, F: np.ndarray, outside: np.ndarray, *, maximize: bool, tol: float,
-          sc0: np.ndarray, row0: np.ndarray, allowed_rows: np.ndarray | None,
+          sc0: np.ndarray | Callable[[], tuple[np.ndarray, np.ndarray]],
+          row0: np.ndarray | None, allowed_rows: np.ndarray | None,
           allowed_sc: np.ndarray | None, linear_solver: str,
           distance: np.ndarray | Callable[[], np.ndarray] | None = None
           ) -> tuple[np.ndarray, AdversaryPolicy, np.ndarray, np.ndarray, str,

@@ -232,25 +232,31 @@ def expected_steps(
     F = finite & ~ind.goal
     outside = np.where(ind.goal, 0.0, np.inf)
     outside[F] = 0.0
-    sc0, row0 = default_policy(ind)
     allowed_rows = allowed_sc = None
-    if not maximize and F.any():
-        scw, pw = q.prob1e_witness
-        # the rows staying in the Pmax = 1 set, the sensor choices all of whose pairs have one
-        allowed_rows, allowed_sc = q.prob1e_safe
-        first_safe = first_safe_rows(ind, finite)
-        sc0 = np.where(F & (scw >= 0), scw, sc0)
-        row0 = np.where(pw >= 0, pw, first_safe)
     if not F.any():  # every value decided by the qualitative sets: 0 at the goal, else inf
         exact_q = tuple(Fraction(0) if g else None for g in ind.goal) if exact else None
         return ExpectedSteps(outside, outside.copy(), outside.copy(), adversary,
-                             AdversaryPolicy(sc0, row0), "qualitative", 0, True, tol, ind.start,
-                             ind.state_names, exact_q)
+                             AdversaryPolicy(*default_policy(ind)), "qualitative", 0, True, tol,
+                             ind.start, ind.state_names, exact_q)
+    if not maximize:
+        # the rows staying in the Pmax = 1 set, the sensor choices all of whose pairs have one
+        allowed_rows, allowed_sc = q.prob1e_safe
+
+    def start() -> tuple[np.ndarray, np.ndarray]:
+        """The proper policy the solvers start from: in the best case the Pmax = 1
+        witness and the first rows staying in that set (made only where a solver needs it)."""
+        sc0, row0 = default_policy(ind)
+        if not maximize:
+            scw, pw = q.prob1e_witness
+            sc0 = np.where(F & (scw >= 0), scw, sc0)
+            row0 = np.where(pw >= 0, pw, first_safe_rows(ind, finite))
+        return sc0, row0
+
     if not exact and max_iter > 0 and _topo.use_kernels(ind):
         # the Pmax > 0 attractor's breadth-first ranks start and order the best case's sweeps
         # (computed for the Pmax = 1 set); the Pmin > 0 attractor's (computed for the Pmin = 1
         # set) order the worst case's over-relaxed ones (_topo.steps)
-        got = _topo.steps(ind, F, outside, maximize=maximize, tol=tol, sc0=sc0, row0=row0,
+        got = _topo.steps(ind, F, outside, maximize=maximize, tol=tol, sc0=start, row0=None,
                           allowed_rows=allowed_rows, allowed_sc=allowed_sc,
                           linear_solver=linear_solver,
                           distance=lambda: q.forced_distance if maximize else q.possible_distance)
@@ -265,6 +271,7 @@ def expected_steps(
         last.update(v=vv, res=res)
         return bracket(vv, F, res, maximize=maximize)[2] <= tol
 
+    sc0, row0 = start()
     v, pol, it = policy_iteration(ind, F, 1.0, outside, maximize=maximize, sc0=sc0, row0=row0,
                                    max_iter=max_iter, allowed_rows=allowed_rows,
                                    allowed_sc=allowed_sc, certify=certify,
