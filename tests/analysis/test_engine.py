@@ -81,11 +81,22 @@ def test_policy_iteration_stops_when_improvement_leaves_the_policy_unchanged(
 
 
 # -- never refusing a right answer -----------------------------------------------------------------
+@pytest.mark.parametrize("kernels", [False, True])
 @pytest.mark.parametrize("n", [700, 1400])
-def test_gamblers_ruin_reach_probability_is_certified(n: int) -> None:
+def test_gamblers_ruin_reach_probability_is_certified(
+        monkeypatch: pytest.MonkeyPatch, n: int, kernels: bool) -> None:
     # fair gambler's ruin: P_i = (n + 1 - i)/(n + 1); the expected time in the inner states is
     # i (n + 1 - i) (up to ~n^2/4), so the double-precision certificate (residual x time) cannot
-    # reach 1e-9: the old engine raised "certified gap 7.1e-09 exceeds tol=1e-09".
+    # reach 1e-9: the old engine raised "certified gap 7.1e-09 exceeds tol=1e-09".  On both
+    # engines: the compiled one (interval iteration gives up on this horizon, then the residual
+    # certificates) warmed first, as its budget is the solve's, not numba's compilation or
+    # cache load (which fell inside it where this was the first test to reach a new kernel)
+    from jostle.analysis import _topo
+
+    if kernels:
+        pytest.importorskip("numba")
+        _warm_kernels()
+    monkeypatch.setattr(_topo, "use_kernels", lambda ind: kernels)
     ind = _uniform(gamblers_ruin(n))
     t0 = _cpu()
     rp = reach_probability(ind)
