@@ -202,6 +202,22 @@ def test_a_cycle_or_a_mixed_self_loop_is_refused() -> None:
     assert r.values[3] == pytest.approx(1 / 3, abs=1e-9)
 
 
+def _bounds_hold(ind: Any, F: np.ndarray, outside: np.ndarray, adversary: str, cost: float,
+                 engine: Any) -> None:
+    """Where the one pass bounds F (cost 0: Pmin or Pmax; 1: expected steps), each bound holds
+    against the exact engine's rational value (``engine(..., exact=True)``)."""
+    maximize = (adversary == "best") if cost == 0.0 else (adversary == "worst")
+    got = _kernels_cert.acyclic_bracket(ind, F, outside, maximize=maximize, cost=cost)
+    if got is None:
+        return
+    lower, upper, _, _, _ = got
+    x = engine(ind, adversary=adversary, exact=True).exact
+    assert x is not None
+    for i in np.flatnonzero(F):
+        assert x[i] is not None
+        assert Fraction(float(lower[i])) <= x[i] <= Fraction(float(upper[i]))
+
+
 @settings(max_examples=80, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(task_dicts(max_non_goal=5, max_actions=3))
@@ -220,15 +236,7 @@ def test_bounds_contain_the_exact_values_on_random_tasks(doc: dict[str, Any]) ->
                 F = q.possible & ~one
             if not F.any():
                 continue
-            got = _kernels_cert.acyclic_bracket(ind, F, one.astype(float),
-                                                maximize=adversary == "best")
-            if got is None:
-                continue
-            lower, upper, _, _, _ = got
-            x = reach_probability(ind, adversary=adversary, exact=True).exact
-            assert x is not None
-            for i in np.flatnonzero(F):
-                assert Fraction(float(lower[i])) <= x[i] <= Fraction(float(upper[i]))
+            _bounds_hold(ind, F, one.astype(float), adversary, 0.0, reach_probability)
         # expected steps (a cost of 1 per step): the worst case on Pmin = 1, the best on
         # Pmax = 1, where a choice may lead to an infinite value off F
         for adversary in ("worst", "best"):
@@ -238,16 +246,7 @@ def test_bounds_contain_the_exact_values_on_random_tasks(doc: dict[str, Any]) ->
                 continue
             outside = np.where(ind.goal, 0.0, np.inf)
             outside[F] = 0.0
-            got = _kernels_cert.acyclic_bracket(ind, F, outside, maximize=adversary == "worst",
-                                                cost=1.0)
-            if got is None:
-                continue
-            lower, upper, _, _, _ = got
-            xs = expected_steps(ind, adversary=adversary, exact=True).exact
-            assert xs is not None
-            for i in np.flatnonzero(F):
-                assert xs[i] is not None
-                assert Fraction(float(lower[i])) <= xs[i] <= Fraction(float(upper[i]))
+            _bounds_hold(ind, F, outside, adversary, 1.0, expected_steps)
 
 
 def test_an_end_component_without_a_cycle_goes_to_the_general_pmax() -> None:

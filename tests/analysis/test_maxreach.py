@@ -11,6 +11,7 @@ shipped examples.  The certificate is tested on its own: a deliberately wrong up
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
@@ -235,6 +236,16 @@ def _random_ind(seed: int) -> InducedModel:
     return _ind(n, rows, [0], n_actions=na)
 
 
+def _brute_forced(n: int) -> Iterator[tuple[int, InducedModel, Any]]:
+    """``(seed, model, exact reference)`` for the first ``n`` random models small enough for
+    the brute force over every deterministic adversary (at most 3000)."""
+    for seed in range(n):
+        ind = _random_ind(seed)
+        if count_policies(ind) > 3000:
+            continue
+        yield seed, ind, reference(ind, exact=True)
+
+
 def _assert_matches_reference(ind: InducedModel, r: Any, ref: Any) -> None:
     np.testing.assert_allclose(r.values, ref.p_max_values, rtol=0, atol=1e-9)
     # the certified bracket holds the exact value (up to the float model's own rounding)
@@ -246,11 +257,7 @@ def _assert_matches_reference(ind: InducedModel, r: Any, ref: Any) -> None:
 def test_random_models_match_brute_force() -> None:
     solved = 0
     with_mec = 0
-    for seed in range(120):
-        ind = _random_ind(seed)
-        if count_policies(ind) > 3000:
-            continue
-        ref = reference(ind, exact=True)
+    for _seed, ind, ref in _brute_forced(120):
         r = reach_probability(ind, adversary="best")
         _assert_matches_reference(ind, r, ref)
         _check_certificate(r)
@@ -444,11 +451,7 @@ def test_fast_path_matches_brute_force_and_the_quotient_path(monkeypatch: pytest
     from jostle.analysis import _topo
 
     fast = 0
-    for seed in range(120):
-        ind = _random_ind(seed)
-        if count_policies(ind) > 3000:
-            continue
-        ref = reference(ind, exact=True)
+    for _seed, ind, ref in _brute_forced(120):
         with monkeypatch.context() as m:
             m.setattr(_topo, "use_kernels", lambda ind: True)
             r = reach_probability(ind, adversary="best")
@@ -641,11 +644,7 @@ def test_compiled_brackets_hold_the_brute_force_on_random_models(
     label = engine if relative or engine == "interval iteration" else "residual-certificate"
     tol = 1e-8
     used = 0
-    for seed in range(120):
-        ind = _random_ind(seed)
-        if count_policies(ind) > 3000:
-            continue
-        ref = reference(ind, exact=True)
+    for seed, ind, ref in _brute_forced(120):
         for adversary, exact in (("worst", ref.p_min), ("best", ref.p_max)):
             r = reach_probability(ind, adversary=adversary, tol=tol, relative=relative)
             used += label in r.method
@@ -728,11 +727,7 @@ def test_pmin_adversary_keeps_the_run_where_pmin_is_zero(
 
     monkeypatch.setattr(_topo, "use_kernels", lambda ind: kernels)
     checked = 0
-    for seed in range(60):
-        ind = _random_ind(seed)
-        if count_policies(ind) > 3000:
-            continue
-        ref = reference(ind, exact=True)
+    for seed, ind, ref in _brute_forced(60):
         r = reach_probability(ind)
         own = evaluate_adversary(ind, r.policy.sc_choice, r.policy.row_choice, exact=True).reach
         for s in range(ind.n_states):
