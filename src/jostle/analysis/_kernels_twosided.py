@@ -322,10 +322,11 @@ def interval_reach(ind: Any, F: np.ndarray, outside: np.ndarray, *, tol: float,
     arr = _cached_arrays(ind)
     Fm = np.ascontiguousarray(F, dtype=np.bool_)
     loop, order, comp_ptr = _components(ind, Fm, arr)
+    key = Fm.tobytes()
     prep = ind.__dict__.get("_twosided_prep")
-    if prep is None or prep[0] is not arr or prep[1] != Fm.tobytes():
+    if prep is None or prep[0] is not arr or prep[1] != key:
         gam, solve = _prepare(Fm, *arr)
-        prep = (arr, Fm.tobytes(), gam, solve)
+        prep = (arr, key, gam, solve)
         object.__setattr__(ind, "_twosided_prep", prep)
     gam, solve = prep[2], prep[3]
     out = np.asarray(outside, dtype=np.float64)

@@ -212,13 +212,14 @@ def _plan_one_level(task: Task, tol: float, real: np.ndarray
     v = res.values
     W = np.isfinite(v)
     F = W & ~goal
-    table = _table(m, F, W, real, res.policy.row_choice, compiled=_topo.use_kernels(pooled))
+    compiled = _topo.use_kernels(pooled)
+    table = _table(m, F, W, real, res.policy.row_choice, compiled=compiled)
     strat = StationaryStrategy._canonical("optimal", "state", table)
     if not F.any():
         return v, strat, 0.0
     if res.residual is not None:  # the certificate's greedy pass measured these values
         return v, strat, float(res.residual[1])
-    if _topo.use_kernels(pooled):  # v - (1 + best) = -(1 + best - v): the greedy residuals
+    if compiled:  # v - (1 + best) = -(1 + best - v): the greedy residuals
         _, _, _, _, _, r, _ = _kernels.greedy_residuals(pooled, F, v, 1.0, maximize=False)
         return v, strat, max(0.0, float(np.max(-r[F])))
     safe = real & W[ps] & ~((m.rows @ (~W).astype(np.float64)) > 0)  # one row per pair
