@@ -85,7 +85,8 @@ def test_rounds_from_the_components_give_the_same_set_and_a_proper_witness(
 def test_compiled_rounds_equal_numpy_rounds_set_and_witness(
         rounds: int, monkeypatch: pytest.MonkeyPatch) -> None:
     # the compiled Prob1E (jostle.analysis._kernels_qual.prob1e: rounds and witness in one
-    # call) against the NumPy rounds it replaces, on 150 random models and the hand shapes;
+    # call) against the NumPy rounds it replaces, on 150 random models and the hand shapes
+    # (the proper adversary's rows too: compiled with the witness, else first_safe_rows);
     # rounds = 1 takes the end components first, 10**12 the rounds alone
     pytest.importorskip("numba")
     models = [_random_ind(seed) for seed in range(150)]
@@ -97,6 +98,7 @@ def test_compiled_rounds_equal_numpy_rounds_set_and_witness(
             with monkeypatch.context() as m:
                 m.setattr(qualitative_mod, "_use_kernels", lambda ind, k=kernels: k)
                 q = qualitative_mod.qualitative(ind)
-                got[kernels] = (q.almost_sure_some.copy(), *q.prob1e_witness, *q.prob1e_safe)
+                got[kernels] = (q.almost_sure_some.copy(), *q.prob1e_witness, *q.prob1e_safe,
+                                q.prob1e_rows)
         for a, b in zip(got[True], got[False]):
             np.testing.assert_array_equal(a, b, err_msg=str(i))

@@ -531,7 +531,12 @@ def test_simple_attractor_matches_the_generic_levels(seed: int) -> None:
         mm = ind.model
         rev = _kernels_qual._reverse(ind)
         assert len(rev[6]) > 0  # detected as simple
-        generic = (*rev[:6], np.zeros(0, dtype=np.int64))
+        assert len(rev[4]) == 0 and len(rev[5]) == 0  # ... so no sensor-choice transpose
+        # the generic levels read the sensor-choice transpose and states: made here
+        wt_ptr, wt_idx = _kernels_qual._transpose(mm.n_pairs, ind.W.indptr.astype(np.int64),
+                                                  ind.W.indices.astype(np.int64))
+        generic = (*rev[:3], wt_ptr, wt_idx, np.asarray(ind.sc_state, dtype=np.int64),
+                   np.zeros(0, dtype=np.int64))
         nr, npairs, nsc = mm.n_rows, mm.n_pairs, ind.W.shape[0]
         for trial in range(6):
             if trial == 0:  # reachability: every need 1
@@ -694,15 +699,16 @@ def test_reverse_arrays_detect_simple_models_and_their_pairs() -> None:
                              shape=(mm.n_rows, n)).T.tocsr()
             np.testing.assert_array_equal(rev[0], R.indptr)
             np.testing.assert_array_equal(rev[1], R.indices)
-            WT = sp.csr_array(ind.W).T.tocsr()
-            np.testing.assert_array_equal(rev[3], WT.indptr)
-            np.testing.assert_array_equal(rev[4], WT.indices)
-            np.testing.assert_array_equal(rev[5], ind.sc_state)  # made by the kernel
-            if simple:
+            if simple:  # pair_st alone: no kernel reads the sensor-choice transpose there
                 want = np.full(mm.n_pairs, -1)
                 want[ind.W.indices] = np.arange(n)
                 np.testing.assert_array_equal(rev[6], want)
+                assert len(rev[4]) == 0 and len(rev[5]) == 0
             else:
+                WT = sp.csr_array(ind.W).T.tocsr()
+                np.testing.assert_array_equal(rev[3], WT.indptr)
+                np.testing.assert_array_equal(rev[4], WT.indices)
+                np.testing.assert_array_equal(rev[5], ind.sc_state)  # made by the kernel
                 assert len(rev[6]) == 0
 
 

@@ -320,14 +320,19 @@ def _reverse_arrays(n: int, n_pairs: int, row_ptr: np.ndarray, succ: np.ndarray,
     """(rows by successor, sensor choices by pair, ``pair_st``, state of each sensor choice) in
     one call: the two transposes of :func:`_transpose`, and ``pair_st`` when the model is
     simple (one sensor choice per state, its index the state's, executing one pair with weight
-    1; else empty), which took three NumPy comparisons and a scatter."""
+    1; else empty), which took three NumPy comparisons and a scatter.  On a simple model the
+    second transpose and the states are empty (no kernel reads them there)."""
     rt_ptr, rt_idx = _transpose(n, row_ptr, succ)
-    wt_ptr, wt_idx = _transpose(n_pairs, w_ptr, w_idx)
     simple = is_simple(sc_ptr, w_ptr, w_val)
     pair_st = np.full(n_pairs if simple else 0, -1, dtype=np.int64)
     if simple:
+        # the attractors' simple paths read ``pair_st`` alone: the sensor-choice transpose
+        # and states stay empty (37 + 15 us of firewire_dl.3-200's 131, measured)
         for s in range(n):
             pair_st[w_idx[s]] = s
+        empty = np.zeros(0, dtype=np.int64)
+        return rt_ptr, rt_idx, np.zeros(1, dtype=np.int64), empty, pair_st, empty
+    wt_ptr, wt_idx = _transpose(n_pairs, w_ptr, w_idx)
     sc_state = np.empty(sc_ptr[n], dtype=np.int64)
     for s in range(n):
         for c in range(sc_ptr[s], sc_ptr[s + 1]):
@@ -500,13 +505,22 @@ def _safe_choices(u: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray, pair_ptr
 def _witness(n: int, rank: np.ndarray, safe_row: np.ndarray, sc_safe: np.ndarray,
              row_ptr: np.ndarray, succ: np.ndarray, row_pair: np.ndarray,
              pair_state: np.ndarray, pair_ptr: np.ndarray, w_ptr: np.ndarray,
-             w_idx: np.ndarray, sc_ptr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+             w_idx: np.ndarray, sc_ptr: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`jostle.analysis.qualitative._witness` compiled: per pair the first safe row with
     a successor of lower rank than its state, per ranked state the first safe sensor choice
-    executing such a pair (-1 where none)."""
+    executing such a pair (-1 where none); and per pair that row where there is one, else its
+    first safe row, else its first row (the proper adversary's rows: the witness where it is,
+    :func:`first_safe_rows` of the set elsewhere, whose pass over the rows this saves)."""
     n_pairs = len(pair_ptr) - 1
     pair_w = np.full(n_pairs, -1, dtype=np.int64)
+    rows = np.empty(n_pairs, dtype=np.int64)
     for p in range(n_pairs):
+        rows[p] = pair_ptr[p]
+        for r in range(pair_ptr[p], pair_ptr[p + 1]):
+            if safe_row[r]:
+                rows[p] = r
+                break
         s = pair_state[p]
         if rank[s] <= 0:
             continue
@@ -521,6 +535,7 @@ def _witness(n: int, rank: np.ndarray, safe_row: np.ndarray, sc_safe: np.ndarray
                     break
             if hit:
                 pair_w[p] = r
+                rows[p] = r
                 break
     sc_w = np.full(n, -1, dtype=np.int64)
     for s in range(n):
@@ -537,16 +552,16 @@ def _witness(n: int, rank: np.ndarray, safe_row: np.ndarray, sc_safe: np.ndarray
             if hit:
                 sc_w[s] = c
                 break
-    return sc_w, pair_w
+    return sc_w, pair_w, rows
 
 
 def prob1e(ind: Any, u: np.ndarray, *, max_rounds: int, rank: np.ndarray | None = None
-           ) -> tuple[bool, np.ndarray, tuple[np.ndarray, np.ndarray] | None,
+           ) -> tuple[bool, np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray] | None,
                       tuple[np.ndarray, np.ndarray]]:
     """``(stable, u, witness, (safe rows, safe sensor choices))``: rounds of Prob1E from ``u``
     (the caller's possible set, or the set it narrowed), the witness (sensor choice per state,
-    row per pair) once stable.  ``rank``: the ranks of ``u`` as the Pmax > 0 attractor
-    (:func:`_prob1e`'s shortcut)."""
+    row per pair, and the proper adversary's row per pair of :func:`_witness`) once stable.
+    ``rank``: the ranks of ``u`` as the Pmax > 0 attractor (:func:`_prob1e`'s shortcut)."""
     arr = _cached_arrays(ind)
     rev = _reverse(ind)
     ps = _pair_state(ind)

@@ -63,7 +63,7 @@ from jostle.analysis._policy import (
     residual,
     residual_extended,
 )
-from jostle.analysis.qualitative import Qualitative, attractor, first_safe_rows, qualitative
+from jostle.analysis.qualitative import Qualitative, attractor, qualitative
 from jostle.errors import ConvergenceError, ParameterError
 from jostle.induced import InducedModel
 
@@ -247,9 +247,9 @@ def expected_steps(
         witness and the first rows staying in that set (made only where a solver needs it)."""
         sc0, row0 = default_policy(ind)
         if not maximize:
-            scw, pw = q.prob1e_witness
+            scw, _ = q.prob1e_witness
             sc0 = np.where(F & (scw >= 0), scw, sc0)
-            row0 = np.where(pw >= 0, pw, first_safe_rows(ind, finite))
+            row0 = q.prob1e_rows
         return sc0, row0
 
     if not exact and max_iter > 0 and _topo.use_kernels(ind):

@@ -58,7 +58,7 @@ from jostle.analysis._linalg import chain_matrix, factorize, segment_argbest
 from jostle.analysis._mec import FlatMDP, flatten, maximal_end_components
 from jostle.analysis._policy import AdversaryPolicy, default_policy, gap_error
 from jostle.analysis.expected import ReachProbability
-from jostle.analysis.qualitative import Qualitative, first_safe_rows, qualitative
+from jostle.analysis.qualitative import Qualitative, qualitative
 from jostle.errors import ConvergenceError
 from jostle.induced import InducedModel
 
@@ -247,11 +247,9 @@ def _policy_on_targets(ind: InducedModel, q: Qualitative) -> tuple[np.ndarray, n
     """A proper adversary on the Pmax = 1 set (the Prob1E witness, safe rows elsewhere)."""
     sc0, _ = default_policy(ind)
     one = q.almost_sure_some
-    scw, pw = q.prob1e_witness
-    first_safe = first_safe_rows(ind, one)
+    scw, _ = q.prob1e_witness
     sc = np.where(one & (scw >= 0), scw, sc0)
-    rows = np.where(pw >= 0, pw, first_safe)
-    return sc, rows
+    return sc, q.prob1e_rows
 
 
 def max_reach_probability(ind: InducedModel, *, tol: float = 1e-9, max_iter: int = 1000,

@@ -357,7 +357,7 @@ class Qualitative:
 
     @cached_property
     def _prob1e(self) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray],
-                               tuple[np.ndarray, np.ndarray]]:
+                               tuple[np.ndarray, np.ndarray], np.ndarray | None]:
         # Pmax = 1: the greatest fixpoint of "reach the goal while staying safe inside U"
         # (de Alfaro's Prob1E; Baier & Katoen, Principles of Model Checking, alg. 45), each
         # round accelerated by a cascade (ours): the states that cannot avoid leaving U with
@@ -383,7 +383,7 @@ class Qualitative:
                 stable, u, wit, safe = _kernels_qual.prob1e(
                     ind, u & prob1e_by_components(ind), max_rounds=-1)
             assert wit is not None
-            return u, wit, safe
+            return u, (wit[0], wit[1]), safe, wit[2]
         goal = ind.goal
         u = self.possible.copy()
         wpos = ind.W.copy()
@@ -411,7 +411,8 @@ class Qualitative:
             if np.array_equal(att.inside, u):
                 break
             u = att.inside
-        return u, _witness(ind, att.rank, safe_row, sc_safe, wpos), (safe_row, sc_safe)
+        return (u, _witness(ind, att.rank, safe_row, sc_safe, wpos), (safe_row, sc_safe),
+                None)
 
     @property
     def almost_sure_some(self) -> np.ndarray:
@@ -422,6 +423,17 @@ class Qualitative:
     def prob1e_witness(self) -> tuple[np.ndarray, np.ndarray]:
         """(sensor choice per state, row per pair) of a proper adversary on the Pmax = 1 set."""
         return self._prob1e[1]
+
+    @property
+    def prob1e_rows(self) -> np.ndarray:
+        """Per pair the witness's row where it has one, else its first row staying in the
+        Pmax = 1 set (its first row when none does): the rows of the proper adversary of
+        :attr:`prob1e_witness` everywhere (compiled with the witness where the kernels run)."""
+        got = self._prob1e[3]
+        if got is None:
+            pw = self.prob1e_witness[1]
+            got = np.where(pw >= 0, pw, first_safe_rows(self._ind, self.almost_sure_some))
+        return got
 
     @property
     def prob1e_safe(self) -> tuple[np.ndarray, np.ndarray]:
