@@ -791,3 +791,59 @@ def test_sweeps_judge_their_budget_only_after_24_sweeps() -> None:
     assert handed == [400]
     assert info["sweeps"] == 25 and info["stiff"] == 1
     np.testing.assert_allclose(v[1:401], (401 - np.arange(1, 401)) / 401, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_self_loop_states_alone_are_solved_exactly(seed: int) -> None:
+    # a state alone in its component with a self-loop (simple model: one action, the rows the
+    # adversary's) is solved in one step, best_r (1 + R_r) / (1 - S_r)
+    # (_kernels_bellman._loop_state_simple), with rows that stay put skipped by the best case
+    # and left to the sweeps by the worst; the values are the exact engine's (rational policy
+    # iteration), within the certified gap, and the sweeps count none for those states
+    pytest.importorskip("numba")
+    from jostle.model.builders import from_coo
+    from jostle.model.task import Task
+
+    rng = np.random.default_rng(seed)
+    n = 40
+    S, A, C, T, P = [], [], [], [], []
+    for s in range(1, n):
+        for c in range(int(rng.integers(1, 4))):
+            if c == 2 and seed % 2 == 0:  # a row that stays put
+                nxt, w = [s], np.ones(1)
+            else:
+                nxt = sorted({s, int(rng.integers(0, s)), s - 1})
+                w = rng.random(len(nxt)) + 0.05
+            for t, p in zip(nxt, w / w.sum()):
+                S.append(s)
+                A.append(0)
+                C.append(c)
+                T.append(t)
+                P.append(p)
+    goal = np.zeros(n, dtype=bool)
+    goal[0] = True
+    model = from_coo(n, 1, np.array(S), np.array(A), np.array(C), np.array(T), np.array(P),
+                     state_names=[f"s{i}" for i in range(n)], action_names=["a"],
+                     sum_duplicates=True)
+    task = Task("loops", model, goal, ~goal)
+    ind = induce(task, uniform(task))
+    assert _kernels._simple(ind)
+    _kernels.warm()
+    for adversary in ("best", "worst"):
+        got = expected_steps(ind, adversary=adversary, tol=1e-9)
+        exact = expected_steps(ind, adversary=adversary, exact=True)
+        want = np.array([float(x) if x is not None else np.inf for x in exact.exact])
+        fin = np.isfinite(want)
+        # (the worst case with rows that stay put is infinite everywhere: qualitative)
+        assert ("topological" in got.method) == bool(fin[1:].any())
+        np.testing.assert_array_equal(np.isfinite(got.values), fin)
+        np.testing.assert_allclose(got.values[fin], want[fin], rtol=1e-9, atol=0)
+        assert bool((got.lower[fin] <= want[fin] * (1 + 1e-15)).all())
+        assert bool((got.upper[fin] >= want[fin] * (1 - 1e-15)).all())
+    # the best case's components are the states with their loops alone: no sweep at all
+    q_one = np.ones(n, dtype=bool)
+    v, info = _kernels.topological_solve(ind, q_one & ~goal, 1.0, np.zeros(n), maximize=False,
+                                         stop=1e-12)
+    assert info["sweeps"] == 0 and info["components"] == n - 1
+    np.testing.assert_allclose(v[1:], expected_steps(ind, adversary="best",
+                                                     exact=True).values[1:], rtol=1e-12)

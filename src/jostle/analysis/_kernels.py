@@ -40,6 +40,7 @@ import numpy as np
 
 from jostle.analysis._jit import _njit, available
 from jostle.analysis._kernels_bellman import (
+    _loop_state_simple,
     _rows_value,
     _sweep,
     _sweep_one_row,
@@ -251,6 +252,14 @@ def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: np.ndarray, maximiz
     sweeps = 0
     for i in range(start, n_comp):
         a, b = comp_ptr[i], comp_ptr[i + 1]
+        if b - a == 1 and loop[order[a]] and simple:
+            s = order[a]
+            # a state alone with its self-loop: solved exactly, no sweeps (_loop_state_simple)
+            val, ok = _loop_state_simple(s, w_idx[s], v, cost[s], row_max, pair_ptr, row_ptr,
+                                         succ, prob)
+            if ok:
+                v[s] = val
+                continue
         if b - a == 1 and not loop[order[a]]:
             s = order[a]
             if simple:

@@ -122,6 +122,43 @@ def _pair_local(s: int, p: int, v: np.ndarray, row_max: bool, pair_ptr: np.ndarr
 
 
 @_njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _loop_state_simple(s: int, p: int, v: np.ndarray, cost: float, row_max: bool,
+                       pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
+                       prob: np.ndarray) -> tuple[float, bool]:
+    """The exact value of a state ``s`` of a simple model alone in its component, with a
+    self-loop, its other successors solved: ``best_r (cost + R_r) / (1 - S_r)`` over the rows
+    of its pair ``p`` (``R_r`` the row's expectation off ``s``, ``S_r`` its self-loop mass),
+    and True.  A row that stays put (``S_r = 1``) is skipped by a minimum of a positive cost
+    (``cost + v`` lies above the fixed point); elsewhere, or when no other row remains, the
+    sweeps decide: ``(v[s], False)``.
+
+    It is the fixed point of ``v = cost + best_r (R_r + S_r v)``: for the best row ``r*`` at
+    that point, ``v (1 - S_r*) = cost + R_r*``, and every other row's inequality gives
+    ``v (1 - S_r) <= cost + R_r`` (minimum; ``>=`` for the maximum).  Sweeps reach it only as
+    the greedy row settles, two to four sweeps and their stop test (pnueli-zuck.3's best case:
+    491 such states of 907 components).
+    """
+    best = -np.inf if row_max else np.inf
+    for r in range(pair_ptr[p], pair_ptr[p + 1]):
+        q = 0.0
+        selfp = 0.0
+        for k in range(row_ptr[r], row_ptr[r + 1]):
+            t = succ[k]
+            if t == s:
+                selfp += prob[k]
+            else:
+                q += prob[k] * v[t]
+        if selfp >= 1.0 - 1e-15:
+            if row_max or not cost > 0.0:
+                return v[s], False
+            continue  # staying costs ``cost`` more than the fixed point: never the minimum
+        val = cost + q if selfp == 0.0 else (cost + q) / (1.0 - selfp)
+        if (row_max and val > best) or (not row_max and val < best):
+            best = val
+    return best, bool(np.isfinite(best))
+
+
+@_njit(cache=True, nogil=True, inline="always", error_model="numpy")
 def _self_loop_solved(cost: float, z: float, S: float, vs: float) -> float:
     """``(cost + z) / (1 - S)``; where the chosen rows stay put (``S = 1``) one plain Bellman
     step, ``cost + z + S v`` (a stale low value must still rise, or a cheaper row elsewhere is
