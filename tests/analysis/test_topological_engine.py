@@ -797,7 +797,7 @@ def test_sweeps_judge_their_budget_only_after_24_sweeps() -> None:
 def test_self_loop_states_alone_are_solved_exactly(seed: int) -> None:
     # a state alone in its component with a self-loop (simple model: one action, the rows the
     # adversary's) is solved in one step, best_r (1 + R_r) / (1 - S_r)
-    # (_kernels_bellman._loop_state_simple), with rows that stay put skipped by the best case
+    # (_kernels_bellman._loop_state), with rows that stay put skipped by the best case
     # and left to the sweeps by the worst; the values are the exact engine's (rational policy
     # iteration), within the certified gap, and the sweeps count none for those states
     pytest.importorskip("numba")
@@ -847,3 +847,62 @@ def test_self_loop_states_alone_are_solved_exactly(seed: int) -> None:
     assert info["sweeps"] == 0 and info["components"] == n - 1
     np.testing.assert_allclose(v[1:], expected_steps(ind, adversary="best",
                                                      exact=True).values[1:], rtol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_self_loop_states_alone_min_over_actions_max_over_rows(seed: int) -> None:
+    # the planner's arrays (a robot minimising over actions, each one pair, against an
+    # adversary maximising over its rows; _kernels_bellman._loop_state): an action with a row
+    # that stays put is infinite and never chosen, the others' best is min_a max_r
+    # (1 + R_r) / (1 - S_r); against plain value iteration from 0 (5 000 Jacobi steps, the
+    # least fixed point), with no sweep taken
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(seed)
+    n = 30
+    sc_ptr, w_idx, pair_ptr, row_ptr, succ, prob = [0], [], [0], [0], [], []
+    for s in range(n):
+        if s == 0:  # the goal: one action, one row staying (outside F)
+            acts = [[[(0, 1.0)]]]
+        else:
+            acts = []
+            for a in range(int(rng.integers(1, 3))):
+                rows = []
+                for r in range(int(rng.integers(1, 4))):
+                    if a == 1 and r == 0 and seed % 2 == 0:
+                        rows.append([(s, 1.0)])  # stays put: this action is infinite
+                        continue
+                    nxt = sorted({s, int(rng.integers(0, s)), s - 1})
+                    w = rng.random(len(nxt)) + 0.05
+                    rows.append(list(zip(nxt, w / w.sum())))
+                acts.append(rows)
+        for rows in acts:
+            w_idx.append(len(pair_ptr) - 1)
+            for row in rows:
+                for t, p in row:
+                    succ.append(t)
+                    prob.append(p)
+                row_ptr.append(len(succ))
+            pair_ptr.append(len(row_ptr) - 1)
+        sc_ptr.append(len(w_idx))
+    ro = _kernels.ro
+    arrays = (ro(sc_ptr, np.int64), ro(np.arange(len(w_idx) + 1), np.int64),
+              ro(w_idx, np.int64), ro(np.ones(len(w_idx)), np.float64),
+              ro(pair_ptr, np.int64), ro(row_ptr, np.int64), ro(succ, np.int64),
+              ro(prob, np.float64))
+    F = np.arange(n) > 0
+    v, info = _kernels.topological_solve(None, F, 1.0, np.zeros(n), maximize=False,
+                                         row_max=True, stop=1e-12, arrays=arrays)
+    assert info["sweeps"] == 0 and info["components"] == n - 1
+    ref = np.zeros(n)
+    for _ in range(5000):
+        new = np.zeros(n)
+        for s in range(1, n):
+            best = np.inf
+            for c in range(sc_ptr[s], sc_ptr[s + 1]):
+                p = w_idx[c]
+                worst = max(sum(prob[k] * ref[succ[k]] for k in range(row_ptr[r], row_ptr[r + 1]))
+                            for r in range(pair_ptr[p], pair_ptr[p + 1]))
+                best = min(best, 1.0 + worst)
+            new[s] = best
+        ref = new
+    np.testing.assert_allclose(v[1:], ref[1:], rtol=1e-9)

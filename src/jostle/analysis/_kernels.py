@@ -40,7 +40,7 @@ import numpy as np
 
 from jostle.analysis._jit import _njit, available
 from jostle.analysis._kernels_bellman import (
-    _loop_state_simple,
+    _loop_state,
     _rows_value,
     _sweep,
     _sweep_one_row,
@@ -252,11 +252,11 @@ def _topological(n: int, F: np.ndarray, v: np.ndarray, cost: np.ndarray, maximiz
     sweeps = 0
     for i in range(start, n_comp):
         a, b = comp_ptr[i], comp_ptr[i + 1]
-        if b - a == 1 and loop[order[a]] and simple:
+        if b - a == 1 and loop[order[a]]:
             s = order[a]
-            # a state alone with its self-loop: solved exactly, no sweeps (_loop_state_simple)
-            val, ok = _loop_state_simple(s, w_idx[s], v, cost[s], row_max, pair_ptr, row_ptr,
-                                         succ, prob)
+            # a state alone with its self-loop: solved exactly, no sweeps (_loop_state)
+            val, ok = _loop_state(s, v, cost[s], maximize, row_max, sc_ptr, w_ptr, w_idx, w_val,
+                                  pair_ptr, row_ptr, succ, prob)
             if ok:
                 v[s] = val
                 continue

@@ -122,39 +122,57 @@ def _pair_local(s: int, p: int, v: np.ndarray, row_max: bool, pair_ptr: np.ndarr
 
 
 @_njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _loop_state_simple(s: int, p: int, v: np.ndarray, cost: float, row_max: bool,
-                       pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
-                       prob: np.ndarray) -> tuple[float, bool]:
-    """The exact value of a state ``s`` of a simple model alone in its component, with a
-    self-loop, its other successors solved: ``best_r (cost + R_r) / (1 - S_r)`` over the rows
-    of its pair ``p`` (``R_r`` the row's expectation off ``s``, ``S_r`` its self-loop mass),
-    and True.  A row that stays put (``S_r = 1``) is skipped by a minimum of a positive cost
-    (``cost + v`` lies above the fixed point); elsewhere, or when no other row remains, the
-    sweeps decide: ``(v[s], False)``.
+def _loop_state(s: int, v: np.ndarray, cost: float, maximize: bool, row_max: bool,
+                sc_ptr: np.ndarray, w_ptr: np.ndarray, w_idx: np.ndarray, w_val: np.ndarray,
+                pair_ptr: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
+                prob: np.ndarray) -> tuple[float, bool]:
+    """The exact value of a state ``s`` alone in its component with a self-loop, its other
+    successors solved, when each of its sensor choices executes one pair with weight 1 (a
+    simple model's state; a state of the planner's action arrays): the best over its choices
+    ``c`` of ``v_c = best_r (cost + R_r) / (1 - S_r)`` over the rows of the choice's pair
+    (``R_r`` the row's expectation off ``s``, ``S_r`` its self-loop mass), and True.
 
-    It is the fixed point of ``v = cost + best_r (R_r + S_r v)``: for the best row ``r*`` at
-    that point, ``v (1 - S_r*) = cost + R_r*``, and every other row's inequality gives
-    ``v (1 - S_r) <= cost + R_r`` (minimum; ``>=`` for the maximum).  Sweeps reach it only as
-    the greedy row settles, two to four sweeps and their stop test (pnueli-zuck.3's best case:
-    491 such states of 907 components).
+    Each choice's ``h_c(v) = cost + best_r (R_r + S_r v)`` is increasing with slopes below 1,
+    so it has the one fixed point ``v_c`` and lies above the diagonal below it and under it
+    above.  The best of the ``h_c`` then crosses the diagonal exactly at the best ``v_c``:
+    that is the fixed point of the local Bellman equation ``v = best_c h_c(v)``.  The rows'
+    best is the same argument one level down (``v_c (1 - S_r*) = cost + R_r*`` for its best
+    row, the others' inequalities the other way).  Sweeps reach it only as
+    the greedy choices settle, two to four sweeps and their stop test (pnueli-zuck.3's best
+    case: 491 such states of 907 components).
+
+    A row that stays put (``S_r = 1``) with a positive cost costs ``cost`` per step forever: a
+    minimum over rows skips it, a maximum makes its choice's value infinite (a minimum over
+    choices then skips that choice).  Where that leaves no finite value, where the cost is 0,
+    or where a choice mixes pairs, the sweeps decide: ``(v[s], False)``.
     """
-    best = -np.inf if row_max else np.inf
-    for r in range(pair_ptr[p], pair_ptr[p + 1]):
-        q = 0.0
-        selfp = 0.0
-        for k in range(row_ptr[r], row_ptr[r + 1]):
-            t = succ[k]
-            if t == s:
-                selfp += prob[k]
-            else:
-                q += prob[k] * v[t]
-        if selfp >= 1.0 - 1e-15:
-            if row_max or not cost > 0.0:
-                return v[s], False
-            continue  # staying costs ``cost`` more than the fixed point: never the minimum
-        val = cost + q if selfp == 0.0 else (cost + q) / (1.0 - selfp)
-        if (row_max and val > best) or (not row_max and val < best):
-            best = val
+    best = -np.inf if maximize else np.inf
+    for c in range(sc_ptr[s], sc_ptr[s + 1]):
+        if w_ptr[c + 1] - w_ptr[c] != 1 or w_val[w_ptr[c]] != 1.0:
+            return v[s], False
+        p = w_idx[w_ptr[c]]
+        vc = -np.inf if row_max else np.inf
+        for r in range(pair_ptr[p], pair_ptr[p + 1]):
+            q = 0.0
+            selfp = 0.0
+            for k in range(row_ptr[r], row_ptr[r + 1]):
+                t = succ[k]
+                if t == s:
+                    selfp += prob[k]
+                else:
+                    q += prob[k] * v[t]
+            if selfp >= 1.0 - 1e-15:
+                if not cost > 0.0:
+                    return v[s], False
+                if row_max:
+                    vc = np.inf
+                    break
+                continue  # staying costs ``cost`` more than the fixed point: never the minimum
+            val = cost + q if selfp == 0.0 else (cost + q) / (1.0 - selfp)
+            if (row_max and val > vc) or (not row_max and val < vc):
+                vc = val
+        if (maximize and vc > best) or (not maximize and vc < best):
+            best = vc
     return best, bool(np.isfinite(best))
 
 
