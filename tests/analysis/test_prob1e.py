@@ -102,3 +102,30 @@ def test_compiled_rounds_equal_numpy_rounds_set_and_witness(
                                 q.prob1e_rows)
         for a, b in zip(got[True], got[False]):
             np.testing.assert_array_equal(a, b, err_msg=str(i))
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_safe_choices_follow_the_states_leaving(seed: int) -> None:
+    # _kernels_qual._leave keeps the safe rows and sensor choices of Prob1E's set current as
+    # states leave it, by their reverse edges alone: the arrays equal a new pass over every
+    # row (_safe_choices) of the smaller set, on simple and mixed models alike
+    pytest.importorskip("numba")
+    from jostle.analysis import _kernels_qual as kq
+    from jostle.analysis._kernels import _cached_arrays
+
+    ind = _random_ind(seed)
+    arr = _cached_arrays(ind)
+    rt_ptr, rt_idx, row_pair, wt_ptr, wt_idx, _, pair_st = kq._reverse(ind)
+    rng = np.random.default_rng(seed)
+    n, n_rows, n_sc = ind.n_states, len(arr[5]) - 1, len(arr[1]) - 1
+    u = rng.random(n) < 0.8
+    safe_row, sc_safe = np.zeros(n_rows, np.bool_), np.zeros(n_sc, np.bool_)
+    kq._safe_choices(u, arr[5], arr[6], arr[4], arr[1], arr[2], safe_row, sc_safe)
+    for _ in range(3):
+        out = rng.random(n) < 0.2
+        kq._leave(u, out, rt_ptr, rt_idx, row_pair, wt_ptr, wt_idx, pair_st, arr[4], safe_row,
+                  sc_safe)
+        want_row, want_sc = np.zeros(n_rows, np.bool_), np.zeros(n_sc, np.bool_)
+        kq._safe_choices(u, arr[5], arr[6], arr[4], arr[1], arr[2], want_row, want_sc)
+        np.testing.assert_array_equal(safe_row, want_row)
+        np.testing.assert_array_equal(sc_safe, want_sc)

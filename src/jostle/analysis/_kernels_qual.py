@@ -411,13 +411,14 @@ def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np
     n_rows = len(row_ptr) - 1
     n_pairs = len(pair_ptr) - 1
     n_sc = len(w_ptr) - 1
+    # the safe choices of ``u``, kept current as states leave it (_leave)
+    safe_row = np.zeros(n_rows, dtype=np.bool_)
+    sc_safe = np.zeros(n_sc, dtype=np.bool_)
+    _safe_choices(u, row_ptr, succ, pair_ptr, w_ptr, w_idx, safe_row, sc_safe)
     if len(rank0) > 0:
         # ``u`` is the Pmax > 0 set and ``rank0`` its attractor's ranks: when no row of its
         # states outside the goal leaves it, the first round removes nothing and its attractor
         # through the (then all safe) choices is that same attractor: stable at once
-        safe_row = np.zeros(n_rows, dtype=np.bool_)
-        sc_safe = np.zeros(n_sc, dtype=np.bool_)
-        _safe_choices(u, row_ptr, succ, pair_ptr, w_ptr, w_idx, safe_row, sc_safe)
         closed = True
         for p in range(n_pairs):
             if u[pair_state[p]] and not goal[pair_state[p]]:
@@ -432,8 +433,6 @@ def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np
     simple = len(pair_st) > 0  # both attractors by _simple_attractor: no count arrays
     no_mask = np.zeros(0, dtype=np.bool_)
     not_goal = ~goal
-    safe_row = np.zeros(n_rows, dtype=np.bool_)
-    sc_safe = np.zeros(n_sc, dtype=np.bool_)
     rank = np.full(n, -1, dtype=np.int64)
     rounds = 0
     while max_rounds < 0 or rounds < max_rounds:
@@ -447,10 +446,11 @@ def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np
                                       wt_idx, sc_state, pair_st, _need(row_ptr, False),
                                       _need(pair_ptr, True), _need(w_ptr, False),
                                       _need(sc_ptr, True))
-        for s in range(n):
-            if out[s]:
-                u[s] = False
-        _safe_choices(u, row_ptr, succ, pair_ptr, w_ptr, w_idx, safe_row, sc_safe)
+        # the states leaving ``u`` make unsafe the rows entering them, and through them their
+        # pairs and sensor choices: the arrays a new pass over every row gives (58 us of
+        # firewire_dl.3-200's Pmax), by the leaving states' reverse edges alone
+        _leave(u, out, rt_ptr, rt_idx, row_pair, wt_ptr, wt_idx, pair_st, pair_ptr, safe_row,
+               sc_safe)
         if simple:  # the goal's attractor in u through the safe rows (and choices) alone
             inside, rank, _, _ = _simple_attractor(n, goal.copy(), u & sc_safe, rt_ptr, rt_idx,
                                                    row_pair, pair_st, row_ptr, pair_ptr, False,
@@ -462,14 +462,57 @@ def _prob1e(n: int, goal: np.ndarray, u: np.ndarray, max_rounds: int, rt_ptr: np
                                             _need(pair_ptr, False), np.where(sc_safe, 1, _BIG),
                                             _need(sc_ptr, False))
         same = True
+        grows = False  # a goal state the caller's u left out joins it
         for s in range(n):
             if inside[s] != u[s]:
                 same = False
-                break
+                if inside[s]:
+                    grows = True
         if same:
             return True, u, rank, safe_row, sc_safe
-        u = inside
+        if grows:
+            u = inside
+            _safe_choices(u, row_ptr, succ, pair_ptr, w_ptr, w_idx, safe_row, sc_safe)
+        else:  # u shrinks to the attractor: the safe choices follow the states leaving
+            _leave(u, ~inside, rt_ptr, rt_idx, row_pair, wt_ptr, wt_idx, pair_st, pair_ptr,
+                   safe_row, sc_safe)
     return False, u, rank, safe_row, sc_safe
+
+
+@_njit(cache=True, nogil=True, error_model="numpy")
+def _leave(u: np.ndarray, out: np.ndarray, rt_ptr: np.ndarray, rt_idx: np.ndarray,
+           row_pair: np.ndarray, wt_ptr: np.ndarray, wt_idx: np.ndarray, pair_st: np.ndarray,
+           pair_ptr: np.ndarray, safe_row: np.ndarray, sc_safe: np.ndarray) -> None:
+    """In place: the states of ``out`` leave ``u``, and the safe rows, pairs and sensor choices
+    of :func:`_safe_choices` follow (a row entering a leaving state is no longer safe; its pair
+    stays safe while another row of it is; a sensor choice executing a pair that is not
+    becomes unsafe): the arrays a new :func:`_safe_choices` of the smaller ``u`` gives, by the
+    reverse edges of the leaving states alone."""
+    simple = len(pair_st) > 0
+    for x in range(len(u)):
+        if not (out[x] and u[x]):
+            continue
+        u[x] = False
+        for e in range(rt_ptr[x], rt_ptr[x + 1]):
+            r = rt_idx[e]
+            if not safe_row[r]:
+                continue
+            safe_row[r] = False
+            p = row_pair[r]
+            alive = False
+            for r2 in range(pair_ptr[p], pair_ptr[p + 1]):
+                if safe_row[r2]:
+                    alive = True
+                    break
+            if alive:
+                continue
+            if simple:
+                c = pair_st[p]
+                if c >= 0:
+                    sc_safe[c] = False
+            else:
+                for f in range(wt_ptr[p], wt_ptr[p + 1]):
+                    sc_safe[wt_idx[f]] = False
 
 
 @_njit(cache=True, nogil=True, error_model="numpy", inline="always")
