@@ -10,6 +10,7 @@ model's size; without numba the module is skipped.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -97,22 +98,17 @@ def test_planner_warm_start_changes_nothing(monkeypatch: pytest.MonkeyPatch,
     _agree(fast.values, slow.values, rel=True)
 
 
-@pytest.mark.parametrize("seed", range(6))
-def test_random_chains_with_cycles_agree(monkeypatch: pytest.MonkeyPatch, seed: int) -> None:
-    # larger random models with long cycles (stiff components reach policy iteration) and
-    # several rows per pair
+def _one_action_task(name: str, n: int,
+                     rows_at: Callable[[int], list[tuple[list[int], np.ndarray]]]) -> Any:
+    """A task of ``n`` states with one action, goal state 0, whose state ``s >= 1`` has the
+    adversary rows ``rows_at(s)`` (successors and weights, normalised here)."""
     from jostle.model.builders import from_coo
     from jostle.model.task import Task
 
-    rng = np.random.default_rng(seed)
-    n = 300
     S, A, C, T, P = [], [], [], [], []
     for s in range(1, n):
-        for c in range(int(rng.integers(1, 3))):
-            nxt = sorted({s - 1, int(rng.integers(0, n)), min(s + 1, n - 1)})
-            w = rng.random(len(nxt)) + 0.05
-            w = w / w.sum()
-            for t, p in zip(nxt, w):
+        for c, (nxt, w) in enumerate(rows_at(s)):
+            for t, p in zip(nxt, w / w.sum()):
                 S.append(s)
                 A.append(0)
                 C.append(c)
@@ -123,7 +119,24 @@ def test_random_chains_with_cycles_agree(monkeypatch: pytest.MonkeyPatch, seed: 
     model = from_coo(n, 1, np.array(S), np.array(A), np.array(C), np.array(T), np.array(P),
                      state_names=[f"s{i}" for i in range(n)], action_names=["a0"],
                      sum_duplicates=True)
-    task = Task("chain", model, goal, ~goal)
+    return Task(name, model, goal, ~goal)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_chains_with_cycles_agree(monkeypatch: pytest.MonkeyPatch, seed: int) -> None:
+    # larger random models with long cycles (stiff components reach policy iteration) and
+    # several rows per pair
+    rng = np.random.default_rng(seed)
+    n = 300
+
+    def rows_at(s: int) -> list[tuple[list[int], np.ndarray]]:
+        rows = []
+        for _ in range(int(rng.integers(1, 3))):
+            nxt = sorted({s - 1, int(rng.integers(0, n)), min(s + 1, n - 1)})
+            rows.append((nxt, rng.random(len(nxt)) + 0.05))
+        return rows
+
+    task = _one_action_task("chain", n, rows_at)
     ind_of = lambda: induce(task, uniform(task))  # noqa: E731
     for adv in ("worst", "best"):
         fast, slow = _both(monkeypatch, lambda a=adv: expected_steps(ind_of(), adversary=a,
@@ -801,31 +814,20 @@ def test_self_loop_states_alone_are_solved_exactly(seed: int) -> None:
     # and left to the sweeps by the worst; the values are the exact engine's (rational policy
     # iteration), within the certified gap, and the sweeps count none for those states
     pytest.importorskip("numba")
-    from jostle.model.builders import from_coo
-    from jostle.model.task import Task
-
     rng = np.random.default_rng(seed)
     n = 40
-    S, A, C, T, P = [], [], [], [], []
-    for s in range(1, n):
+
+    def rows_at(s: int) -> list[tuple[list[int], np.ndarray]]:
+        rows = []
         for c in range(int(rng.integers(1, 4))):
             if c == 2 and seed % 2 == 0:  # a row that stays put
-                nxt, w = [s], np.ones(1)
+                rows.append(([s], np.ones(1)))
             else:
                 nxt = sorted({s, int(rng.integers(0, s)), s - 1})
-                w = rng.random(len(nxt)) + 0.05
-            for t, p in zip(nxt, w / w.sum()):
-                S.append(s)
-                A.append(0)
-                C.append(c)
-                T.append(t)
-                P.append(p)
-    goal = np.zeros(n, dtype=bool)
-    goal[0] = True
-    model = from_coo(n, 1, np.array(S), np.array(A), np.array(C), np.array(T), np.array(P),
-                     state_names=[f"s{i}" for i in range(n)], action_names=["a"],
-                     sum_duplicates=True)
-    task = Task("loops", model, goal, ~goal)
+                rows.append((nxt, rng.random(len(nxt)) + 0.05))
+        return rows
+
+    task = _one_action_task("loops", n, rows_at)
     ind = induce(task, uniform(task))
     assert _kernels._simple(ind)
     _kernels.warm()
@@ -841,8 +843,7 @@ def test_self_loop_states_alone_are_solved_exactly(seed: int) -> None:
         assert bool((got.lower[fin] <= want[fin] * (1 + 1e-15)).all())
         assert bool((got.upper[fin] >= want[fin] * (1 - 1e-15)).all())
     # the best case's components are the states with their loops alone: no sweep at all
-    q_one = np.ones(n, dtype=bool)
-    v, info = _kernels.topological_solve(ind, q_one & ~goal, 1.0, np.zeros(n), maximize=False,
+    v, info = _kernels.topological_solve(ind, ~task.goal, 1.0, np.zeros(n), maximize=False,
                                          stop=1e-12)
     assert info["sweeps"] == 0 and info["components"] == n - 1
     np.testing.assert_allclose(v[1:], expected_steps(ind, adversary="best",
