@@ -20,4 +20,5 @@ PROVIDERS: tuple[str, ...] = (
     "navigation",
     "learning",
     "design",
+    "engine",
 )
