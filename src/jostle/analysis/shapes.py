@@ -12,9 +12,22 @@ from __future__ import annotations
 
 import numpy as np
 
+from jostle._validate import check_int, check_memory, check_real
+from jostle.errors import ParameterError
 from jostle.model import Task, from_coo
 
 __all__ = ["corridor", "corridor_closed_form", "gamblers_ruin", "ruin_closed_form", "task_of"]
+
+#: bytes per transition the builders allocate at most (the COO arrays, the model's CSR arrays and
+#: the sorting copies of :func:`jostle.model.from_coo`), for the memory check
+_BYTES_PER_ENTRY = 200
+
+
+def _size(name: str, n: int, entries_per_state: int) -> int:
+    """``n`` checked: an integer >= 1 whose model fits the memory available."""
+    n = check_int(name, n, minimum=1)
+    check_memory(f"{name}={n}", float(n) * entries_per_state * _BYTES_PER_ENTRY)
+    return n
 
 
 def task_of(name: str, n: int, coo: tuple[np.ndarray, ...], goal: np.ndarray,
@@ -32,6 +45,7 @@ def gamblers_ruin(n: int) -> Task:
     Closed forms: P_i = (n + 1 - i)/(n + 1) of reaching 0; every inner state has Pmax < 1, so the
     best-case (and worst-case) expected steps are infinite.
     """
+    n = _size("n", n, 2)
     i = np.arange(1, n + 1)
     s = np.repeat(i, 2)
     t = np.stack([i - 1, i + 1], axis=1).ravel()
@@ -52,6 +66,10 @@ def corridor(n: int, *, p: float = 0.6, lazy: bool = True) -> Task:
     with q = 1 - p, r = q/p; the worst case holds everywhere and takes exactly 2 E_i (2 E is a
     fixed point of the maximising Bellman operator: the other choice gives 2 E_i - 1).
     """
+    n = _size("n", n, 5 if lazy else 2)
+    p = check_real("p", p, minimum=0.0, maximum=1.0, open_minimum=True)
+    if p == 1.0:
+        raise ParameterError(f"p={p!r}: expected a number < 1 (the corridor steps back with 1 - p)")
     i = np.arange(1, n + 1)
     up = np.minimum(i + 1, n)
     q = 1.0 - p
@@ -74,7 +92,10 @@ def corridor(n: int, *, p: float = 0.6, lazy: bool = True) -> Task:
 
 
 def corridor_closed_form(n: int, p: float = 0.6) -> np.ndarray:
-    """Best-case expected steps of :func:`corridor` (thesis-notes §3.4.2), float64."""
+    """Best-case expected steps of :func:`corridor` (thesis-notes §3.4.2), float64; ``p`` in
+    (1/2, 1) (the biased walk; at 1/2 the closed form is ``i (2 n - i + 1)``, not this)."""
+    n = check_int("n", n, minimum=1)
+    p = check_real("p", p, minimum=0.5, maximum=1.0, open_minimum=True)
     q = 1.0 - p
     r = q / p
     i = np.arange(n + 1, dtype=np.float64)
@@ -92,5 +113,6 @@ def _task_summed(name: str, n: int, coo: tuple[np.ndarray, ...], goal: np.ndarra
 def ruin_closed_form(n: int) -> np.ndarray:
     """Pmin = Pmax of :func:`gamblers_ruin`: 1 at the goal 0, ``(n + 1 - i)/(n + 1)`` inside,
     0 at the ruin ``n + 1`` (the fair walk's hitting probability, a linear function of ``i``)."""
+    n = check_int("n", n, minimum=1)
     i = np.arange(n + 2, dtype=np.float64)
     return (n + 1 - i) / (n + 1)

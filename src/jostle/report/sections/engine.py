@@ -56,8 +56,9 @@ def _close(name: str, err: float, tol: float, where: str, note: str) -> Check:
 
 
 def _budget(name: str, seconds: float) -> Check:
-    return Check(name=f"{name}: CPU seconds under {BUDGET:g}", computed=seconds, expected=None, tolerance=BUDGET,
-                 passed=bool(seconds < BUDGET), where="issue 11 (done when: under a second)",
+    return Check(name=f"{name}: CPU seconds under {BUDGET:g}", computed=seconds, expected=None,
+                 tolerance=BUDGET, passed=bool(seconds < BUDGET),
+                 where="issue 11 (done when: under a second)",
                  note="CPU seconds of the query alone (model built and kernels loaded before)")
 
 
