@@ -84,7 +84,7 @@ def test_rounds_from_the_components_give_the_same_set_and_a_proper_witness(
 @pytest.mark.parametrize("rounds", [4, 1, 10**12])
 def test_compiled_rounds_equal_numpy_rounds_set_and_witness(
         rounds: int, monkeypatch: pytest.MonkeyPatch) -> None:
-    # the compiled Prob1E (jostle.analysis._kernels_qual.prob1e: rounds and witness in one
+    # the compiled Prob1E (jostle.analysis._kernels_prob1e.prob1e: rounds and witness in one
     # call) against the NumPy rounds it replaces, on 150 random models and the hand shapes
     # (the proper adversary's rows too: compiled with the witness, else first_safe_rows);
     # rounds = 1 takes the end components first, 10**12 the rounds alone
@@ -106,10 +106,11 @@ def test_compiled_rounds_equal_numpy_rounds_set_and_witness(
 
 @pytest.mark.parametrize("seed", range(40))
 def test_safe_choices_follow_the_states_leaving(seed: int) -> None:
-    # _kernels_qual._leave keeps the safe rows and sensor choices of Prob1E's set current as
+    # _kernels_prob1e._leave keeps the safe rows and sensor choices of Prob1E's set current as
     # states leave it, by their reverse edges alone: the arrays equal a new pass over every
     # row (_safe_choices) of the smaller set, on simple and mixed models alike
     pytest.importorskip("numba")
+    from jostle.analysis import _kernels_prob1e as kp
     from jostle.analysis import _kernels_qual as kq
     from jostle.analysis._kernels import _cached_arrays
 
@@ -120,12 +121,12 @@ def test_safe_choices_follow_the_states_leaving(seed: int) -> None:
     n, n_rows, n_sc = ind.n_states, len(arr[5]) - 1, len(arr[1]) - 1
     u = rng.random(n) < 0.8
     safe_row, sc_safe = np.zeros(n_rows, np.bool_), np.zeros(n_sc, np.bool_)
-    kq._safe_choices(u, arr[5], arr[6], arr[4], arr[1], arr[2], safe_row, sc_safe)
+    kp._safe_choices(u, arr[5], arr[6], arr[4], arr[1], arr[2], safe_row, sc_safe)
     for _ in range(3):
         out = rng.random(n) < 0.2
-        kq._leave(u, out, rt_ptr, rt_idx, row_pair, wt_ptr, wt_idx, pair_st, arr[4], safe_row,
+        kp._leave(u, out, rt_ptr, rt_idx, row_pair, wt_ptr, wt_idx, pair_st, arr[4], safe_row,
                   sc_safe)
         want_row, want_sc = np.zeros(n_rows, np.bool_), np.zeros(n_sc, np.bool_)
-        kq._safe_choices(u, arr[5], arr[6], arr[4], arr[1], arr[2], want_row, want_sc)
+        kp._safe_choices(u, arr[5], arr[6], arr[4], arr[1], arr[2], want_row, want_sc)
         np.testing.assert_array_equal(safe_row, want_row)
         np.testing.assert_array_equal(sc_safe, want_sc)

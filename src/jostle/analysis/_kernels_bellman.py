@@ -97,6 +97,21 @@ def _value_local_simple(s: int, p: int, v: np.ndarray, cost: np.ndarray, row_max
 
 
 @_njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _row_split(s: int, r: int, v: np.ndarray, row_ptr: np.ndarray, succ: np.ndarray,
+               prob: np.ndarray) -> tuple[float, float]:
+    """Row ``r`` at state ``s``: ``(R, S)``, its expectation off ``s`` and its self-loop mass."""
+    q = 0.0
+    selfp = 0.0
+    for k in range(row_ptr[r], row_ptr[r + 1]):
+        t = succ[k]
+        if t == s:
+            selfp += prob[k]
+        else:
+            q += prob[k] * v[t]
+    return q, selfp
+
+
+@_njit(cache=True, nogil=True, inline="always", error_model="numpy")
 def _pair_local(s: int, p: int, v: np.ndarray, row_max: bool, pair_ptr: np.ndarray,
                 row_ptr: np.ndarray, succ: np.ndarray, prob: np.ndarray) -> tuple[float, float]:
     """Pair ``p``'s greedy row at state ``s``: ``(R, S)``, its expectation off ``s`` and its
@@ -105,14 +120,7 @@ def _pair_local(s: int, p: int, v: np.ndarray, row_max: bool, pair_ptr: np.ndarr
     bs = 0.0
     brest = bq
     for r in range(pair_ptr[p], pair_ptr[p + 1]):
-        q = 0.0
-        selfp = 0.0
-        for k in range(row_ptr[r], row_ptr[r + 1]):
-            t = succ[k]
-            if t == s:
-                selfp += prob[k]
-            else:
-                q += prob[k] * v[t]
+        q, selfp = _row_split(s, r, v, row_ptr, succ, prob)
         full = q + selfp * v[s]
         if (row_max and full > bq) or (not row_max and full < bq):
             bq = full
@@ -153,14 +161,7 @@ def _loop_state(s: int, v: np.ndarray, cost: float, maximize: bool, row_max: boo
         p = w_idx[w_ptr[c]]
         vc = -np.inf if row_max else np.inf
         for r in range(pair_ptr[p], pair_ptr[p + 1]):
-            q = 0.0
-            selfp = 0.0
-            for k in range(row_ptr[r], row_ptr[r + 1]):
-                t = succ[k]
-                if t == s:
-                    selfp += prob[k]
-                else:
-                    q += prob[k] * v[t]
+            q, selfp = _row_split(s, r, v, row_ptr, succ, prob)
             if selfp >= 1.0 - 1e-15:
                 if not cost > 0.0:
                     return v[s], False
@@ -168,7 +169,7 @@ def _loop_state(s: int, v: np.ndarray, cost: float, maximize: bool, row_max: boo
                     vc = np.inf
                     break
                 continue  # staying costs ``cost`` more than the fixed point: never the minimum
-            val = cost + q if selfp == 0.0 else (cost + q) / (1.0 - selfp)
+            val = _self_loop_solved(cost, q, selfp, v[s])
             if (row_max and val > vc) or (not row_max and val < vc):
                 vc = val
         if (maximize and vc > best) or (not maximize and vc < best):

@@ -64,7 +64,10 @@ def warm_all() -> None:
     warm_layout()
     from jostle.analysis._kernels_qual import warm as warm_qual
 
-    warm_qual(sc_ptr, w_ptr, w_idx, pair_ptr, row_ptr, succ)
+    rev = warm_qual(sc_ptr, w_ptr, w_idx, pair_ptr, row_ptr, succ)
+    from jostle.analysis._kernels_prob1e import warm as warm_prob1e
+
+    warm_prob1e(rev, sc_ptr, w_ptr, w_idx, pair_ptr, row_ptr, succ)
     from jostle.analysis._kernels_cert import warm as warm_cert
 
     warm_cert(sc_ptr, w_ptr, w_idx, w_val, pair_ptr, row_ptr, succ, prob)

@@ -371,16 +371,16 @@ class Qualitative:
         # choices, returned too so that the analysis does not recompute them.
         ind = self._ind
         if _use_kernels(ind):  # the same rounds and witness in one compiled call
-            from jostle.analysis import _kernels_qual
+            from jostle.analysis import _kernels_prob1e
 
             poss = self._possible
-            stable, u, wit, safe = _kernels_qual.prob1e(ind, poss.inside,
+            stable, u, wit, safe = _kernels_prob1e.prob1e(ind, poss.inside,
                                                         max_rounds=_PROB1E_ROUNDS - 1,
                                                         rank=poss.rank)
             if not stable:
                 from jostle.analysis._prob1e import prob1e_by_components
 
-                stable, u, wit, safe = _kernels_qual.prob1e(
+                stable, u, wit, safe = _kernels_prob1e.prob1e(
                     ind, u & prob1e_by_components(ind), max_rounds=-1)
             assert wit is not None
             return u, (wit[0], wit[1]), safe, wit[2]
