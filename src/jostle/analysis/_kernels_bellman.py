@@ -257,14 +257,7 @@ def _sweep_one_row(states: np.ndarray, v: np.ndarray, cost: np.ndarray, row_max:
         p = w_idx[s]
         r = pair_ptr[p]
         if pair_ptr[p + 1] - r == 1:
-            q = 0.0
-            selfp = 0.0
-            for k in range(row_ptr[r], row_ptr[r + 1]):
-                t = succ[k]
-                if t == s:
-                    selfp += prob[k]
-                else:
-                    q += prob[k] * v[t]
+            q, selfp = _row_split(s, r, v, row_ptr, succ, prob)
             nv = _self_loop_solved(cost[s], 1.0 * q, 1.0 * selfp, v[s])
         else:
             nv = _value_local_simple(s, p, v, cost, row_max, pair_ptr, row_ptr, succ, prob)
